@@ -1,0 +1,163 @@
+"""Sinusoidal gaits of eq. (23) and the closed-form quadratures of Section V."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.model.reduced import R_NAMES
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One shape channel of eq. (23): ``offset + amplitude * sin(2 pi t / period + phase)``.
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite or ``period <= 0``.
+    """
+
+    offset: float
+    amplitude: float
+    period: float
+    phase: float
+
+    def __post_init__(self) -> None:
+        for name in ("offset", "amplitude", "period", "phase"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.period <= 0.0:
+            raise ValueError(f"period must be > 0, got {self.period!r}")
+
+    def expressions(self, t):
+        """Return ``(value, rate, acceleration)`` at ``t`` (float, array or CasADi)."""
+        w = 2.0 * math.pi / self.period
+        if isinstance(t, ca.SX | ca.MX | ca.DM):
+            sin, cos = ca.sin, ca.cos
+        else:
+            sin, cos = np.sin, np.cos
+        arg = w * t + self.phase
+        return (
+            self.offset + self.amplitude * sin(arg),
+            self.amplitude * w * cos(arg),
+            -self.amplitude * w**2 * sin(arg),
+        )
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A shape trajectory ``r(t) = (gamma1, d1, gamma2, d2)(t)`` built from eq. (23)."""
+
+    gamma1: Channel
+    d1: Channel
+    gamma2: Channel
+    d2: Channel
+
+    @property
+    def channels(self) -> tuple[Channel, Channel, Channel, Channel]:
+        """The four channels in the order of ``R_NAMES``."""
+        return (self.gamma1, self.d1, self.gamma2, self.d2)
+
+    def evaluate(self, t):
+        """Return ``(r, rdot, rddot)`` at time(s) ``t``.
+
+        Parameters
+        ----------
+        t : float, numpy.ndarray or CasADi symbol
+            Time(s).  For an array of length n, each output has shape (n, 4).
+
+        Returns
+        -------
+        tuple
+            Shape, shape velocity and shape acceleration.
+        """
+        parts = [c.expressions(t) for c in self.channels]
+        if isinstance(t, ca.SX | ca.MX | ca.DM):
+            return tuple(ca.vertcat(*[p[k] for p in parts]) for k in range(3))
+        return tuple(np.stack([np.asarray(p[k], dtype=float) for p in parts], axis=-1)
+                     for k in range(3))
+
+    def symmetry(self, tol: float = 1e-12) -> str | None:
+        """Classify the gait: ``"symmetric"`` (eq. 18), ``"antisymmetric"`` (eq. 22) or None."""
+        same_d = self.d1 == self.d2
+        g1, g2 = self.gamma1, self.gamma2
+        same_timing = g1.period == g2.period and abs(g1.phase - g2.phase) <= tol
+        if same_d and same_timing:
+            if abs(g1.offset + g2.offset) <= tol and abs(g1.amplitude + g2.amplitude) <= tol:
+                return "symmetric"
+            if abs(g1.offset - g2.offset) <= tol and abs(g1.amplitude - g2.amplitude) <= tol:
+                return "antisymmetric"
+        return None
+
+
+def _gauss_panels(fun, t0: float, t1: float, panels: int, order: int = 20) -> float:
+    nodes, weights = np.polynomial.legendre.leggauss(order)
+    edges = np.linspace(t0, t1, panels + 1)
+    total = 0.0
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        t = 0.5 * (b - a) * nodes + 0.5 * (a + b)
+        total += 0.5 * (b - a) * float(np.dot(weights, fun(t)))
+    return total
+
+
+def closed_form_pose(
+    gait: Gait, duration: float, b: float, g0: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> tuple[float, float, float]:
+    """Final pose of a symmetric or anti-symmetric gait started with p = 0.
+
+    Parameters
+    ----------
+    gait : Gait
+        A symmetric (eq. 18) or anti-symmetric (eq. 22) gait.
+    duration : float
+        Final time [s].
+    b : float
+        Leg-joint offset of the platform [m].
+    g0 : tuple of float
+        Initial pose ``(x, y, theta)``.
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y, theta)`` at ``t = duration``.
+
+    Raises
+    ------
+    ValueError
+        If the gait is neither symmetric nor anti-symmetric.
+
+    Notes
+    -----
+    With p = 0 the body velocity is ``xi = (-d1dot / sin(gamma1), 0, 0)`` for a
+    symmetric gait and ``xi = (0, 0, -d1dot / (b sin(gamma1)))`` for an
+    anti-symmetric one (Section V), so the pose follows from a scalar
+    quadrature.  The integrand has removable singularities where
+    ``sin(gamma1) = 0``; composite Gauss-Legendre nodes are interior and never hit
+    them.
+    """
+    kind = gait.symmetry()
+    if kind is None:
+        raise ValueError("closed form exists only for symmetric or anti-symmetric gaits")
+
+    def rate(t: np.ndarray) -> np.ndarray:
+        gamma1 = gait.gamma1.expressions(t)[0]
+        d1dot = gait.d1.expressions(t)[1]
+        return -d1dot / np.sin(gamma1)
+
+    panels = max(64, int(math.ceil(64 * duration)))
+    integral = _gauss_panels(rate, 0.0, duration, panels)
+    x0, y0, th0 = g0
+    if kind == "symmetric":
+        return (x0 + integral * math.cos(th0), y0 + integral * math.sin(th0), th0)
+    return (x0, y0, th0 + integral / b)
+
+
+__all__ = ["Channel", "Gait", "R_NAMES", "closed_form_pose"]

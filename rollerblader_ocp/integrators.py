@@ -1,0 +1,98 @@
+"""Fixed-step integrators built as CasADi Functions."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+def gauss_legendre_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Butcher tableau ``(A, b, c)`` of the s-stage Gauss-Legendre method (order 2s).
+
+    Notes
+    -----
+    The nodes ``c`` are the roots of the shifted Legendre polynomial, all strictly
+    inside (0, 1); ``A_ij = int_0^{c_i} l_j`` and ``b_j = int_0^1 l_j`` with ``l_j``
+    the Lagrange basis on the nodes.
+    """
+    if s < 1:
+        raise ValueError(f"number of stages must be >= 1, got {s}")
+    x, _ = np.polynomial.legendre.leggauss(s)
+    c = 0.5 * (x + 1.0)
+    A = np.zeros((s, s))
+    b = np.zeros(s)
+    for j in range(s):
+        others = np.delete(c, j)
+        lj = np.poly1d(np.poly(others) / np.prod(c[j] - others))
+        Lj = np.polyint(lj)
+        b[j] = Lj(1.0) - Lj(0.0)
+        A[:, j] = Lj(c) - Lj(0.0)
+    return A, b, c
+
+
+def gauss_legendre_step(f: ca.Function, nz: int, s: int = 3) -> ca.Function:
+    """One implicit Gauss-Legendre step ``(t, z, h) -> (z_next, K)`` of ``zdot = f(t, z)``.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        Right-hand side with inputs ``(t, z)`` and one output ``zdot``.
+    nz : int
+        State dimension.
+    s : int
+        Number of stages (the method has order 2s).
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``t, z, h``; outputs ``z_next`` and the stage derivatives ``K``
+        (an ``nz x s`` matrix) from which the collocation polynomial follows.
+
+    Notes
+    -----
+    The right-hand side is evaluated only at the interior nodes
+    ``t + c_i h``, never at the step ends.  The stage equations
+    ``K_i = f(t + c_i h, z + h sum_j A_ij K_j)`` are solved by Newton's method
+    started from the explicit Euler guess ``K_i = f(t + c_i h, z)``.
+    """
+    A, b, c = gauss_legendre_tableau(s)
+    t = ca.SX.sym("t")
+    h = ca.SX.sym("h")
+    z = ca.SX.sym("z", nz)
+    K = ca.SX.sym("K", nz, s)
+    resid = []
+    for i in range(s):
+        zi = z + h * ca.mtimes(K, ca.DM(A[i, :]))
+        resid.append(K[:, i] - f(t + c[i] * h, zi))
+    G = ca.Function("G", [ca.vec(K), ca.vertcat(t, z, h)], [ca.vertcat(*resid)])
+    solver = ca.rootfinder("gl_stages", "newton", G, {"abstol": 1e-12, "abstolStep": 1e-14, "max_iter": 50})
+    guess = ca.horzcat(*[f(t + c[i] * h, z) for i in range(s)])
+    Kval = ca.reshape(solver(ca.vec(guess), ca.vertcat(t, z, h)), nz, s)
+    z_next = z + h * ca.mtimes(Kval, ca.DM(b))
+    return ca.Function("gl_step", [t, z, h], [z_next, Kval], ["t", "z", "h"], ["z_next", "K"])
+
+
+def collocation_derivative(K: np.ndarray, tau: float, s: int = 3) -> np.ndarray:
+    """Derivative of the collocation polynomial at the normalized time ``tau`` in [0, 1].
+
+    Parameters
+    ----------
+    K : numpy.ndarray
+        Stage derivatives (``nz x s``) of one Gauss-Legendre step.
+    tau : float
+        Position inside the step, 0 at its start and 1 at its end.
+    s : int
+        Number of stages.
+
+    Notes
+    -----
+    The collocation polynomial's derivative interpolates the stage derivatives at
+    the nodes; this gives the state derivative at a step end without evaluating
+    the right-hand side there (useful where it has a removable singularity).
+    """
+    _, _, c = gauss_legendre_tableau(s)
+    weights = np.empty(s)
+    for j in range(s):
+        others = np.delete(c, j)
+        weights[j] = np.prod(tau - others) / np.prod(c[j] - others)
+    return np.asarray(K) @ weights

@@ -1,0 +1,333 @@
+"""Reduced model of the ROLLERBLADER (paper, Section IV), derived from the full model.
+
+The constrained fiber distribution, the generalized momentum, the momentum
+equation, the nonholonomic connection and the reduced equations (15)-(17) are
+all computed symbolically from :class:`~rollerblader_ocp.model.full.FullModel`
+(its Lagrangian and constraint one-forms); no printed expansion is used.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.model.full import SHAPE_INDEX, FullModel, _rot
+
+R_NAMES = ("gamma1", "d1", "gamma2", "d2")
+"""Names of the shape variables r."""
+
+XI_NAMES = ("xi_x", "xi_y", "xi_theta")
+"""Names of the body-velocity components (eq. 5)."""
+
+
+class SingularConfigurationError(ValueError):
+    """Raised when the reduced model is evaluated on its singular set."""
+
+
+def _body_rot(theta: ca.SX) -> ca.SX:
+    """3x3 map from body velocity xi to (xdot, ydot, thetadot), inverse of eq. (5)."""
+    return ca.diagcat(_rot(theta), ca.SX(1.0))
+
+
+class ReducedModel:
+    """BKMM reduction of the ROLLERBLADER with respect to SE(2).
+
+    Parameters
+    ----------
+    full : FullModel, optional
+        The full model to reduce; a default-parameter model if omitted.
+
+    Notes
+    -----
+    * The fiber distribution is ``V_q = span{d/dx, d/dy, d/dtheta}``.
+    * The constrained fiber distribution ``S_q = D_q \\cap V_q`` (eq. 11) is
+      spanned by ``xi_Q^q = (a1, a2, a3, 0, 0, 0, 0)`` where ``(a1, a2, a3)`` is the
+      cross product of the group blocks of the two one-forms, oriented so that
+      ``a3 = sin(gamma1 - gamma2)`` as in eq. (8).  It vanishes, and ``S_q`` becomes
+      two-dimensional, exactly on the singular set
+      ``sin(gamma1) = sin(gamma2) = 0`` (both legs along the body y axis, so both
+      skates impose the same constraint on the platform).  Within the paper's
+      envelope ``|gamma_i| <= 0.8`` this is the single shape ``gamma1 = gamma2 = 0``.
+    * The generalized momentum is ``p = (dL/dqdot) . xi_Q^q`` (eq. 13).
+    * Evaluating the two constraints and the momentum at the identity gives the
+      linear system ``Omega(r) xi + Psi(r) rdot = (0, 0, p)``, hence eq. (15),
+      ``xi = -A(r) rdot + I~^{-1}(r) p`` with ``A = Omega^{-1} Psi`` and
+      ``I~^{-1} = Omega^{-1} e3``.
+    * Eq. (16) is the momentum equation (14) at the identity with eq. (15)
+      substituted; it is a homogeneous quadratic in ``(rdot, p)``, so its Hessians
+      are the exact ``sigma_rr``, ``sigma_pr`` and ``sigma_pp``.  Since the input
+      one-form has no group components, ``tau~ = tau . xi_Q^q = 0`` identically.
+    * Eq. (17) is the Lagrange-d'Alembert principle tested with the horizontal
+      lifts ``H e_j`` of the shape directions (the elements of D_q with ``p = 0``).
+      Because ``H^T M K = 0`` for the vertical vector ``K`` spanning S_q, no
+      ``pdot`` term appears and ``M~ = H^T M H``.
+    """
+
+    def __init__(self, full: FullModel | None = None) -> None:
+        self.full = full if full is not None else FullModel()
+        f = self.full
+        q, qdot = f.q, f.qdot
+        self.r = ca.SX.sym("r", 4)
+        self.rdot = ca.SX.sym("rdot", 4)
+        self.p = ca.SX.sym("p")
+        self.xi = ca.SX.sym("xi", 3)
+
+        # eq. (11): S_q is spanned by the kernel of the group block of W.
+        w1, w2 = f.W[0, 0:3].T, f.W[1, 0:3].T
+        self.a = ca.simplify(ca.cross(w2, w1))
+        self.xi_Q = ca.vertcat(self.a, ca.SX.zeros(4))
+        # eq. (13): generalized momentum.
+        self.p_expr = ca.dot(f.dL_dqdot, self.xi_Q)
+        # eq. (12): generator of d(xi^q)/dt for the left action.
+        adot = ca.jtimes(self.a, q, qdot)
+        self.dxi_dt_Q = ca.vertcat(
+            adot[0] + self.a[2] * qdot[1], adot[1] - self.a[2] * qdot[0], adot[2], ca.SX.zeros(4)
+        )
+        # eq. (14): momentum equation (the input term is tau . xi_Q).
+        tau = ca.mtimes(f.S.T, f.u)
+        self.tau_tilde_expr = ca.dot(tau, self.xi_Q)
+        self.pdot_expr = ca.dot(f.dL_dqdot, self.dxi_dt_Q) + self.tau_tilde_expr
+
+        # Evaluate at the identity g = e: q = (0, 0, 0, r), qdot = (xi, rdot) (eq. 5).
+        q_e = ca.vertcat(ca.SX.zeros(3), self.r)
+        qdot_e = ca.vertcat(self.xi, self.rdot)
+
+        def at_e(expr: ca.SX) -> ca.SX:
+            return ca.substitute([expr], [q, qdot], [q_e, qdot_e])[0]
+
+        rows = ca.vertcat(at_e(ca.mtimes(f.W, qdot)), at_e(self.p_expr))
+        self.Omega = ca.jacobian(rows, self.xi)
+        self.Psi = ca.jacobian(rows, self.rdot)
+        Omega_inv = ca.inv(self.Omega)
+        self.A = ca.simplify(ca.mtimes(Omega_inv, self.Psi))  # connection, eq. (15)
+        self.I_inv = ca.simplify(Omega_inv[:, 2])  # I~^{-1}, eq. (15)
+        self.xi_expr = -ca.mtimes(self.A, self.rdot) + self.I_inv * self.p  # eq. (15)
+        a_e = at_e(self.a)
+        M_e = at_e(f.M)
+        self.a_e = a_e
+        vertical = ca.vertcat(a_e, ca.SX.zeros(4))
+        self.I_tilde = ca.mtimes([vertical.T, M_e, vertical])  # locked inertia along S_q
+
+        # eq. (16): momentum equation at the identity with eq. (15) substituted.
+        G = ca.substitute(at_e(self.pdot_expr - self.tau_tilde_expr), self.xi, self.xi_expr)
+        self.G = G
+        self.sigma_rr = ca.hessian(G, self.rdot)[0]
+        self.sigma_pr = ca.jacobian(ca.gradient(G, self.p), self.rdot)
+        self.sigma_pp = 0.5 * ca.hessian(G, self.p)[0]
+
+        # eq. (17): horizontal lifts H and vertical vector K as fields on Q.
+        rq = q[list(SHAPE_INDEX)]
+        Rb = _body_rot(q[2])
+        A_q = ca.substitute(self.A, self.r, rq)
+        I_inv_q = ca.substitute(self.I_inv, self.r, rq)
+        H = ca.vertcat(-ca.mtimes(Rb, A_q), ca.SX.eye(4))
+        K = ca.vertcat(ca.mtimes(Rb, I_inv_q), ca.SX.zeros(4))
+        qdot_rp = ca.mtimes(H, self.rdot) + K * self.p
+        drift = ca.jtimes(qdot_rp, q, qdot_rp)  # Hdot rdot + Kdot p
+        resid = ca.mtimes(f.M, drift) + ca.substitute(f.c, qdot, qdot_rp)
+        at_id = {"x": q[0], "y": q[1], "theta": q[2]}
+        zero_g = ca.vertcat(*at_id.values())
+
+        def on_e(expr: ca.SX) -> ca.SX:
+            out = ca.substitute(expr, zero_g, ca.SX.zeros(3))
+            return ca.substitute(out, rq, self.r)
+
+        self.H_e = on_e(H)
+        self.M_tilde = on_e(ca.mtimes([H.T, f.M, H]))
+        self.HMK = on_e(ca.mtimes([H.T, f.M, K]))
+        self.N_total = on_e(ca.mtimes(H.T, resid))  # rdot^T C~ rdot + N~
+        self.rCr = ca.substitute(self.N_total, self.p, ca.SX(0.0))
+        self.N_tilde = self.N_total - self.rCr
+        self.C_tilde = [0.5 * ca.hessian(self.N_total[j], self.rdot)[0] for j in range(4)]
+
+    # ------------------------------------------------------------------ Functions
+    def _fn(self, name, inputs, outputs, in_names, out_names) -> ca.Function:
+        return ca.Function(name, inputs, outputs, in_names, out_names)
+
+    @cached_property
+    def fiber_distribution(self) -> ca.Function:
+        """``(q) -> V``: 7x3 basis of V_q = span{d/dx, d/dy, d/dtheta}."""
+        V = ca.vertcat(ca.SX.eye(3), ca.SX.zeros(4, 3))
+        return self._fn("V", [self.full.q], [V], ["q"], ["V"])
+
+    @cached_property
+    def constrained_fiber(self) -> ca.Function:
+        """``(q) -> xi_Q``: the generator of S_q (eq. 11), ``(a1, a2, a3, 0, 0, 0, 0)``."""
+        return self._fn("xi_Q", [self.full.q], [self.xi_Q], ["q"], ["xi_Q"])
+
+    @cached_property
+    def momentum(self) -> ca.Function:
+        """``(q, qdot) -> p``: generalized momentum, eq. (13)."""
+        f = self.full
+        return self._fn("p", [f.q, f.qdot], [self.p_expr], ["q", "qdot"], ["p"])
+
+    @cached_property
+    def angular_momentum_icr(self) -> ca.Function:
+        """``(q, qdot) -> (p_prime, c)``: angular momentum about the centre of rotation.
+
+        Notes
+        -----
+        ``c`` is the instantaneous centre of the rigid motion generated by S_q,
+        ``c = (x - a2/a3, y + a1/a3)``, where the two leg lines meet.  ``p'`` is the
+        total angular momentum about ``c`` of the platform, the two legs and the
+        two skates, computed body by body (not from eq. 13), so that the check
+        ``p = a3 p'`` is independent.
+        """
+        f, P = self.full, self.full.params
+        q, qdot = f.q, f.qdot
+        a1, a2, a3 = ca.vertsplit(self.a)
+        c = ca.vertcat(q[0] - a2 / a3, q[1] + a1 / a3)
+
+        def moment(pos, vel, mass):
+            rel = pos - c
+            return mass * (rel[0] * vel[1] - rel[1] * vel[0])
+
+        thd = qdot[2]
+        pp = (
+            P.Ic * thd
+            + P.Ip * (thd + qdot[3])
+            + P.Ip * (thd + qdot[5])
+            + moment(q[0:2], qdot[0:2], P.M)
+            + moment(f.s1, f.s1dot, P.m)
+            + moment(f.s2, f.s2dot, P.m)
+        )
+        return self._fn("p_prime", [q, qdot], [pp, c], ["q", "qdot"], ["p_prime", "c"])
+
+    @cached_property
+    def momentum_equation(self) -> ca.Function:
+        """``(q, qdot, u) -> pdot``: eq. (14) with eq. (12)."""
+        f = self.full
+        return self._fn(
+            "pdot", [f.q, f.qdot, f.u], [self.pdot_expr], ["q", "qdot", "u"], ["pdot"]
+        )
+
+    @cached_property
+    def connection(self) -> ca.Function:
+        """``(r) -> A``: the 3x4 nonholonomic connection of eq. (15)."""
+        return self._fn("A", [self.r], [self.A], ["r"], ["A"])
+
+    @cached_property
+    def inverse_locked_inertia(self) -> ca.Function:
+        """``(r) -> I~^{-1}``: the 3-vector multiplying p in eq. (15)."""
+        return self._fn("I_tilde_inv", [self.r], [self.I_inv], ["r"], ["I_tilde_inv"])
+
+    @cached_property
+    def locked_inertia(self) -> ca.Function:
+        """``(r) -> I~``: the scalar ``<xi_Q, xi_Q>_M`` at the identity.
+
+        Notes
+        -----
+        For a motion inside S_q, ``qdot = s xi_Q`` and ``p = s I~``, so that
+        ``I~^{-1} = xi_Q^body / I~`` (an independent check of eq. 15).
+        """
+        return self._fn("I_tilde", [self.r], [self.I_tilde, self.a_e], ["r"], ["I_tilde", "a"])
+
+    @cached_property
+    def body_velocity(self) -> ca.Function:
+        """``(r, rdot, p) -> xi``: eq. (15)."""
+        return self._fn(
+            "xi", [self.r, self.rdot, self.p], [self.xi_expr], ["r", "rdot", "p"], ["xi"]
+        )
+
+    @cached_property
+    def sigma(self) -> ca.Function:
+        """``(r) -> (sigma_rr, sigma_pr, sigma_pp)``: coefficients of eq. (16)."""
+        return self._fn(
+            "sigma", [self.r], [self.sigma_rr, self.sigma_pr, self.sigma_pp],
+            ["r"], ["sigma_rr", "sigma_pr", "sigma_pp"],
+        )
+
+    @cached_property
+    def momentum_rate(self) -> ca.Function:
+        """``(r, rdot, p) -> pdot``: eq. (16) (``tau~ = 0``, see class notes)."""
+        return self._fn(
+            "pdot_reduced", [self.r, self.rdot, self.p], [self.G], ["r", "rdot", "p"], ["pdot"]
+        )
+
+    @cached_property
+    def shape_inertia(self) -> ca.Function:
+        """``(r) -> (M~, H^T M K)``: reduced mass matrix of eq. (17) and the coupling.
+
+        The coupling ``H^T M K`` vanishes identically; it is returned for checking.
+        """
+        return self._fn("M_tilde", [self.r], [self.M_tilde, self.HMK], ["r"], ["M_tilde", "HMK"])
+
+    @cached_property
+    def shape_forces(self) -> ca.Function:
+        """``(r, rdot, p) -> (rdot^T C~ rdot, N~)``: velocity terms of eq. (17)."""
+        return self._fn(
+            "shape_forces", [self.r, self.rdot, self.p], [self.rCr, self.N_tilde],
+            ["r", "rdot", "p"], ["rCr", "N_tilde"],
+        )
+
+    @cached_property
+    def coriolis_tensor(self) -> ca.Function:
+        """``(r) -> (C~_1, ..., C~_4)``: ``(rdot^T C~ rdot)_j = rdot^T C~_j rdot``."""
+        return self._fn(
+            "C_tilde", [self.r], self.C_tilde, ["r"], [f"C{j + 1}" for j in range(4)]
+        )
+
+    @cached_property
+    def driven_ode(self) -> ca.Function:
+        """``(z, r, rdot) -> zdot`` with ``z = (x, y, theta, p)``: shape driven directly.
+
+        Notes
+        -----
+        Eq. (15) gives xi, eq. (5) reconstructs ``gdot = (R(theta) (xi_x, xi_y), xi_theta)``
+        and eq. (16) gives pdot.  This is the paper's simulation model (Section V).
+        """
+        z = ca.SX.sym("z", 4)
+        xi = ca.substitute(self.xi_expr, self.p, z[3])
+        gdot = ca.mtimes(_body_rot(z[2]), xi)
+        pdot = ca.substitute(self.G, self.p, z[3])
+        return self._fn(
+            "driven_ode", [z, self.r, self.rdot], [ca.vertcat(gdot, pdot)],
+            ["z", "r", "rdot"], ["zdot"],
+        )
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        """``(z, u) -> zdot``, torque-driven reduced model, ``z = (g, r, rdot, p)``.
+
+        Notes
+        -----
+        Eq. (15) and (5) for the group, eq. (17) solved for ``rddot`` and eq. (16)
+        for ``pdot``.  Singular on the singular set of S_q.
+        """
+        f = self.full
+        z = ca.SX.sym("z", 12)
+        g, r, rd, p = z[0:3], z[3:7], z[7:11], z[11]
+        sub = [self.r, self.rdot, self.p]
+        val = [r, rd, p]
+        xi = ca.substitute([self.xi_expr], sub, val)[0]
+        rdd = ca.solve(
+            ca.substitute([self.M_tilde], sub, val)[0],
+            f.u - ca.substitute([self.N_total], sub, val)[0],
+        )
+        pdot = ca.substitute([self.G], sub, val)[0]
+        zdot = ca.vertcat(ca.mtimes(_body_rot(g[2]), xi), rd, rdd, pdot)
+        return self._fn("reduced_ode", [z, f.u], [zdot], ["z", "u"], ["zdot"])
+
+    @cached_property
+    def singularity_measure(self) -> ca.Function:
+        """``(r) -> |xi_Q|``: zero exactly on the singular set sin(gamma1) = sin(gamma2) = 0."""
+        return self._fn("singularity", [self.r], [ca.norm_2(self.a_e)], ["r"], ["measure"])
+
+    def check_regular(self, r, tol: float = 1e-6) -> None:
+        """Raise :class:`SingularConfigurationError` if ``r`` is within ``tol`` of the singular set.
+
+        Parameters
+        ----------
+        r : array_like
+            Shape ``(gamma1, d1, gamma2, d2)``.
+        tol : float
+            Threshold on ``|xi_Q|`` [m/rad scale], default 1e-6.
+        """
+        measure = float(self.singularity_measure(np.asarray(r, dtype=float)))
+        if measure < tol:
+            raise SingularConfigurationError(
+                f"shape {tuple(float(v) for v in r)} is on the reduced model's singular set "
+                f"sin(gamma1) = sin(gamma2) = 0 (|xi_Q| = {measure:.3g}); use the full model"
+            )

@@ -1,0 +1,49 @@
+"""Physical parameters of the ROLLERBLADER (paper, Section V)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Physical parameters, defaulting to the paper's values.
+
+    Parameters
+    ----------
+    m : float
+        Mass of each skate [kg] (no rotational inertia).
+    M : float
+        Mass of the central platform [kg].
+    Ic : float
+        Rotational inertia of the platform about its centre [kg m^2].
+    Ip : float
+        Rotational inertia of each (massless) leg about its joint [kg m^2].
+    b : float
+        Distance from the platform centre to each leg joint [m].
+
+    Raises
+    ------
+    ValueError
+        If any value is not a finite, strictly positive number.
+    """
+
+    m: float = 2.0
+    M: float = 25.0
+    Ic: float = 20.0
+    Ip: float = 10.0
+    b: float = 0.05
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"parameter {f.name!r} must be a number, got {value!r}")
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"parameter {f.name!r} must be finite and > 0, got {value!r}")
+            object.__setattr__(self, f.name, float(value))
+
+    def as_dict(self) -> dict[str, float]:
+        """Return the parameters as a plain dictionary."""
+        return asdict(self)

@@ -1,0 +1,247 @@
+"""Simulation of the ROLLERBLADER: driven-shape gaits (Section V) and full dynamics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.gait import Gait
+from rollerblader_ocp.integrators import collocation_derivative, gauss_legendre_step
+from rollerblader_ocp.model.full import GROUP_INDEX, SHAPE_INDEX, FullModel
+from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.parameters import Parameters
+
+
+@dataclass(frozen=True)
+class GaitProblem:
+    """A driven-shape simulation: the shape follows ``gait``, the group and p are integrated.
+
+    Parameters
+    ----------
+    name : str
+        Problem name (used for output directories).
+    gait : Gait
+        Shape trajectory, eq. (23).
+    duration : float
+        Final time [s], > 0.
+    g0 : tuple of float
+        Initial pose ``(x, y, theta)``.
+    p0 : float
+        Initial generalized momentum (eq. 13); 0 means "starting from rest".
+    params : Parameters
+        Physical parameters.
+    """
+
+    name: str
+    gait: Gait
+    duration: float = 1.0
+    g0: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    p0: float = 0.0
+    params: Parameters = field(default_factory=Parameters)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration) and self.duration > 0.0):
+            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+        if len(self.g0) != 3 or not all(math.isfinite(v) for v in self.g0):
+            raise ValueError(f"g0 must be three finite numbers, got {self.g0!r}")
+        if not math.isfinite(self.p0):
+            raise ValueError(f"p0 must be finite, got {self.p0!r}")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time histories of a driven-shape simulation (all arrays share the time axis).
+
+    Attributes
+    ----------
+    t : (n,) array
+        Time grid [s].
+    g : (n, 3) array
+        Pose ``(x, y, theta)``.
+    p : (n,) array
+        Generalized momentum.
+    r, rdot : (n, 4) arrays
+        Shape and shape velocity ``(gamma1, d1, gamma2, d2)``.
+    xi : (n, 3) array
+        Body velocity (eq. 5/15); on the singular set it is the limit value,
+        taken from the collocation polynomial.
+    """
+
+    problem: GaitProblem
+    t: np.ndarray
+    g: np.ndarray
+    p: np.ndarray
+    r: np.ndarray
+    rdot: np.ndarray
+    xi: np.ndarray
+
+    def final(self) -> dict[str, float]:
+        """Final time, pose and momentum."""
+        x, y, theta = (float(v) for v in self.g[-1])
+        return {"t": float(self.t[-1]), "x": x, "y": y, "theta": theta, "p": float(self.p[-1])}
+
+
+def simulate_gait(
+    problem: GaitProblem, steps_per_second: int = 1000, stages: int = 3
+) -> SimulationResult:
+    """Integrate eq. (15), (16) and (5) with the shape driven by the gait.
+
+    Parameters
+    ----------
+    problem : GaitProblem
+        What to simulate.
+    steps_per_second : int
+        Fixed steps per second of simulated time.
+    stages : int
+        Gauss-Legendre stages (order ``2 * stages``).
+
+    Returns
+    -------
+    SimulationResult
+        Histories on the step grid.
+
+    Notes
+    -----
+    The paper's start ``gamma1 = gamma2 = 0`` lies on the singular set, where eq.
+    (15) reads 0/0 although ``xi`` has a finite limit (for the forward gait
+    ``xi_x -> -d1ddot(0) / gamma1dot(0)``).  The symmetric and rotary gaits return
+    to the singular set at every half period.  The right-hand side is a smooth
+    function of time along the trajectory with removable singularities at those
+    instants, so it is integrated with an implicit Gauss-Legendre method, whose
+    nodes lie strictly inside each step: eq. (15) is never evaluated at the
+    singular instant and the method keeps its full order.
+    """
+    reduced = ReducedModel(FullModel(problem.params))
+    t = ca.SX.sym("t")
+    z = ca.SX.sym("z", 4)
+    r, rdot, _ = problem.gait.evaluate(t)
+    rhs = ca.Function("rhs", [t, z], [reduced.driven_ode(z, r, rdot)])
+    step = gauss_legendre_step(rhs, 4, stages)
+
+    n = max(1, int(math.ceil(problem.duration * steps_per_second)))
+    h = problem.duration / n
+    tz = ca.SX.sym("tz", 5)
+    z_next, K = step(tz[0], tz[1:], h)
+    F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K)])
+    traj, Ks = F.mapaccum("sweep", n)(ca.DM([0.0, *problem.g0, problem.p0]))
+    traj = np.asarray(traj, dtype=float)
+    Ks = np.asarray(Ks, dtype=float).reshape(4, stages, n, order="F")
+    zs = np.vstack([np.array([0.0, *problem.g0, problem.p0]), traj.T])
+
+    tgrid = np.linspace(0.0, problem.duration, n + 1)
+    rs, rdots, _ = problem.gait.evaluate(tgrid)
+    xi = _body_velocity_on_grid(reduced, zs[:, 1:], rs, rdots, Ks, stages)
+    return SimulationResult(problem, tgrid, zs[:, 1:4], zs[:, 4], rs, rdots, xi)
+
+
+def _body_velocity_on_grid(reduced, z, rs, rdots, Ks, stages, tol=1e-6) -> np.ndarray:
+    n = len(rs)
+    xi = np.asarray(
+        reduced.body_velocity.map(n)(rs.T, rdots.T, z[:, 3]), dtype=float
+    ).T
+    measure = np.asarray(reduced.singularity_measure.map(n)(rs.T), dtype=float).ravel()
+    for k in np.flatnonzero(measure < tol):
+        # Removable singularity: use the collocation polynomial of an adjacent step.
+        step, tau = (k - 1, 1.0) if k > 0 else (0, 0.0)
+        gdot = collocation_derivative(Ks[:3, :, step], tau, stages)
+        th = z[k, 2]
+        c, s = math.cos(th), math.sin(th)
+        xi[k] = (c * gdot[0] + s * gdot[1], -s * gdot[0] + c * gdot[1], gdot[2])
+    return xi
+
+
+def consistent_group_velocity(full: FullModel, q: np.ndarray, rdot: np.ndarray, p: float):
+    """Group velocity ``gdot`` compatible with the constraints and momentum ``p`` at ``q``.
+
+    Notes
+    -----
+    Solves ``W_g gdot = -W_r rdot`` (eq. 6-7) together with eq. (13) in world
+    coordinates, using only full-model quantities.  Singular on the singular set.
+    """
+    reduced = ReducedModel(full)
+    W = np.asarray(full.constraint_forms(q), dtype=float)
+    qdot_r = np.zeros(7)
+    qdot_r[list(SHAPE_INDEX)] = rdot
+    xi_Q = np.asarray(reduced.constrained_fiber(q), dtype=float).ravel()
+    Mq = np.asarray(full.mass_matrix(q), dtype=float)
+    g = list(GROUP_INDEX)
+    lhs = np.vstack([W[:, g], (xi_Q @ Mq)[g]])
+    rhs = np.concatenate([-W @ qdot_r, [p - xi_Q @ Mq @ qdot_r]])
+    return np.linalg.solve(lhs, rhs)
+
+
+def simulate_full_prescribed_shape(
+    full: FullModel, gait: Gait, g0, gdot0, duration: float, tol: float = 1e-12
+) -> np.ndarray:
+    """Integrate the full constrained dynamics with the shape driven by ``gait``.
+
+    Parameters
+    ----------
+    full : FullModel
+        Model.
+    gait : Gait
+        Rheonomic shape drive ``r(t)``.
+    g0, gdot0 : array_like
+        Initial pose and world-frame group velocity.
+    duration : float
+        Final time [s].
+    tol : float
+        CVODES relative and absolute tolerance.
+
+    Returns
+    -------
+    numpy.ndarray
+        Final ``(g, gdot)``.
+
+    Notes
+    -----
+    Uses :attr:`FullModel.prescribed_shape_dynamics` (Lagrange-d'Alembert with
+    multipliers), an independent route from the reduced equations.
+    """
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 6)
+    r, rdot, rddot = gait.evaluate(t)
+    q = ca.vertcat(x[0:3], r)
+    qdot = ca.vertcat(x[3:6], rdot)
+    gdd = full.prescribed_shape_dynamics(q, qdot, rddot)[0]
+    dae = {"x": x, "t": t, "ode": ca.vertcat(x[3:6], gdd)}
+    opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
+    F = ca.integrator("full_shape", "cvodes", dae, 0.0, duration, opts)
+    return np.asarray(F(x0=ca.DM([*g0, *gdot0]))["xf"], dtype=float).ravel()
+
+
+def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12) -> np.ndarray:
+    """Integrate ``zdot = ode(z, u)`` with ``u`` piecewise constant, using CVODES.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``(z, u) -> zdot``.
+    z0 : array_like
+        Initial state.
+    u : (N, nu) array
+        Controls, applied on ``N`` equal intervals of ``[0, duration]``.
+    duration : float
+        Final time [s].
+    tol : float
+        CVODES tolerances.
+
+    Returns
+    -------
+    numpy.ndarray
+        States at the N + 1 interval boundaries, shape (N + 1, nz).
+    """
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    n = u.shape[0]
+    z = ca.SX.sym("z", ode.size1_in(0))
+    uu = ca.SX.sym("u", ode.size1_in(1))
+    dae = {"x": z, "p": uu, "ode": ode(z, uu)}
+    opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
+    F = ca.integrator("piecewise", "cvodes", dae, 0.0, duration / n, opts)
+    out = [np.asarray(z0, dtype=float).ravel()]
+    for k in range(n):
+        out.append(np.asarray(F(x0=out[-1], p=u[k])["xf"], dtype=float).ravel())
+    return np.vstack(out)

@@ -1,0 +1,163 @@
+"""Command-line interface: ``rollerblader-ocp {list,simulate}``.
+
+Exit codes: 0 success; 1 the computation failed (the result, if any, is marked);
+2 bad input (unknown name, malformed file, wrong value).  Every error is one line
+on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp import __version__
+from rollerblader_ocp import io as rio
+from rollerblader_ocp.gait import closed_form_pose
+from rollerblader_ocp.simulation import SimulationResult, simulate_gait
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class UsageError(Exception):
+    """Bad command-line input (exit code 2)."""
+
+
+class ComputationError(Exception):
+    """The computation ran but failed (exit code 1)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit code 2
+        raise UsageError(message)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rollerblader-ocp", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub.add_parser("list", help="list the named problems")
+    sim = sub.add_parser("simulate", help="simulate a gait file (shape driven by eq. 23)")
+    sim.add_argument("problem", metavar="NAME_OR_FILE")
+    sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
+    sim.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sim.add_argument("--out", type=Path, help="result directory (default results/<name>)")
+    sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
+    return parser
+
+
+def _cmd_list(args) -> int:
+    for name, path in rio.named_problems().items():
+        print(f"{name:22s} {rio.describe(path)}")
+    return EXIT_OK
+
+
+def simulation_summary(result: SimulationResult, source: rio.ProblemSource) -> dict:
+    """JSON-ready summary of a simulation, with the closed-form check when one exists."""
+    prob = result.problem
+    summary = {
+        "name": prob.name,
+        "kind": "simulation",
+        "problem_file": str(source.path),
+        "problem_sha256": source.sha256,
+        **result.final(),
+        "gait_symmetry": prob.gait.symmetry(),
+        "xi_initial": [float(v) for v in result.xi[0]],
+        "max_abs_p": float(np.max(np.abs(result.p))),
+        "steps": len(result.t) - 1,
+        "parameters": prob.params.as_dict(),
+        "casadi_version": ca.__version__,
+    }
+    if prob.gait.symmetry() is not None:
+        ref = closed_form_pose(prob.gait, prob.duration, prob.params.b, prob.g0)
+        summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
+        summary["closed_form_error"] = float(np.max(np.abs(np.asarray(ref) - result.g[-1])))
+    return summary
+
+
+def _write_simulation(tmp: Path, result: SimulationResult, summary: dict) -> None:
+    from rollerblader_ocp.plots import write_simulation_figures
+
+    header = ["t", "x", "y", "theta", "gamma1", "d1", "gamma2", "d2",
+              "gamma1dot", "d1dot", "gamma2dot", "d2dot", "xi_x", "xi_y", "xi_theta", "p"]
+    rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
+    rio.write_csv(tmp / "trajectory.csv", header, rows)
+    figures = write_simulation_figures(result, tmp)
+    summary["figures"] = [p.name for p in figures]
+    rio.write_json(tmp / "simulation.json", summary)
+
+
+def _cmd_simulate(args) -> int:
+    source = rio.resolve(args.problem)
+    problem = rio.load_gait_problem(source)
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise UsageError(f"--duration: expected a number > 0, got {args.duration!r}")
+        problem = replace(problem, duration=args.duration)
+    if args.steps_per_second < 1:
+        raise UsageError("--steps-per-second: expected an integer >= 1")
+    try:
+        result = simulate_gait(problem, steps_per_second=args.steps_per_second)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "integrator failed"
+        raise ComputationError(f"{problem.name}: simulation failed ({first})") from None
+    if not (np.all(np.isfinite(result.g)) and np.all(np.isfinite(result.p))):
+        raise ComputationError(
+            f"{problem.name}: simulation diverged (the shape path crosses the singular set "
+            "sin(gamma1) = sin(gamma2) = 0 with incompatible velocities, or p != 0 there)"
+        )
+    summary = simulation_summary(result, source)
+    out = args.out if args.out is not None else Path("results") / problem.name
+    summary["result_dir"] = str(out)
+    rio.write_result(out, lambda tmp: _write_simulation(tmp, result, summary))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"{problem.name}: t = {summary['t']:.6g} s, x = {summary['x']:.9g} m, "
+            f"y = {summary['y']:.3g} m, theta = {summary['theta']:.9g} rad, "
+            f"p = {summary['p']:.3g}"
+        )
+        if "closed_form_error" in summary:
+            print(f"  closed-form quadrature agrees to {summary['closed_form_error']:.2e}")
+        print(f"  wrote {out}/ ({', '.join(summary['figures'])}, trajectory.csv)")
+    return EXIT_OK
+
+
+COMMANDS = {"list": _cmd_list, "simulate": _cmd_simulate}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI and return its exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` if omitted.
+    """
+    try:
+        args = _build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except (UsageError, rio.ProblemFileError) as exc:
+        print(f"rollerblader-ocp: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ComputationError as exc:
+        print(f"rollerblader-ocp: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except ValueError as exc:  # validation in dataclasses (parameters, gait channels)
+        print(f"rollerblader-ocp: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("rollerblader-ocp: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -21,7 +21,7 @@ import numpy as np
 from rollerblader_ocp import __version__
 from rollerblader_ocp import io as rio
 from rollerblader_ocp.gait import closed_form_pose
-from rollerblader_ocp.simulation import SimulationResult, simulate_gait
+from rollerblader_ocp.simulation import SimulationError, SimulationResult, simulate_gait
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -105,14 +105,8 @@ def _cmd_simulate(args) -> int:
         raise UsageError("--steps-per-second: expected an integer >= 1")
     try:
         result = simulate_gait(problem, steps_per_second=args.steps_per_second)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "integrator failed"
-        raise ComputationError(f"{problem.name}: simulation failed ({first})") from None
-    if not (np.all(np.isfinite(result.g)) and np.all(np.isfinite(result.p))):
-        raise ComputationError(
-            f"{problem.name}: simulation diverged (the shape path crosses the singular set "
-            "sin(gamma1) = sin(gamma2) = 0 with incompatible velocities, or p != 0 there)"
-        )
+    except SimulationError as exc:
+        raise ComputationError(f"{problem.name}: {exc}") from None
     summary = simulation_summary(result, source)
     out = args.out if args.out is not None else Path("results") / problem.name
     summary["result_dir"] = str(out)

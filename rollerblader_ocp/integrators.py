@@ -45,8 +45,9 @@ def gauss_legendre_step(f: ca.Function, nz: int, s: int = 3) -> ca.Function:
     Returns
     -------
     casadi.Function
-        Inputs ``t, z, h``; outputs ``z_next`` and the stage derivatives ``K``
-        (an ``nz x s`` matrix) from which the collocation polynomial follows.
+        Inputs ``t, z, h``; outputs ``z_next``, the stage derivatives ``K``
+        (an ``nz x s`` matrix) from which the collocation polynomial follows, and
+        the infinity norm of the stage residual (a failed Newton solve shows here).
 
     Notes
     -----
@@ -65,11 +66,15 @@ def gauss_legendre_step(f: ca.Function, nz: int, s: int = 3) -> ca.Function:
         zi = z + h * ca.mtimes(K, ca.DM(A[i, :]))
         resid.append(K[:, i] - f(t + c[i] * h, zi))
     G = ca.Function("G", [ca.vec(K), ca.vertcat(t, z, h)], [ca.vertcat(*resid)])
-    solver = ca.rootfinder("gl_stages", "newton", G, {"abstol": 1e-12, "abstolStep": 1e-14, "max_iter": 50})
+    opts = {"abstol": 1e-12, "abstolStep": 1e-14, "max_iter": 50, "error_on_fail": False}
+    solver = ca.rootfinder("gl_stages", "newton", G, opts)
     guess = ca.horzcat(*[f(t + c[i] * h, z) for i in range(s)])
     Kval = ca.reshape(solver(ca.vec(guess), ca.vertcat(t, z, h)), nz, s)
     z_next = z + h * ca.mtimes(Kval, ca.DM(b))
-    return ca.Function("gl_step", [t, z, h], [z_next, Kval], ["t", "z", "h"], ["z_next", "K"])
+    residual = ca.norm_inf(G(ca.vec(Kval), ca.vertcat(t, z, h)))
+    return ca.Function(
+        "gl_step", [t, z, h], [z_next, Kval, residual], ["t", "z", "h"], ["z_next", "K", "residual"]
+    )
 
 
 def collocation_derivative(K: np.ndarray, tau: float, s: int = 3) -> np.ndarray:

@@ -166,12 +166,12 @@ def draw_robot(
 
     body = _body_polygon(geo, [(a, b), (-a, b), (-a, -b), (a, -b)])
     platform = Polygon(
-        body, closed=True, facecolor=mpl.colors.to_rgba(color, 0.15 * alpha),
+        body, closed=True, facecolor=mpl.colors.to_rgba(color, 0.08 * alpha),
         edgecolor=mpl.colors.to_rgba(color, alpha), linewidth=linewidth, zorder=zorder,
         gid="platform",
     )
     ax.add_patch(platform)
-    tri = _body_polygon(geo, [(a, 0.45 * b), (a, -0.45 * b), (a + 0.7 * b, 0.0)])
+    tri = _body_polygon(geo, [(a, 0.35 * b), (a, -0.35 * b), (a + 0.6 * b, 0.0)])
     heading = Polygon(
         tri, closed=True, facecolor=color, edgecolor=color, linewidth=0.5 * linewidth,
         alpha=alpha, zorder=zorder + 0.1, gid="heading",
@@ -293,6 +293,20 @@ def _min_span(ax: Axes, values: np.ndarray, span: float) -> None:
         ax.set_ylim(mid - 0.5 * span, mid + 0.5 * span)
 
 
+def _time_mean(t: np.ndarray, v: np.ndarray) -> float:
+    """Time average of ``v`` by the trapezoidal rule."""
+    if t[-1] <= t[0]:
+        return float(v[0])
+    return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+
+
+def _fmt(value: float, floor: float = 1e-12) -> str:
+    """Format a value, flagging round-off level values as such."""
+    if abs(value) < floor:
+        return f"~0 ({value:.0e})"
+    return f"{value:.4g}"
+
+
 def _time_axis(ax: Axes, result: SimulationResult) -> None:
     ax.set_xlabel("t [s]")
     ax.set_xlim(float(result.t[0]), float(result.t[-1]))
@@ -358,6 +372,12 @@ def plot_snapshots(
     for k, (t, q) in enumerate(zip(times, qs, strict=True)):
         draw_robot(ax, q, params, alpha=float(alphas[k]), color=colours[k],
                    linewidth=1.0 if many else 1.5, zorder=2.0 + k)
+        # Time label beyond one skate, alternating legs so that labels spread out.
+        g = _geometry(q, params.b)
+        tip, out = g[f"tip{1 + k % 2}"], g[f"tip{1 + k % 2}"] - g["centre"]
+        pos = tip + 0.022 * out / max(float(np.hypot(*out)), 1e-12)
+        ax.text(pos[0], pos[1], f"{t:.3g}", color=colours[k], fontsize=7, ha="center",
+                va="center", zorder=2.5 + k, fontweight="bold")
         handles.append(Line2D([], [], color=colours[k], alpha=float(alphas[k]), linewidth=3.0,
                               label=f"t = {t:.3g} s"))
     ax.set_aspect("equal", adjustable="datalim")
@@ -367,7 +387,7 @@ def plot_snapshots(
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{result.problem.name}: robot snapshots and platform-centre path\n"
-                 "(triangle = heading, thick bars = skates)")
+                 "(triangle = heading, thick bars = skates, numbers = t [s])")
     path_handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + path_handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
               fontsize="small", title="snapshot", frameon=False)
@@ -394,7 +414,8 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     x, y = result.g[:, 0], result.g[:, 1]
     fig, (ax,) = _new_figure((6.4, 4.2))
     ax.plot(x, y, "-", color="C0", linewidth=1.5, label="platform centre")
-    ax.plot([x[0]], [y[0]], "o", color="C2", markersize=7, label=f"start, t = {result.t[0]:g} s")
+    ax.plot([x[0]], [y[0]], "o", color="C2", markersize=11, markerfacecolor="none",
+            markeredgewidth=2.0, label=f"start, t = {result.t[0]:g} s")
     ax.plot([x[-1]], [y[-1]], "s", color="C3", markersize=7,
             label=f"end, t = {result.t[-1]:g} s")
     ax.set_aspect("equal", adjustable="datalim")
@@ -402,6 +423,7 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     if span < 1e-3:
         half = 2.0 * result.problem.params.b
         cx, cy = 0.5 * (x.min() + x.max()), 0.5 * (y.min() + y.max())
+        ax.set_aspect("equal", adjustable="box")
         ax.set_xlim(cx - half, cx + half)
         ax.set_ylim(cy - half, cy + half)
     else:
@@ -411,7 +433,7 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     ax.set_ylabel("y [m]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_title(f"{result.problem.name}: path of the platform centre\n"
-                 f"net displacement (dx, dy) = ({dx:.4g}, {dy:.3g}) m")
+                 f"net displacement dx = {_fmt(dx)} m, dy = {_fmt(dy)} m")
     ax.legend(fontsize="small", loc="best")
     return _finish(fig, path)
 
@@ -472,7 +494,7 @@ def plot_theta(result: SimulationResult, path: str | Path | None = None) -> Figu
     _time_axis(ax, result)
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_title(f"{result.problem.name}: platform orientation\n"
-                 rf"$\theta$({t[-1]:g} s) = {theta[-1]:.4g} rad")
+                 rf"$\theta$({t[-1]:g} s) = {_fmt(float(theta[-1]))} rad")
     return _finish(fig, path)
 
 
@@ -499,13 +521,14 @@ def plot_body_velocity(result: SimulationResult, path: str | Path | None = None)
     fig, (ax_v, ax_w, ax_p) = _new_figure((6.4, 6.6), nrows=3)
     ax_v.plot(t, xi[:, 0], "-", color="C0", label=r"$\xi_x$")
     ax_v.plot(t, xi[:, 1], "--", color="C1", label=r"$\xi_y$")
-    ax_v.axhline(float(np.mean(xi[:, 0])), color="C0", linestyle=":", linewidth=1.0,
-                 label=rf"mean $\xi_x$ = {np.mean(xi[:, 0]):.3g} m/s")
+    mean_x, mean_w = _time_mean(t, xi[:, 0]), _time_mean(t, xi[:, 2])
+    ax_v.axhline(mean_x, color="C0", linestyle=":", linewidth=1.0,
+                 label=rf"time mean of $\xi_x$ = {_fmt(mean_x)} m/s")
     _min_span(ax_v, xi[:, :2], 0.1)
     ax_v.set_ylabel(r"$\xi_x, \xi_y$ [m/s]")
     ax_w.plot(t, xi[:, 2], "-", color="C2", label=r"$\xi_\theta$")
-    ax_w.axhline(float(np.mean(xi[:, 2])), color="C2", linestyle=":", linewidth=1.0,
-                 label=rf"mean $\xi_\theta$ = {np.mean(xi[:, 2]):.3g} rad/s")
+    ax_w.axhline(mean_w, color="C2", linestyle=":", linewidth=1.0,
+                 label=rf"time mean of $\xi_\theta$ = {_fmt(mean_w)} rad/s")
     _min_span(ax_w, xi[:, 2], 1.0)
     ax_w.set_ylabel(r"$\xi_\theta$ [rad/s]")
     ax_p.plot(t, p, "-", color="C3", label=rf"$p$ (max $|p|$ = {np.max(np.abs(p)):.2g})")
@@ -513,7 +536,7 @@ def plot_body_velocity(result: SimulationResult, path: str | Path | None = None)
     ax_p.set_ylabel(r"$p$ [kg m$^2$/s]")
     for ax in (ax_v, ax_w, ax_p):
         ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(fontsize="small", loc="upper right")
+        ax.legend(fontsize="small", loc="best")
     _time_axis(ax_p, result)
     ax_v.set_title(f"{result.problem.name}: body velocity and generalized momentum")
     return _finish(fig, path)

@@ -15,6 +15,10 @@ from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.parameters import Parameters
 
 
+class SimulationError(RuntimeError):
+    """The integration of a driven-shape gait failed."""
+
+
 @dataclass(frozen=True)
 class GaitProblem:
     """A driven-shape simulation: the shape follows ``gait``, the group and p are integrated.
@@ -103,6 +107,12 @@ def simulate_gait(
     SimulationResult
         Histories on the step grid.
 
+    Raises
+    ------
+    SimulationError
+        If a step's stage equations cannot be solved (residual above 1e-8), which
+        happens when the path meets the singular set where xi is unbounded.
+
     Notes
     -----
     The paper's start ``gamma1 = gamma2 = 0`` lies on the singular set, where eq.
@@ -124,10 +134,17 @@ def simulate_gait(
     n = max(1, int(math.ceil(problem.duration * steps_per_second)))
     h = problem.duration / n
     tz = ca.SX.sym("tz", 5)
-    z_next, K = step(tz[0], tz[1:], h)
-    F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K)])
-    traj, Ks = F.mapaccum("sweep", n)(ca.DM([0.0, *problem.g0, problem.p0]))
-    traj = np.asarray(traj, dtype=float)
+    z_next, K, residual = step(tz[0], tz[1:], h)
+    F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K), residual])
+    traj, Ks, res = F.mapaccum("sweep", n)(ca.DM([0.0, *problem.g0, problem.p0]))
+    traj, res = np.asarray(traj, dtype=float), np.asarray(res, dtype=float).ravel()
+    bad = np.flatnonzero(~(res < 1e-8) | ~np.isfinite(traj).all(axis=0))
+    if bad.size:
+        raise SimulationError(
+            f"integration failed at t = {bad[0] * h:.6g} s (stage residual {res[bad[0]]:.3g}); "
+            "the shape path meets the singular set sin(gamma1) = sin(gamma2) = 0 with "
+            "p != 0 or with shape velocities the constraints cannot follow"
+        )
     Ks = np.asarray(Ks, dtype=float).reshape(4, stages, n, order="F")
     zs = np.vstack([np.array([0.0, *problem.g0, problem.p0]), traj.T])
 

@@ -1,4 +1,4 @@
-"""Shared fixtures: models are built once per session (symbolic derivation is cheap but not free)."""
+"""Shared fixtures: the symbolic models are built once per session."""
 
 from __future__ import annotations
 

@@ -1,0 +1,160 @@
+"""Tests of the figure module (paper Figs. 2-5)."""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from rollerblader_ocp.gait import Channel, Gait
+from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.plots import (
+    FIGURE_NAMES,
+    PAPER_FORWARD_TIMES,
+    PAPER_ROTARY_TIMES,
+    draw_robot,
+    interpolate_state,
+    plot_snapshots,
+    snapshot_times,
+    write_simulation_figures,
+)
+from rollerblader_ocp.simulation import GaitProblem, simulate_gait
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+D = Channel(0.125, 0.025, 1.0, 3.0 * math.pi / 2.0)
+FORWARD = Gait(Channel(0.0, -0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
+ROTARY = Gait(Channel(0.0, 0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
+
+
+@pytest.fixture(scope="module")
+def forward():
+    return simulate_gait(GaitProblem("paper_forward", FORWARD), steps_per_second=200)
+
+
+@pytest.fixture(scope="module")
+def rotary():
+    return simulate_gait(GaitProblem("paper_rotary", ROTARY), steps_per_second=200)
+
+
+def _axes():
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    return fig.add_subplot()
+
+
+def _png_size(data: bytes) -> tuple[int, int]:
+    assert data[:8] == PNG_MAGIC
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+CONFIGS = [
+    (0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.1),  # paper initial condition
+    (0.3, -0.2, 1.1, -0.7, 0.12, 0.4, 0.14),
+    (-1.0, 2.0, -4.149, 0.8, 0.15, 0.8, 0.15),
+    (0.05, 0.07, 2.9, 2.5, 0.11, -1.9, 0.13),
+]
+
+
+@pytest.mark.parametrize("q", CONFIGS)
+def test_draw_robot_matches_model_geometry(q):
+    params = Parameters()
+    ax = _axes()
+    artists = draw_robot(ax, q, params, alpha=0.5, color="C3")
+    s1, s2 = (np.asarray(s, dtype=float).ravel() for s in FullModel(params).skate_positions(q))
+    drawn = {line.get_gid(): line for line in ax.lines}
+    x, y, th = q[:3]
+    for i, s_model in ((1, s1), (2, s2)):
+        skate = drawn[f"skate{i}"]
+        assert skate is artists.skates[i - 1]
+        ends = skate.get_xydata()
+        np.testing.assert_allclose(ends.mean(axis=0), s_model, rtol=0.0, atol=1e-12)
+        # Skate along the rolling direction (cos(th+g), sin(th+g)), perpendicular to the leg.
+        phi = th + q[1 + 2 * i]
+        along = ends[1] - ends[0]
+        assert abs(along[0] * math.sin(phi) - along[1] * math.cos(phi)) < 1e-12
+        leg = drawn[f"leg{i}"].get_xydata()
+        np.testing.assert_allclose(leg[1], s_model, rtol=0.0, atol=1e-12)
+        assert abs(np.dot(leg[1] - leg[0], along)) < 1e-12
+        assert np.linalg.norm(leg[1] - leg[0]) == pytest.approx(q[2 + 2 * i], abs=1e-12)
+        # Joint i at body point (0, -b) for leg 1 and (0, +b) for leg 2.
+        sign = -1.0 if i == 1 else 1.0
+        body_y = (-math.sin(th), math.cos(th))
+        joint = (x + sign * params.b * body_y[0], y + sign * params.b * body_y[1])
+        np.testing.assert_allclose(leg[0], joint, rtol=0.0, atol=1e-12)
+    # The heading triangle lies ahead of the centre along the body x axis.
+    tip = artists.heading.get_xy()[2]
+    ahead = (tip[0] - x) * math.cos(th) + (tip[1] - y) * math.sin(th)
+    lateral = -(tip[0] - x) * math.sin(th) + (tip[1] - y) * math.cos(th)
+    assert ahead > params.b and abs(lateral) < 1e-12
+
+
+def test_draw_robot_rejects_bad_input():
+    ax = _axes()
+    with pytest.raises(ValueError):
+        draw_robot(ax, [0.0] * 6, Parameters())
+    with pytest.raises(ValueError):
+        draw_robot(ax, [0.0, 0.0, 0.0, 0.0, math.nan, 0.0, 0.1], Parameters())
+    with pytest.raises(ValueError):
+        draw_robot(ax, CONFIGS[0], Parameters(), alpha=1.5)
+
+
+def test_interpolate_state(forward):
+    q = interpolate_state(forward, forward.t[[0, 7, -1]])
+    np.testing.assert_array_equal(q[:, :3], forward.g[[0, 7, -1]])
+    np.testing.assert_array_equal(q[:, 3:], forward.r[[0, 7, -1]])
+    np.testing.assert_allclose(q[0], (0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.1), atol=1e-15)
+    with pytest.raises(ValueError):
+        interpolate_state(forward, [1.5])
+    with pytest.raises(ValueError):
+        interpolate_state(forward, [-0.1])
+
+
+def test_snapshot_times(forward, rotary):
+    np.testing.assert_array_equal(snapshot_times(forward), PAPER_FORWARD_TIMES)
+    # 0.99 s is within 2 % of the 1 s end, so no extra instant is added.
+    np.testing.assert_array_equal(snapshot_times(rotary), PAPER_ROTARY_TIMES)
+    short = simulate_gait(GaitProblem("short", FORWARD, duration=0.5), steps_per_second=50)
+    np.testing.assert_array_equal(snapshot_times(short), (0.0, 0.05, 0.31, 0.46, 0.5))
+    other = Gait(Channel(0.0, 0.5, 1.0, 0.0), D, Channel(0.1, 0.3, 1.0, 0.0), D)
+    res = simulate_gait(GaitProblem("generic", other, duration=0.6), steps_per_second=50)
+    np.testing.assert_allclose(snapshot_times(res), np.linspace(0.0, 0.6, 8))
+
+
+def test_plot_snapshots_draws_each_instant(forward):
+    times = (0.0, 0.31, 0.76, 1.0)
+    fig = plot_snapshots(forward, times)
+    (ax,) = fig.axes
+    platforms = [p for p in ax.patches if p.get_gid() == "platform"]
+    assert len(platforms) == len(times)
+    skates1 = [ln for ln in ax.lines if ln.get_gid() == "skate1"]
+    expected = FullModel(forward.problem.params).skate_positions
+    for line, q in zip(skates1, interpolate_state(forward, times), strict=True):
+        s1 = np.asarray(expected(q)[0], dtype=float).ravel()
+        np.testing.assert_allclose(line.get_xydata().mean(axis=0), s1, atol=1e-12)
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
+    assert "paper_forward" in ax.get_title()
+
+
+@pytest.mark.parametrize("which", ["forward", "rotary"])
+def test_write_simulation_figures(which, request, tmp_path):
+    result = request.getfixturevalue(which)
+    paths = write_simulation_figures(result, tmp_path)
+    assert [p.name for p in paths] == [f"{n}.png" for n in FIGURE_NAMES]
+    for p in paths:
+        assert p.parent == tmp_path and p.is_file()
+        data = p.read_bytes()
+        width, height = _png_size(data)
+        assert width > 400 and height > 300
+        assert len(data) > 10_000
+    assert sorted(tmp_path.iterdir()) == sorted(paths)
+
+
+def test_write_simulation_figures_needs_existing_dir(forward, tmp_path):
+    with pytest.raises(FileNotFoundError):
+        write_simulation_figures(forward, tmp_path / "missing")

@@ -1,0 +1,164 @@
+"""Strict validation of parsed problem files (plain dictionaries; no file access)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from rollerblader_ocp.gait import Channel, Gait
+from rollerblader_ocp.model.reduced import R_NAMES
+from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.simulation import GaitProblem
+
+
+class ProblemFileError(ValueError):
+    """A problem file is missing, malformed or holds a wrong value (CLI exit code 2)."""
+
+
+class Table:
+    """Typed, strict access to one TOML table; every failure names file and key."""
+
+    def __init__(self, source: Path, data: dict, prefix: str = "") -> None:
+        self.source, self.data, self.prefix = source, data, prefix
+        self.used: set[str] = set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.prefix}{key}"
+
+    def fail(self, key: str, expected: str, got: Any = None) -> ProblemFileError:
+        """Build the one-line error for ``key``."""
+        tail = "" if got is None else f", got {got!r}"
+        return ProblemFileError(f"{self.source}: key '{self._key(key)}': expected {expected}{tail}")
+
+    def has(self, key: str) -> bool:
+        """Whether ``key`` is present."""
+        return key in self.data
+
+    def table(self, key: str, required: bool = True) -> Table | None:
+        """Sub-table ``key``."""
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise self.fail(key, "a table")
+            return None
+        value = self.data[key]
+        if not isinstance(value, dict):
+            raise self.fail(key, "a table", value)
+        return Table(self.source, value, f"{self._key(key)}.")
+
+    def number(
+        self, key: str, default: float | None = None, *, positive: bool = False,
+        lo: float | None = None, hi: float | None = None,
+    ) -> float:
+        """A finite float (ints accepted), optionally required to be > 0 or in [lo, hi]."""
+        self.used.add(key)
+        if key not in self.data:
+            if default is None:
+                raise self.fail(key, "a number (missing)")
+            return default
+        value = self.data[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(key, "a number", value)
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(key, "a finite number", value)
+        if positive and value <= 0.0:
+            raise self.fail(key, "a number > 0", value)
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise self.fail(key, f"a number in [{lo}, {hi}]", value)
+        return value
+
+    def integer(self, key: str, default: int | None = None, *, minimum: int = 1) -> int:
+        """An integer >= ``minimum``."""
+        self.used.add(key)
+        if key not in self.data:
+            if default is None:
+                raise self.fail(key, "an integer (missing)")
+            return default
+        value = self.data[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.fail(key, f"an integer >= {minimum}", value)
+        return value
+
+    def string(self, key: str, default: str | None = None, choices=None) -> str:
+        """A string, optionally one of ``choices``."""
+        self.used.add(key)
+        if key not in self.data:
+            if default is None:
+                raise self.fail(key, "a string (missing)")
+            return default
+        value = self.data[key]
+        if not isinstance(value, str) or (choices is not None and value not in choices):
+            expected = "a string" if choices is None else "one of " + ", ".join(choices)
+            raise self.fail(key, expected, value)
+        return value
+
+    def finish(self) -> None:
+        """Reject keys that were never read: unknown keys are errors."""
+        for key in self.data:
+            if key not in self.used:
+                raise ProblemFileError(f"{self.source}: unknown key '{self._key(key)}'")
+
+
+def read_parameters(root: Table) -> Parameters:
+    """The optional ``[parameters]`` table (defaults: the paper's values)."""
+    table = root.table("parameters", required=False)
+    if table is None:
+        return Parameters()
+    defaults = Parameters()
+    values = {k: table.number(k, getattr(defaults, k), positive=True) for k in ("m", "M", "Ic",
+                                                                                "Ip", "b")}
+    table.finish()
+    return Parameters(**values)
+
+
+def read_gait(root: Table, key: str = "gait") -> Gait:
+    """A ``[gait.<channel>]`` set of tables holding eq. (23)'s coefficients."""
+    table = root.table(key)
+    channels = {}
+    for name in R_NAMES:
+        ch = table.table(name)
+        channels[name] = Channel(
+            offset=ch.number("offset"),
+            amplitude=ch.number("amplitude"),
+            period=ch.number("period", positive=True),
+            phase=ch.number("phase"),
+        )
+        ch.finish()
+    table.finish()
+    return Gait(**channels)
+
+
+def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
+    """Build a :class:`GaitProblem` from a parsed simulation file.
+
+    Parameters
+    ----------
+    name : str
+        Problem name.
+    path : Path
+        The file it came from (for error messages only).
+    data : dict
+        Parsed TOML.
+
+    Raises
+    ------
+    ProblemFileError
+        On any missing, unknown or ill-typed key.
+    """
+    root = Table(path, data)
+    if "simulation" not in data:
+        raise ProblemFileError(f"{path}: not a simulation problem (no [simulation] table)")
+    root.string("description", "")
+    sim = root.table("simulation")
+    duration = sim.number("duration", positive=True)
+    sim.finish()
+    init = root.table("initial")
+    g0 = (init.number("x"), init.number("y"), init.number("theta"))
+    p0 = init.number("p")
+    init.finish()
+    gait = read_gait(root)
+    params = read_parameters(root)
+    root.finish()
+    return GaitProblem(name, gait, duration, g0, p0, params)

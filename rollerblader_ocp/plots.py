@@ -45,6 +45,7 @@ FIGURE_NAMES = ("snapshots", "path", "shape", "theta", "velocity")
 """Base names of the files written by :func:`write_simulation_figures`."""
 
 _PLATFORM_HALF_LENGTH = 0.8  # platform half-length along body x, in units of b
+_BODY_AXIS_LENGTH = 2.0  # drawn body x axis in the snapshots, in units of b
 _TIME_TOL = 1e-9
 
 
@@ -165,26 +166,23 @@ def draw_robot(
     a = _PLATFORM_HALF_LENGTH * b
 
     body = _body_polygon(geo, [(a, b), (-a, b), (-a, -b), (a, -b)])
-    platform = Polygon(
+    platform = ax.add_patch(Polygon(
         body, closed=True, facecolor=mpl.colors.to_rgba(color, 0.08 * alpha),
         edgecolor=mpl.colors.to_rgba(color, alpha), linewidth=linewidth, zorder=zorder,
         gid="platform",
-    )
-    ax.add_patch(platform)
+    ))
     tri = _body_polygon(geo, [(a, 0.35 * b), (a, -0.35 * b), (a + 0.6 * b, 0.0)])
-    heading = Polygon(
+    heading = ax.add_patch(Polygon(
         tri, closed=True, facecolor=color, edgecolor=color, linewidth=0.5 * linewidth,
         alpha=alpha, zorder=zorder + 0.1, gid="heading",
-    )
-    ax.add_patch(heading)
+    ))
     centre = Line2D(
         [geo["centre"][0]], [geo["centre"][1]], marker="o", markersize=2.0 + linewidth,
         color=color, alpha=alpha, linestyle="none", zorder=zorder + 0.1, gid="centre",
     )
     ax.add_line(centre)
 
-    legs = []
-    skates = []
+    legs, skates = [], []
     for i in (1, 2):
         joint, tip, roll = geo[f"joint{i}"], geo[f"tip{i}"], geo[f"roll{i}"]
         leg = Line2D(
@@ -196,10 +194,8 @@ def draw_robot(
             ends[:, 0], ends[:, 1], color=color, alpha=alpha, linewidth=2.5 * linewidth,
             solid_capstyle="butt", zorder=zorder + 0.3, gid=f"skate{i}",
         )
-        ax.add_line(leg)
-        ax.add_line(skate)
-        legs.append(leg)
-        skates.append(skate)
+        legs.append(ax.add_line(leg))
+        skates.append(ax.add_line(skate))
     return RobotArtists(platform, heading, centre, (legs[0], legs[1]), (skates[0], skates[1]))
 
 
@@ -274,11 +270,7 @@ def _new_figure(figsize: tuple[float, float], nrows: int = 1) -> tuple[Figure, n
 
 
 def _finish(fig: Figure, path: str | Path | None) -> Figure:
-    """Save ``fig`` as a PNG when ``path`` is given.
-
-    The figure is not managed by pyplot, so there is nothing to close: it is freed
-    with its last reference.
-    """
+    """Save ``fig`` as a PNG when ``path`` is given (not managed by pyplot: nothing to close)."""
     if path is not None:
         fig.savefig(Path(path), dpi=DPI, format="png")
     return fig
@@ -312,38 +304,34 @@ def _time_axis(ax: Axes, result: SimulationResult) -> None:
     ax.set_xlim(float(result.t[0]), float(result.t[-1]))
 
 
-def _snapshot_colours(times: np.ndarray, t0: float, t1: float):
-    cmap = mpl.colormaps["viridis"]
-    frac = (times - t0) / (t1 - t0) if t1 > t0 else np.zeros_like(times)
-    colours = [cmap(0.05 + 0.8 * f) for f in frac]
-    alphas = 0.45 + 0.55 * frac
-    return colours, alphas
-
-
 # --------------------------------------------------------------------------- figures
 def plot_snapshots(
     result: SimulationResult,
     times: Sequence[float] | np.ndarray,
     path: str | Path | None = None,
 ) -> Figure:
-    """Robot snapshots at the given instants, overlaid (paper Figs. 2 and 4).
+    """Film strip of robot snapshots, one panel per instant (paper Figs. 2 and 4).
 
     Parameters
     ----------
     result : SimulationResult
         Simulation to depict.
     times : array_like
-        Snapshot instants [s] inside the simulated interval.
+        Snapshot instants [s] inside the simulated interval, in panel order.
     path : str or Path, optional
         Where to save the figure as a PNG.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes with equal aspect: the snapshots coloured (viridis) and faded by
-        time, later ones on top; the path of the platform centre (black) and the
-        traces of the two skates over the whole simulation (grey, leg 1 solid and
-        leg 2 dashed); a legend of the instants.
+        One panel per instant (at most 5 per row) with the same x/y limits [m] and
+        equal aspect.  Each panel, titled ``"t = 0.31 s"``, shows the robot at that
+        instant (gids of :func:`draw_robot`) with its body x axis (gid
+        ``"body_x"``), a grey ghost of the robot at the start (gid ``"ghost"``),
+        and up to that instant the platform-centre path (gid ``"centre_path"``,
+        black) and the skate traces (gids ``"trace1"``, ``"trace2"``, grey).  One
+        legend below the panels explains the glyphs; each panel gives ``theta`` in
+        its lower-left corner.
 
     Notes
     -----
@@ -351,46 +339,60 @@ def plot_snapshots(
     to the grey trace of its own tip, which gives a visual check of the result.
     """
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    qs = interpolate_state(result, times)
-    params = result.problem.params
-    t0, t1 = float(result.t[0]), float(result.t[-1])
-
-    fig, (ax,) = _new_figure((7.8, 5.6))
-    q_all = np.hstack([result.g, result.r])
+    qs, n = interpolate_state(result, times), len(times)
+    params, t, q_all = result.problem.params, result.t, np.hstack([result.g, result.r])
     geo = _geometry(q_all, params.b)
-    for i, style in ((1, "-"), (2, "--")):
-        tip = geo[f"tip{i}"]
-        ax.plot(tip[:, 0], tip[:, 1], style, color="0.6", linewidth=0.8, zorder=1.0,
-                label=f"skate {i} trace")
-    centre = geo["centre"]
-    ax.plot(centre[:, 0], centre[:, 1], "-", color="k", linewidth=1.0, zorder=1.5,
-            label="platform-centre path")
-
-    many = len(times) > 6
-    colours, alphas = _snapshot_colours(times, t0, t1)
-    handles = []
-    for k, (t, q) in enumerate(zip(times, qs, strict=True)):
-        draw_robot(ax, q, params, alpha=float(alphas[k]), color=colours[k],
-                   linewidth=1.0 if many else 1.5, zorder=2.0 + k)
-        # Time label beyond one skate, alternating legs so that labels spread out.
-        g = _geometry(q, params.b)
-        tip, out = g[f"tip{1 + k % 2}"], g[f"tip{1 + k % 2}"] - g["centre"]
-        pos = tip + 0.022 * out / max(float(np.hypot(*out)), 1e-12)
-        ax.text(pos[0], pos[1], f"{t:.3g}", color=colours[k], fontsize=7, ha="center",
-                va="center", zorder=2.5 + k, fontweight="bold")
-        handles.append(Line2D([], [], color=colours[k], alpha=float(alphas[k]), linewidth=3.0,
-                              label=f"t = {t:.3g} s"))
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.margins(0.06)
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(f"{result.problem.name}: robot snapshots and platform-centre path\n"
-                 "(triangle = heading, thick bars = skates, numbers = t [s])")
-    path_handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + path_handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-              fontsize="small", title="snapshot", frameon=False)
+    # Shared limits: every robot part over the whole run fits in every panel.
+    reach, body = _BODY_AXIS_LENGTH * params.b, np.hypot(_PLATFORM_HALF_LENGTH, 1.0) * params.b
+    pts = np.vstack([geo["centre"] - body, geo["centre"] + body,
+                     geo["centre"] + reach * geo["heading"],
+                     *(geo[f"tip{i}"] + s * SKATE_LENGTH for i in (1, 2) for s in (-0.5, 0.5))])
+    pad = 0.04 * np.ptp(pts, axis=0).max()
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    nrows = -(-n // 5)
+    ncols = -(-n // nrows)
+    width, ratio = 2.5, (hi[1] - lo[1]) / (hi[0] - lo[0])  # panel width [in], height / width
+    fig = Figure(figsize=(ncols * width + 0.6, nrows * (width * ratio + 0.5) + 1.0),
+                 layout="constrained")
+    FigureCanvasAgg(fig)
+    colour, grey = "C0", "0.55"
+    for k, (tk, q) in enumerate(zip(times, qs, strict=True)):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        ghost = draw_robot(ax, q_all[0], params, alpha=0.45, color=grey, linewidth=1.0, zorder=1.0)
+        for artist in (ghost.platform, ghost.heading, ghost.centre, *ghost.legs, *ghost.skates):
+            artist.set_gid("ghost")
+        upto, now = t < tk, _geometry(q, params.b)
+        for key, gid, col, lw in (("tip1", "trace1", grey, 0.7), ("tip2", "trace2", grey, 0.7),
+                                  ("centre", "centre_path", "k", 1.2)):
+            xy = np.vstack([geo[key][upto], now[key]])
+            ax.plot(xy[:, 0], xy[:, 1], "-", color=col, linewidth=lw, zorder=1.5, gid=gid)
+        draw_robot(ax, q, params, color=colour, linewidth=1.3, zorder=3.0)
+        axis = np.vstack([now["centre"], now["centre"] + reach * now["heading"]])
+        ax.plot(axis[:, 0], axis[:, 1], "-", color=colour, linewidth=0.9, zorder=3.05, gid="body_x")
+        ax.text(0.03, 0.03, rf"$\theta$ = {round(float(q[2]), 2) + 0.0:.2f} rad",
+                transform=ax.transAxes, fontsize="x-small")
+        left, bottom = k % ncols == 0, k + ncols >= n  # outer panels carry the axis labels
+        ax.set(title=f"t = {tk:.3g} s", xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal",
+               xlabel="x [m]" * bottom, ylabel="y [m]" * left)
+        ax.tick_params(labelsize="small", labelleft=left, labelbottom=bottom)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+    kind = result.problem.gait.symmetry()
+    paper = kind is not None and np.array_equal(times, snapshot_times(result))
+    fig.suptitle(f"{result.problem.name}: snapshots " + (
+        f"at the paper's instants (cf. Fig. {2 if kind == 'symmetric' else 4})" if paper
+        else "of the gait"))
+    handles = [
+        Line2D([], [], color=colour, linewidth=1.3, label="robot: platform and legs"),
+        Line2D([], [], color=colour, linewidth=0.9, marker=">", markersize=7,
+               label="triangle and thin line = heading (body x axis)"),
+        Line2D([], [], color=colour, linewidth=4.0, solid_capstyle="butt",
+               label="thick bars = skates"),
+        Line2D([], [], color=grey, alpha=0.45, linewidth=1.0, label=f"robot at t = {t[0]:g} s"),
+        Line2D([], [], color="k", linewidth=1.2, label="platform-centre path so far"),
+        Line2D([], [], color=grey, linewidth=0.7, label="skate traces so far"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, frameon=False,
+               fontsize="small")
     return _finish(fig, path)
 
 
@@ -576,19 +578,7 @@ def write_simulation_figures(result: SimulationResult, outdir: str | Path) -> li
 
 
 __all__ = [
-    "DPI",
-    "FIGURE_NAMES",
-    "PAPER_FORWARD_TIMES",
-    "PAPER_ROTARY_TIMES",
-    "SKATE_LENGTH",
-    "RobotArtists",
-    "draw_robot",
-    "interpolate_state",
-    "plot_body_velocity",
-    "plot_path",
-    "plot_shape",
-    "plot_snapshots",
-    "plot_theta",
-    "snapshot_times",
-    "write_simulation_figures",
+    "DPI", "FIGURE_NAMES", "PAPER_FORWARD_TIMES", "PAPER_ROTARY_TIMES", "SKATE_LENGTH",
+    "RobotArtists", "draw_robot", "interpolate_state", "plot_body_velocity", "plot_path",
+    "plot_shape", "plot_snapshots", "plot_theta", "snapshot_times", "write_simulation_figures",
 ]

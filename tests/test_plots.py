@@ -126,19 +126,76 @@ def test_snapshot_times(forward, rotary):
     np.testing.assert_allclose(snapshot_times(res), np.linspace(0.0, 0.6, 8))
 
 
-def test_plot_snapshots_draws_each_instant(forward):
+def _by_gid(ax, gid):
+    return [a for a in (*ax.lines, *ax.patches) if a.get_gid() == gid]
+
+
+def test_plot_snapshots_one_panel_per_instant(forward):
     times = (0.0, 0.31, 0.76, 1.0)
     fig = plot_snapshots(forward, times)
-    (ax,) = fig.axes
-    platforms = [p for p in ax.patches if p.get_gid() == "platform"]
-    assert len(platforms) == len(times)
-    skates1 = [ln for ln in ax.lines if ln.get_gid() == "skate1"]
-    expected = FullModel(forward.problem.params).skate_positions
-    for line, q in zip(skates1, interpolate_state(forward, times), strict=True):
-        s1 = np.asarray(expected(q)[0], dtype=float).ravel()
-        np.testing.assert_allclose(line.get_xydata().mean(axis=0), s1, atol=1e-12)
-    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
-    assert "paper_forward" in ax.get_title()
+    assert len(fig.axes) == len(times)
+    skate_positions = FullModel(forward.problem.params).skate_positions
+    q0 = interpolate_state(forward, [0.0])[0]
+    ghost_skates = np.array([np.asarray(s, dtype=float).ravel() for s in skate_positions(q0)])
+    xlim, ylim = fig.axes[0].get_xlim(), fig.axes[0].get_ylim()
+    for ax, t, q in zip(fig.axes, times, interpolate_state(forward, times), strict=True):
+        assert ax.get_title() == f"t = {t:.3g} s"
+        assert ax.get_xlim() == xlim and ax.get_ylim() == ylim and ax.get_aspect() == 1.0
+        assert len(_by_gid(ax, "platform")) == 1 and len(_by_gid(ax, "heading")) == 1
+        for i, s_model in enumerate(skate_positions(q), start=1):
+            s_model = np.asarray(s_model, dtype=float).ravel()
+            (skate,) = _by_gid(ax, f"skate{i}")
+            np.testing.assert_allclose(skate.get_xydata().mean(axis=0), s_model, atol=1e-12)
+            (trace,) = _by_gid(ax, f"trace{i}")
+            np.testing.assert_allclose(trace.get_xydata()[-1], s_model, atol=1e-12)
+        # The path runs from the start up to the platform centre at this instant only.
+        (path,) = _by_gid(ax, "centre_path")
+        xy = path.get_xydata()
+        assert len(xy) == np.count_nonzero(forward.t < t) + 1
+        np.testing.assert_allclose(xy[0], forward.g[0, :2], atol=1e-12)
+        np.testing.assert_allclose(xy[-1], q[:2], atol=1e-12)
+        # The grey ghost is the robot at t = 0 (its two skates among its lines).
+        ghost = _by_gid(ax, "ghost")
+        ghost_lines = [a.get_xydata().mean(axis=0) for a in ghost if a in ax.lines]
+        for s0 in ghost_skates:
+            assert min(np.linalg.norm(g - s0) for g in ghost_lines) < 1e-12
+        assert len(ghost) == 7 and len(ghost_lines) == 5  # 2 polygons, centre, legs, skates
+    # Shared limits hold every skate over the whole run; only outer panels are labelled.
+    model = np.hstack([forward.g, forward.r])
+    tips = np.array([np.asarray(s, dtype=float).ravel() for q in model[::10]
+                     for s in skate_positions(q)])
+    assert xlim[0] < tips[:, 0].min() and tips[:, 0].max() < xlim[1]
+    assert ylim[0] < tips[:, 1].min() and tips[:, 1].max() < ylim[1]
+    assert [ax.get_xlabel() for ax in fig.axes] == ["x [m]"] * 4
+    assert [ax.get_ylabel() for ax in fig.axes] == ["y [m]", "", "", ""]
+    assert fig.get_suptitle() == "paper_forward: snapshots of the gait"
+    (legend,) = fig.legends
+    labels = " ".join(t.get_text() for t in legend.get_texts())
+    assert "triangle" in labels and "heading" in labels and "thick bars = skates" in labels
+
+
+@pytest.mark.parametrize(("which", "grid", "fig_no"), [("forward", (2, 4), 2),
+                                                       ("rotary", (2, 5), 4)])
+def test_plot_snapshots_paper_instants(which, grid, fig_no, request):
+    result = request.getfixturevalue(which)
+    times = snapshot_times(result)
+    fig = plot_snapshots(result, times)
+    assert len(fig.axes) == len(times)
+    assert {ax.get_subplotspec().get_geometry()[:2] for ax in fig.axes} == {grid}
+    assert fig.get_suptitle() == (
+        f"{result.problem.name}: snapshots at the paper's instants (cf. Fig. {fig_no})")
+    for ax, q in zip(fig.axes, interpolate_state(result, times), strict=True):
+        # Body x axis: from the centre along (cos theta, sin theta), through the heading tip.
+        (axis,) = _by_gid(ax, "body_x")
+        start, end = axis.get_xydata()
+        np.testing.assert_allclose(start, q[:2], atol=1e-12)
+        along = (end - start) / np.linalg.norm(end - start)
+        np.testing.assert_allclose(along, (math.cos(q[2]), math.sin(q[2])), atol=1e-12)
+        (heading,) = _by_gid(ax, "heading")
+        tip = heading.get_xy()[2] - start
+        assert abs(tip[0] * along[1] - tip[1] * along[0]) < 1e-12
+        assert 0.0 < np.dot(tip, along) < np.linalg.norm(end - start)
+        assert ax.texts[0].get_text() == rf"$\theta$ = {round(float(q[2]), 2) + 0.0:.2f} rad"
 
 
 @pytest.mark.parametrize("which", ["forward", "rotary"])

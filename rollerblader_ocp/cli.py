@@ -65,7 +65,7 @@ def simulation_summary(result: SimulationResult, source: rio.ProblemSource) -> d
     summary = {
         "name": prob.name,
         "kind": "simulation",
-        "problem_file": str(source.path),
+        "problem_file": rio.display_path(source.path),
         "problem_sha256": source.sha256,
         **result.final(),
         "gait_symmetry": prob.gait.symmetry(),

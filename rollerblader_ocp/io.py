@@ -88,6 +88,15 @@ def resolve(name_or_file: str) -> ProblemSource:
     return ProblemSource(path.stem, path, hashlib.sha256(raw).hexdigest(), data)
 
 
+def display_path(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it, else absolute."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def load_gait_problem(source: ProblemSource) -> GaitProblem:
     """Build a :class:`GaitProblem` from a resolved simulation file."""
     return schema.gait_problem(source.name, source.path, source.data)

@@ -1,4 +1,4 @@
-"""Command-line interface: ``rollerblader-ocp {list,simulate}``.
+"""Command-line interface: ``rollerblader-ocp {list,simulate,solve,plot}``.
 
 Exit codes: 0 success; 1 the computation failed (the result, if any, is marked);
 2 bad input (unknown name, malformed file, wrong value).  Every error is one line
@@ -21,6 +21,8 @@ import numpy as np
 from rollerblader_ocp import __version__
 from rollerblader_ocp import io as rio
 from rollerblader_ocp.gait import closed_form_pose
+from rollerblader_ocp.model.reduced import SingularConfigurationError
+from rollerblader_ocp.ocp.solution import TRAJECTORY_COLUMNS
 from rollerblader_ocp.simulation import SimulationError, SimulationResult, simulate_gait
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -50,6 +52,15 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     sim.add_argument("--out", type=Path, help="result directory (default results/<name>)")
     sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
+    sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
+    sol.add_argument("problem", metavar="NAME_OR_FILE")
+    sol.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sol.add_argument("--out", type=Path, help="result directory (default results/<name>)")
+    sol.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    sol.add_argument("--no-animation", action="store_true", help="skip motion.gif")
+    plot = sub.add_parser("plot", help="redraw the figures of a saved solve")
+    plot.add_argument("result_dir", metavar="RESULT_DIR", type=Path)
+    plot.add_argument("--no-animation", action="store_true", help="skip motion.gif")
     return parser
 
 
@@ -96,6 +107,8 @@ def _write_simulation(tmp: Path, result: SimulationResult, summary: dict) -> Non
 
 def _cmd_simulate(args) -> int:
     source = rio.resolve(args.problem)
+    if rio.problem_kind(source) != "simulation":
+        raise UsageError(f"{source.path} is an optimal-control problem; use 'solve'")
     problem = rio.load_gait_problem(source)
     if args.duration is not None:
         if not (math.isfinite(args.duration) and args.duration > 0):
@@ -125,7 +138,83 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"list": _cmd_list, "simulate": _cmd_simulate}
+def _write_solution(tmp: Path, solution, summary: dict, animation: bool) -> None:
+    from rollerblader_ocp.ocp_plots import write_solution_figures
+
+    rio.write_csv(tmp / "trajectory.csv", list(TRAJECTORY_COLUMNS), solution.trajectory_rows())
+    rio.write_json(tmp / "solution.json", summary)
+    figures = write_solution_figures(solution.record(), tmp, animation=animation)
+    summary["figures"] = [p.name for p in figures]
+    rio.write_json(tmp / "solution.json", summary)
+    if not solution.ok:
+        (tmp / "FAILED").write_text(summary["reason"] + "\n", encoding="utf-8")
+
+
+def _failure_reason(solution) -> str:
+    if not solution.success:
+        return f"Ipopt did not converge ({solution.status})"
+    v = solution.verification
+    return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
+            f"state error {v.final_state_error:.3g}, bound violation {v.max_bound_violation:.3g})")
+
+
+def _cmd_solve(args) -> int:
+    from rollerblader_ocp.ocp.solve import solve
+
+    source = rio.resolve(args.problem)
+    if rio.problem_kind(source) != "ocp":
+        raise UsageError(f"{source.path} is a simulation problem; use 'simulate'")
+    problem, gaits = rio.load_ocp_problem(source)
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    try:
+        solution = solve(problem, gaits, progress=progress)
+    except SingularConfigurationError as exc:
+        raise UsageError(f"{source.path}: model '{problem.model}' cannot pose it: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"{source.path}: {exc}") from None
+    except RuntimeError as exc:  # Ipopt refused an option, or similar set-up failure
+        last = str(exc).strip().splitlines()[-1] if str(exc).strip() else "solver set-up failed"
+        raise UsageError(f"{source.path}: solver set-up failed: {last}") from None
+    out = args.out if args.out is not None else Path("results") / problem.name
+    summary = {
+        **solution.summary(),
+        "problem_file": rio.display_path(source.path),
+        "problem_sha256": source.sha256,
+        "versions": rio.software_versions(),
+        "result_dir": str(out),
+        "reason": "solved and verified" if solution.ok else _failure_reason(solution),
+    }
+    rio.write_result(out, lambda tmp: _write_solution(tmp, solution, summary,
+                                                      not args.no_animation))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        f = summary["final"]
+        state = "solved and verified" if solution.ok else "FAILED: " + summary["reason"]
+        print(f"{problem.name}: {state}")
+        print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
+              f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
+              f"guess {solution.guess!r}")
+        print(f"  final pose x = {f['x']:.6g} m, y = {f['y']:.6g} m, theta = {f['theta']:.6g} rad;"
+              f" re-simulation error {solution.verification.final_state_error:.2e}")
+        if solution.baseline is not None:
+            print(f"  baseline {solution.baseline['gait']}: effort "
+                  f"{solution.baseline['effort']:.6g}")
+        print(f"  wrote {out}/")
+    return EXIT_OK if solution.ok else EXIT_FAILED
+
+
+def _cmd_plot(args) -> int:
+    from rollerblader_ocp.ocp_plots import write_solution_figures
+
+    record = rio.read_record(args.result_dir)
+    paths = write_solution_figures(record, args.result_dir, animation=not args.no_animation)
+    print(f"{record.name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
+    return EXIT_OK
+
+
+COMMANDS = {"list": _cmd_list, "simulate": _cmd_simulate, "solve": _cmd_solve,
+            "plot": _cmd_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -101,3 +101,33 @@ def collocation_derivative(K: np.ndarray, tau: float, s: int = 3) -> np.ndarray:
         others = np.delete(c, j)
         weights[j] = np.prod(tau - others) / np.prod(c[j] - others)
     return np.asarray(K) @ weights
+
+
+def rk4(ode: ca.Function, h: float, steps: int) -> ca.Function:
+    """Explicit RK4 over one interval of length ``h`` in ``steps`` equal steps.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``(x, u) -> xdot``.
+    h : float
+        Interval length [s].
+    steps : int
+        Number of RK4 steps (the "M" of multiple shooting).
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, u) -> x_next`` as an SX Function, with ``u`` held constant.
+    """
+    x = ca.SX.sym("x", ode.size1_in(0))
+    u = ca.SX.sym("u", ode.size1_in(1))
+    dt = h / steps
+    xk = x
+    for _ in range(steps):
+        k1 = ode(xk, u)
+        k2 = ode(xk + 0.5 * dt * k1, u)
+        k3 = ode(xk + 0.5 * dt * k2, u)
+        k4 = ode(xk + dt * k3, u)
+        xk = xk + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("rk4", [x, u], [xk], ["x", "u"], ["x_next"])

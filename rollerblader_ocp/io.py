@@ -16,7 +16,13 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from rollerblader_ocp import schema
+from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.ocp.solution import TRAJECTORY_COLUMNS, MotionRecord
+from rollerblader_ocp.ocp.spec import ocp_problem
+from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.schema import ProblemFileError
 from rollerblader_ocp.simulation import GaitProblem
 
@@ -100,6 +106,77 @@ def display_path(path: Path) -> str:
 def load_gait_problem(source: ProblemSource) -> GaitProblem:
     """Build a :class:`GaitProblem` from a resolved simulation file."""
     return schema.gait_problem(source.name, source.path, source.data)
+
+
+def problem_kind(source: ProblemSource) -> str:
+    """``"ocp"`` or ``"simulation"``, from the file's top-level tables."""
+    if "ocp" in source.data:
+        return "ocp"
+    if "simulation" in source.data:
+        return "simulation"
+    raise ProblemFileError(f"{source.path}: neither an [ocp] nor a [simulation] problem")
+
+
+def load_ocp_problem(source: ProblemSource) -> tuple[OcpProblem, dict[str, GaitProblem]]:
+    """Build an :class:`OcpProblem` and load the gaits it refers to.
+
+    Returns
+    -------
+    tuple
+        The problem and a mapping from gait name to :class:`GaitProblem`.
+    """
+    gaits: dict[str, GaitProblem] = {}
+
+    def load_gait(name: str) -> GaitProblem:
+        if name not in gaits:
+            try:
+                ref = resolve(name)
+                if problem_kind(ref) != "simulation":
+                    raise ProblemFileError(f"{ref.path} is not a gait (simulation) file")
+                gaits[name] = load_gait_problem(ref)
+            except ProblemFileError as exc:
+                raise ProblemFileError(f"{source.path}: gait {name!r}: {exc}") from None
+        return gaits[name]
+
+    return ocp_problem(source.name, source.path, source.data, load_gait), gaits
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of CasADi and of the Ipopt library bundled with it."""
+    import casadi
+
+    libs = sorted(Path(casadi.__file__).parent.glob("libipopt.so.*.*.*"))
+    ipopt = libs[-1].name.removeprefix("libipopt.so.") if libs else "unknown"
+    return {"casadi": casadi.__version__, "ipopt": ipopt}
+
+
+def read_record(result_dir: Path) -> MotionRecord:
+    """Read ``solution.json`` and ``trajectory.csv`` of a saved solve.
+
+    Raises
+    ------
+    ProblemFileError
+        If the directory is not a complete result.
+    """
+    result_dir = Path(result_dir)
+    try:
+        summary = json.loads((result_dir / "solution.json").read_text(encoding="utf-8"))
+        lines = (result_dir / "trajectory.csv").read_text(encoding="utf-8").splitlines()
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ProblemFileError(f"{result_dir}: not a solve result ({exc})") from None
+    header = lines[0].split(",") if lines else []
+    if tuple(header) != TRAJECTORY_COLUMNS:
+        raise ProblemFileError(f"{result_dir}/trajectory.csv: unexpected columns")
+    try:
+        data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+        params = Parameters(**summary["parameters"])
+        return MotionRecord(
+            name=summary["name"], t=data[:, 0], q=data[:, 1:8], qdot=data[:, 8:15],
+            U=data[:-1, 15:19], cost=float(summary["cost"]), baseline=summary.get("baseline"),
+            params=params, ok=bool(summary["success"] and summary["verified"]),
+        )
+    except (KeyError, ValueError, IndexError, TypeError) as exc:
+        raise ProblemFileError(f"{result_dir}: malformed result ({exc})") from None
 
 
 def describe(path: Path) -> str:

@@ -94,6 +94,51 @@ class Table:
             raise self.fail(key, expected, value)
         return value
 
+    def interval(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
+        """A pair ``[lo, hi]`` of numbers with ``lo <= hi`` (``inf`` and ``-inf`` allowed)."""
+        self.used.add(key)
+        if key not in self.data:
+            return default
+        value = self.data[key]
+        ok = (isinstance(value, list) and len(value) == 2
+              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value))
+        if not ok or any(math.isnan(v) for v in value) or value[0] > value[1]:
+            raise self.fail(key, "a pair [lo, hi] of numbers with lo <= hi", value)
+        return (float(value[0]), float(value[1]))
+
+    def numbers(self, key: str, length: int, default: tuple[float, ...]) -> tuple[float, ...]:
+        """A list of ``length`` finite numbers."""
+        self.used.add(key)
+        if key not in self.data:
+            return default
+        value = self.data[key]
+        ok = (isinstance(value, list) and len(value) == length
+              and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                      for v in value))
+        if not ok:
+            raise self.fail(key, f"a list of {length} finite numbers", value)
+        return tuple(float(v) for v in value)
+
+    def strings(self, key: str, default: tuple[str, ...]) -> tuple[str, ...]:
+        """A non-empty list of strings."""
+        self.used.add(key)
+        if key not in self.data:
+            return default
+        value = self.data[key]
+        if not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
+            raise self.fail(key, "a non-empty list of strings", value)
+        return tuple(value)
+
+    def scalars(self) -> tuple[tuple[str, object], ...]:
+        """Every key of this table as ``(key, value)``; values must be strings or numbers."""
+        out = []
+        for key, value in self.data.items():
+            self.used.add(key)
+            if isinstance(value, bool) or not isinstance(value, str | int | float):
+                raise self.fail(key, "a string or a number", value)
+            out.append((key, value))
+        return tuple(out)
+
     def finish(self) -> None:
         """Reject keys that were never read: unknown keys are errors."""
         for key in self.data:

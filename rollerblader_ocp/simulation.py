@@ -262,3 +262,36 @@ def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12) -
     for k in range(n):
         out.append(np.asarray(F(x0=out[-1], p=u[k])["xf"], dtype=float).ravel())
     return np.vstack(out)
+
+
+def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
+    """Full state ``(q, qdot)`` of a driven gait at time ``t`` (from its own start).
+
+    Parameters
+    ----------
+    problem : GaitProblem
+        The gait, with its initial pose and momentum.
+    t : float
+        Time [s], >= 0.
+    steps_per_second : int
+        Integration steps per second.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``q`` and ``qdot`` (7 each).  On the singular set the group velocity is
+        the limit value (see :func:`simulate_gait`).
+    """
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"gait time must be finite and >= 0, got {t!r}")
+    duration = t if t > 0 else 1.0 / steps_per_second
+    res = simulate_gait(
+        GaitProblem(problem.name, problem.gait, duration, problem.g0, problem.p0, problem.params),
+        steps_per_second=steps_per_second,
+    )
+    k = -1 if t > 0 else 0
+    th = res.g[k, 2]
+    xi = res.xi[k]
+    gdot = [math.cos(th) * xi[0] - math.sin(th) * xi[1],
+            math.sin(th) * xi[0] + math.cos(th) * xi[1], xi[2]]
+    return np.concatenate([res.g[k], res.r[k]]), np.concatenate([gdot, res.rdot[k]])

@@ -1,0 +1,228 @@
+"""Transcriptions of a continuous-time OCP into an NLP, solved by Ipopt.
+
+The model-agnostic :class:`Ocp` says what to solve; a transcription strategy
+(:class:`MultipleShooting`) says how.  Another strategy (collocation, say) only
+needs a ``build(ocp) -> object with solve(X, U, options, progress)``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.integrators import rk4
+
+DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
+
+
+@dataclass(frozen=True)
+class Ocp:
+    """Minimum-effort OCP: ``min int_0^T u^T W u dt`` s.t. ``zdot = ode(z, u)`` and bounds.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``(z, u) -> zdot``.
+    horizon : float
+        T [s].
+    x0, xf : numpy.ndarray
+        Fixed initial and final states.
+    x_lb, x_ub, u_lb, u_ub : numpy.ndarray
+        Box bounds on states (at the nodes) and controls (``+-inf`` allowed).
+    weights : numpy.ndarray
+        Diagonal of W.
+    """
+
+    ode: ca.Function
+    horizon: float
+    x0: np.ndarray
+    xf: np.ndarray
+    x_lb: np.ndarray
+    x_ub: np.ndarray
+    u_lb: np.ndarray
+    u_ub: np.ndarray
+    weights: np.ndarray
+
+    @property
+    def nx(self) -> int:
+        """State dimension."""
+        return int(self.ode.size1_in(0))
+
+    @property
+    def nu(self) -> int:
+        """Control dimension."""
+        return int(self.ode.size1_in(1))
+
+
+@dataclass(frozen=True)
+class NlpResult:
+    """What one Ipopt run returned, on the transcription's grid."""
+
+    t: np.ndarray
+    X: np.ndarray
+    U: np.ndarray
+    cost: float
+    status: str
+    success: bool
+    iterations: int
+    wall_time_s: float
+    stats: dict
+
+
+class _Progress(ca.Callback):
+    """Ipopt iteration callback printing a line every ``every`` iterations."""
+
+    def __init__(self, nw: int, ng: int, lbg, ubg, report: Callable[[str], None], every: int):
+        ca.Callback.__init__(self)
+        self.nw, self.ng, self.report, self.every = nw, ng, report, every
+        self.lbg, self.ubg = np.asarray(lbg).ravel(), np.asarray(ubg).ravel()
+        self.iteration = 0
+        self.construct("progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nw)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        if self.iteration % self.every == 0:
+            g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+            inf = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+            f = float(arg[ca.nlpsol_out().index("f")])
+            self.report(f"  iter {self.iteration:5d}  objective {f:13.6e}  inf_pr {inf:9.2e}")
+        self.iteration += 1
+        return [0]
+
+
+class MultipleShooting:
+    """Direct multiple shooting with explicit RK4 and piecewise-constant controls.
+
+    Parameters
+    ----------
+    intervals : int
+        Number of shooting intervals N.
+    steps_per_interval : int
+        RK4 steps M per interval.
+
+    threads : int
+        Worker threads for evaluating the N intervals (``map`` with ``"thread"``).
+
+    Notes
+    -----
+    Decision variables: the states ``X_0..X_N`` at the nodes and the controls
+    ``U_0..U_{N-1}``.  Constraints: continuity ``F(X_k, U_k) = X_{k+1}`` where ``F``
+    is M RK4 steps; fixed ``X_0`` and ``X_N`` and the box bounds enter as variable
+    bounds.  Cost: ``sum_k h U_k^T W U_k`` (exact for piecewise-constant controls).
+    The interval map ``F`` is an SX Function (RK4 of the SX model), called on MX
+    decision variables through ``F.map(N)``: CasADi then builds the exact Hessian
+    of the Lagrangian as a map of per-interval SX derivative functions.  Expanding
+    the whole NLP into one SX graph instead gives the same iterations but takes
+    about 35 s to build (see ``benchmarks/README.md``).
+    """
+
+    name = "multiple_shooting"
+
+    def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2) -> None:
+        if intervals < 1 or steps_per_interval < 1 or threads < 1:
+            raise ValueError("intervals, steps_per_interval and threads must be >= 1")
+        self.intervals = intervals
+        self.steps_per_interval = steps_per_interval
+        self.threads = threads
+
+    def grid(self, horizon: float) -> np.ndarray:
+        """Node times ``t_0..t_N``."""
+        return np.linspace(0.0, horizon, self.intervals + 1)
+
+    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> _MultipleShootingNlp:
+        """Transcribe ``ocp`` and create the Ipopt solver.
+
+        Parameters
+        ----------
+        ocp : Ocp
+            The problem.
+        ipopt : dict, optional
+            Ipopt options (without the ``ipopt.`` prefix), merged over the defaults.
+        progress : callable, optional
+            Called with one line of text every 20 iterations.
+        """
+        return _MultipleShootingNlp(self, ocp, ipopt or {}, progress)
+
+
+class _MultipleShootingNlp:
+    def __init__(self, method: MultipleShooting, ocp: Ocp, ipopt: dict, progress) -> None:
+        N, nx, nu = method.intervals, ocp.nx, ocp.nu
+        h = ocp.horizon / N
+        self.t = method.grid(ocp.horizon)
+        self.N, self.nx, self.nu = N, nx, nu
+        F = rk4(ocp.ode, h, method.steps_per_interval)
+        X = ca.MX.sym("X", nx, N + 1)
+        U = ca.MX.sym("U", nu, N)
+        Fmap = F.map(N, "thread", method.threads) if method.threads > 1 else F.map(N)
+        Xnext = Fmap(X[:, :N], U)
+        g = ca.vec(Xnext - X[:, 1:])
+        W = ca.DM(ocp.weights)
+        f = h * ca.sum2(ca.mtimes(W.T, U**2))
+        w = ca.vertcat(ca.vec(X), ca.vec(U))
+        lbx = np.tile(ocp.x_lb[:, None], (1, N + 1))
+        ubx = np.tile(ocp.x_ub[:, None], (1, N + 1))
+        lbx[:, 0] = ubx[:, 0] = ocp.x0
+        lbx[:, N] = ubx[:, N] = ocp.xf
+        self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N)])
+        self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N)])
+        self.ng = int(g.numel())
+        opts = {"print_time": False, "ipopt": {**DEFAULT_IPOPT, **ipopt}}
+        self._callback = None
+        if progress is not None:
+            self._callback = _Progress(w.numel(), self.ng, np.zeros(self.ng), np.zeros(self.ng),
+                                       progress, every=20)
+            opts["iteration_callback"] = self._callback
+        self.solver = ca.nlpsol("rollerblader_ms", "ipopt", {"x": w, "f": f, "g": g}, opts)
+
+    def solve(self, X0: np.ndarray, U0: np.ndarray) -> NlpResult:
+        """Solve from the guess ``X0`` (N+1, nx) and ``U0`` (N, nu)."""
+        w0 = np.concatenate([np.asarray(X0, dtype=float).ravel(),
+                             np.asarray(U0, dtype=float).ravel()])
+        w0 = np.clip(w0, self.lbw, self.ubw)
+        if self._callback is not None:
+            self._callback.iteration = 0
+        start = time.perf_counter()
+        sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
+        wall = time.perf_counter() - start
+        stats = self.solver.stats()
+        w = np.asarray(sol["x"], dtype=float).ravel()
+        nX = self.nx * (self.N + 1)
+        X = w[:nX].reshape(self.N + 1, self.nx)
+        U = w[nX:].reshape(self.N, self.nu)
+        keep = ("return_status", "success", "iter_count", "t_wall_total", "t_proc_total",
+                "n_call_nlp_f", "n_call_nlp_grad_f", "n_call_nlp_hess_l", "n_call_nlp_jac_g")
+        clean = {}
+        for key in keep:
+            if key in stats:
+                value = stats[key]
+                clean[key] = value if isinstance(value, bool | int | float | str) else str(value)
+        return NlpResult(
+            t=self.t, X=X, U=U, cost=float(sol["f"]), status=str(stats.get("return_status")),
+            success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
+            wall_time_s=wall, stats=clean,
+        )

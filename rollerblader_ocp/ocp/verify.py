@@ -1,0 +1,94 @@
+"""Independent verification of an optimal control by accurate re-simulation."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from rollerblader_ocp.ocp.dynamics import ControlModel
+from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.simulation import simulate_ode
+
+POSE_TOL = 1e-4
+STATE_TOL = 1e-3
+BOUND_TOL = 1e-4
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Errors of the re-simulated solution (CVODES, tolerances 1e-10).
+
+    Attributes
+    ----------
+    max_node_state_error : float
+        Largest difference between the re-simulated and the optimised states at the
+        nodes (model coordinates).
+    final_pose_error : float
+        Largest of ``|x - x_T|, |y - y_T|, |theta - theta_T|`` at ``t = T`` [m, rad].
+    final_state_error : float
+        Largest difference between the re-simulated final ``(q, qdot)`` and the target.
+    max_bound_violation : float
+        Largest excursion of the shape outside its bounds on a grid 10 times finer
+        than the shooting grid.
+    max_constraint_residual : float
+        Largest ``|W(q) qdot|`` along the re-simulation (0 up to round-off, by construction).
+    verified : bool
+        ``final_pose_error <= 1e-4``, ``final_state_error <= 1e-3`` and
+        ``max_bound_violation <= 1e-4``.
+    """
+
+    max_node_state_error: float
+    final_pose_error: float
+    final_state_error: float
+    max_bound_violation: float
+    max_constraint_residual: float
+    verified: bool
+
+    def as_dict(self) -> dict:
+        """Plain dictionary for JSON."""
+        return asdict(self)
+
+
+def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarray) -> Verification:
+    """Re-simulate the piecewise-constant controls ``U`` and compare with ``X`` and the target.
+
+    Parameters
+    ----------
+    problem : OcpProblem
+        The problem (target state and bounds).
+    model : ControlModel
+        The model the controls were optimised for.
+    X, U : numpy.ndarray
+        Optimised states (N+1, nx) and controls (N, 4).
+
+    Notes
+    -----
+    The re-simulation uses CVODES (variable order, variable step, tolerances 1e-10),
+    which shares nothing with the transcription's fixed-step RK4.
+    """
+    refine = 10
+    U_fine = np.repeat(U, refine, axis=0)
+    Z = simulate_ode(model.ode, X[0], U_fine, problem.horizon, tol=1e-10)
+    nodes = Z[::refine]
+    q, qdot = model.to_full(Z)
+    target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)
+    pose_err = float(np.max(np.abs(q[-1, :3] - target_q[:3])))
+    state_err = float(max(np.max(np.abs(q[-1] - target_q)),
+                          np.max(np.abs(qdot[-1] - target_qdot))))
+    lo = np.array([b[0] for b in problem.bounds.shape])
+    hi = np.array([b[1] for b in problem.bounds.shape])
+    shape = q[:, 3:7]
+    violation = float(np.max(np.maximum(np.maximum(lo - shape, shape - hi), 0.0)))
+    W = model.full.constraint_forms.map(len(q))(q.T)
+    W = np.asarray(W, dtype=float).reshape(2, 7, len(q), order="F")
+    resid = float(np.max(np.abs(np.einsum("ijk,kj->ki", W, qdot))))
+    verified = pose_err <= POSE_TOL and state_err <= STATE_TOL and violation <= BOUND_TOL
+    return Verification(
+        max_node_state_error=float(np.max(np.abs(nodes - X))),
+        final_pose_error=pose_err,
+        final_state_error=state_err,
+        max_bound_violation=violation,
+        max_constraint_residual=resid,
+        verified=bool(verified and np.isfinite(Z).all()),
+    )

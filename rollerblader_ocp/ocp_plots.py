@@ -1,0 +1,395 @@
+"""Figures and animation of an optimal motion (a :class:`MotionRecord`).
+
+Same conventions as :mod:`rollerblader_ocp.plots`: every figure is a
+:class:`matplotlib.figure.Figure` on an Agg canvas (no ``pyplot``, no window), saved as
+a PNG at :data:`~rollerblader_ocp.plots.DPI` when a path is given.  The inputs
+``U[k] = (tau_gamma1, f_d1, tau_gamma2, f_d2)`` are constant on ``[t_k, t_k+1)``.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.plots import DPI, SKATE_LENGTH, draw_robot
+
+if TYPE_CHECKING:  # the figures only read attributes; no import of the solver at run time
+    from rollerblader_ocp.ocp.solution import MotionRecord
+
+SOLUTION_FIGURES = ("motion", "shape", "inputs", "effort")
+"""Base names of the PNG files written by :func:`write_solution_figures`."""
+
+N_SNAPSHOTS = 6
+"""Number of robot snapshots drawn by :func:`plot_motion`."""
+
+MAX_FRAMES = 120
+"""Largest number of frames of :func:`write_animation`."""
+
+_FAILED = "NOT VERIFIED / FAILED"
+_SUBSTEPS = 8  # linear sub-samples per interval for the skate traces
+_GIF_DPI = 80
+_CMAP = mpl.colormaps["viridis"]
+
+
+# --------------------------------------------------------------------------- helpers
+def _check(record: MotionRecord) -> int:
+    """Validate the array shapes of ``record`` and return the number of intervals N."""
+    n = len(record.t) - 1
+    for key, shape in {"q": (n + 1, 7), "qdot": (n + 1, 7), "U": (n, 4)}.items():
+        if np.shape(getattr(record, key)) != shape:
+            raise ValueError(f"record.{key} has shape {np.shape(getattr(record, key))} != {shape}")
+    if n < 1 or np.any(np.diff(record.t) <= 0.0):
+        raise ValueError("record.t must hold at least 2 strictly increasing times")
+    return n
+
+
+def _new_figure(figsize: tuple[float, float], nrows: int = 1) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, 1, sharex=nrows > 1, squeeze=False)[:, 0]
+
+
+def _finish(fig: Figure, path: str | Path | None) -> Figure:
+    if path is not None:
+        fig.savefig(Path(path), dpi=DPI, format="png")
+    return fig
+
+
+def _title(ax: Axes, record: MotionRecord, text: str) -> None:
+    """Title ``"<name>: <text>"``, prefixed in red by the failure flag when not ``ok``."""
+    if record.ok:
+        ax.set_title(f"{record.name}: {text}")
+    else:
+        ax.set_title(f"{_FAILED}\n{record.name}: {text}", color="red")
+
+
+def _num(value: float) -> str:
+    """Compact number: thousands separators for large values, round-off shown as ~0."""
+    if value == 0.0:
+        return "0"
+    if abs(value) < 1e-12:
+        return f"~0 ({value:.0e})"
+    return f"{value:,.0f}" if 1e3 <= abs(value) < 1e9 else f"{value:.4g}"
+
+
+def _interpolate(record: MotionRecord, times: np.ndarray) -> np.ndarray:
+    """Configurations at ``times`` (linear interpolation between nodes), shape (n, 7)."""
+    return np.column_stack([np.interp(times, record.t, record.q[:, k]) for k in range(7)])
+
+
+def _skates(record: MotionRecord, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Skate positions ``(s1, s2)``, each (n, 2), of the configurations ``q`` (n, 7)."""
+    f = FullModel(record.params).skate_positions.map(len(q))
+    s1, s2 = f(np.asarray(q, dtype=float).T)
+    return np.asarray(s1, dtype=float).T, np.asarray(s2, dtype=float).T
+
+
+def snapshot_nodes(record: MotionRecord, count: int = N_SNAPSHOTS) -> np.ndarray:
+    """Indices of the ``count`` (or fewer, for short records) evenly spaced snapshot nodes.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    count : int
+        Wanted number of snapshots (first and last node included).
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Strictly increasing node indices from 0 to N.
+    """
+    n = _check(record)
+    return np.unique(np.round(np.linspace(0, n, count)).astype(int))
+
+
+# --------------------------------------------------------------------------- figures
+def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
+    """Path of the platform centre and skates with robot snapshots.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``y`` against ``x`` [m], equal aspect: robot snapshots at :func:`snapshot_nodes`
+        drawn in time order by :func:`draw_robot` (its gids), coloured by time; the
+        centre path (gid ``"centre_path"``) and skate traces (``"trace1"``,
+        ``"trace2"``; ``q`` linear between nodes).  The title gives ``(dx, dy,
+        dtheta)`` and, in red, ``NOT VERIFIED / FAILED`` unless ``record.ok``.
+    """
+    _check(record)
+    q, t = record.q, record.t
+    sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
+    s1, s2 = _skates(record, _interpolate(record, np.append(sub.ravel(), t[-1])))
+    fig, (ax,) = _new_figure((7.2, 5.2))
+    for s, gid, style in ((s1, "trace1", "-"), (s2, "trace2", "--")):
+        ax.plot(s[:, 0], s[:, 1], style, color="0.55", linewidth=0.8, gid=gid,
+                label=f"skate {gid[-1]} trace", zorder=1.0)
+    ax.plot(q[:, 0], q[:, 1], ".-", color="k", linewidth=1.0, markersize=3.0, gid="centre_path",
+            label="platform centre (nodes)", zorder=1.5)
+    nodes = snapshot_nodes(record)
+    norm = mpl.colors.Normalize(float(t[0]), float(t[-1]))
+    for j, k in enumerate(nodes):
+        draw_robot(ax, q[k], record.params, alpha=0.55 + 0.45 * j / max(1, len(nodes) - 1),
+                   color=_CMAP(0.9 * norm(t[k])), linewidth=1.2, zorder=2.0 + j)
+    bar = fig.colorbar(mpl.cm.ScalarMappable(norm, mpl.colors.ListedColormap(
+        _CMAP(np.linspace(0.0, 0.9, 256)))), ax=ax, shrink=0.8)
+    bar.set_ticks(t[nodes])
+    bar.set_ticklabels([f"{v:.3g}" for v in t[nodes]])
+    bar.set_label("snapshot time t [s]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.05)
+    ax.set(xlabel="x [m]", ylabel="y [m]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    fig.legend(fontsize="small", loc="outside lower center", ncols=3, frameon=False)
+    dx, dy, dth = (_num(float(v)) for v in q[-1, :3] - q[0, :3])
+    _title(ax, record, f"motion over {t[-1] - t[0]:.3g} s\n"
+           rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
+    return _finish(fig, path)
+
+
+def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> Figure:
+    """Shape variables against time, with markers at the nodes.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two rows sharing the time axis: ``gamma1, gamma2`` [rad] and ``d1, d2`` [m]
+        (gids ``"gamma1"`` ...); leg 2 dashed.
+    """
+    _check(record)
+    t, q = record.t, record.q
+    fig, (ax_g, ax_d) = _new_figure((6.4, 5.0), nrows=2)
+    for ax, (i1, i2), (n1, n2), unit in ((ax_g, (3, 5), ("gamma1", "gamma2"), "rad"),
+                                          (ax_d, (4, 6), ("d1", "d2"), "m")):
+        sym = n1[:-1] if n1.startswith("d") else r"\gamma"
+        ax.plot(t, q[:, i1], "o-", color="C0", markersize=3, gid=n1, label=rf"${sym}_1$")
+        ax.plot(t, q[:, i2], "s--", color="C1", markersize=3, gid=n2, label=rf"${sym}_2$")
+        ax.set_ylabel(rf"${sym}_1, {sym}_2$ [{unit}]")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.legend(fontsize="small", loc="best")
+    ax_d.set(xlabel="t [s]", xlim=(float(t[0]), float(t[-1])))
+    _title(ax_g, record, "shape variables")
+    return _finish(fig, path)
+
+
+def plot_inputs(record: MotionRecord, path: str | Path | None = None) -> Figure:
+    """Piecewise-constant inputs as step plots.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Rows: torques ``tau_gamma1, tau_gamma2`` [N m], forces ``f_d1, f_d2`` [N];
+        each an ``ax.stairs`` StepPatch (edges ``t``, values ``U[:, j]``, gid its name).
+    """
+    _check(record)
+    t, U = record.t, np.asarray(record.U, dtype=float)
+    fig, (ax_t, ax_f) = _new_figure((6.4, 5.0), nrows=2)
+    tau1, tau2 = r"$\tau_{\gamma_1}$", r"$\tau_{\gamma_2}$"
+    rows = ((ax_t, ((0, "tau_gamma1", tau1), (2, "tau_gamma2", tau2)),
+             r"$\tau_{\gamma_1}, \tau_{\gamma_2}$ [N m]"),
+            (ax_f, ((1, "f_d1", r"$f_{d_1}$"), (3, "f_d2", r"$f_{d_2}$")),
+             r"$f_{d_1}, f_{d_2}$ [N]"))
+    for ax, channels, ylabel in rows:
+        for (j, gid, label), (colour, style) in zip(channels, (("C0", "-"), ("C1", "--")),
+                                                     strict=True):
+            ax.stairs(U[:, j], t, color=colour, linestyle=style, linewidth=1.3, baseline=None,
+                      gid=gid, label=label)
+        both = U[:, [channels[0][0], channels[1][0]]]
+        if both.min() < 0.0 < both.max():  # a zero line only where the sign changes
+            ax.axhline(0.0, color="0.3", linewidth=0.6)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.legend(fontsize="small", loc="best")
+    ax_f.set(xlabel="t [s]", xlim=(float(t[0]), float(t[-1])))
+    _title(ax_t, record, "inputs (constant on each interval)")
+    return _finish(fig, path)
+
+
+def plot_effort(record: MotionRecord, path: str | Path | None = None) -> Figure:
+    r"""Effort :math:`\int u^T W u\,dt` of the optimum against the baseline gait's.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Labelled bars (gids ``"optimum"``, and ``"baseline"`` if ``record.baseline``
+        has an ``"effort"``), the ratio and the baseline's note (default: the paper
+        gait does not start or stop at rest) in the title; log axis if ratio > 20.
+    """
+    base = record.baseline or {}
+    names, values, colours, gids = ["optimum"], [float(record.cost)], ["C0"], ["optimum"]
+    if base.get("effort") is not None:
+        dur = f", {base['duration_s']:g} s" if base.get("duration_s") is not None else ""
+        names.insert(0, f"baseline\n{base.get('gait', 'gait')}{dur}")
+        values.insert(0, float(base["effort"]))
+        colours.insert(0, "C7")
+        gids.insert(0, "baseline")
+    fig, (ax,) = _new_figure((6.4, 2.2 + 0.7 * len(values)))
+    bars = ax.barh(names, values, color=colours, height=0.6)
+    for patch, gid in zip(bars.patches, gids, strict=True):
+        patch.set_gid(gid)
+    ax.bar_label(bars, labels=[_num(v) for v in values], padding=3, fontsize="small")
+    lines, log = ["effort"], False
+    if len(values) == 2:
+        ratio = values[0] / values[1] if values[1] != 0.0 else np.inf
+        lines[0] += f", baseline / optimum = {ratio:.3g}"
+        log = bool(ratio > 20.0) and min(values) > 0.0
+        note = base.get("note") or ("the paper gait does not start or stop at rest, "
+                                    "so the comparison is indicative only")
+        lines += textwrap.wrap(f"Note: {note}", 80)
+    finite = [v for v in values if np.isfinite(v)]  # a failed solve may carry nan / inf
+    if log and len(finite) == 2:  # bars start a decade below the smaller value: both visible
+        ax.set_xscale("log")
+        ax.set_xlim(min(finite) / 10.0, max(finite) * 4.0)
+    elif finite:
+        ax.set_xlim(0.0, max(max(finite), 1e-300) * 1.18)
+    ax.set_xlabel(r"$\int u^T W u\, dt$" + " (log scale)" * log)
+    ax.grid(True, axis="x", linewidth=0.4, alpha=0.5)
+    _title(ax, record, "\n".join(lines))
+    ax.title.set_fontsize("small")
+    return _finish(fig, path)
+
+
+# --------------------------------------------------------------------------- animation
+def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Path:
+    """Write a GIF of the robot moving.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to animate.
+    path : str or Path
+        Output ``.gif`` file.
+    fps : int
+        Wanted frame rate: ``fps * T + 1`` frames (2 to :data:`MAX_FRAMES`, ``q``
+        linear between nodes), played in real time.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    _check(record)
+    t0, t1 = float(record.t[0]), float(record.t[-1])
+    n = int(np.clip(round(fps * (t1 - t0)) + 1, 2, MAX_FRAMES))
+    times = np.linspace(t0, t1, n)
+    qs = _interpolate(record, times)
+    s1, s2 = _skates(record, qs)
+    reach = 1.5 * record.params.b  # platform corners and heading triangle around the centre
+    pts = np.vstack([qs[:, :2] - reach, qs[:, :2] + reach,
+                     s1 - SKATE_LENGTH, s1 + SKATE_LENGTH, s2 - SKATE_LENGTH, s2 + SKATE_LENGTH])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * float(np.max(hi - lo))
+    ratio = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.4, 1.6))  # height / width
+    fig = Figure(figsize=(5.0, 0.9 + 4.2 * ratio), dpi=_GIF_DPI, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad), aspect="equal",
+           xlabel="x [m]", ylabel="y [m]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    _title(ax, record, "motion")
+    traces = [ax.plot([], [], "-", color=c, linewidth=w, animated=True)[0]
+              for c, w in (("0.55", 0.8), ("0.55", 0.8), ("k", 1.0))]
+    label = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top", animated=True)
+    # Blitting: the static part (axes, ticks, title) is rendered once, each frame only
+    # draws the moving artists over it (a full redraw per frame is ~20 times slower).
+    canvas.draw()
+    fig.set_layout_engine("none")
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for i in range(n):
+        canvas.restore_region(background)
+        for line, xy in zip(traces, (s1, s2, qs[:, :2]), strict=True):
+            line.set_data(xy[: i + 1, 0], xy[: i + 1, 1])
+            ax.draw_artist(line)
+        robot = draw_robot(ax, qs[i], record.params, color="C0", linewidth=1.3)
+        for artist in (robot.platform, robot.heading, robot.centre, *robot.legs, *robot.skates):
+            ax.draw_artist(artist)
+            artist.remove()
+        label.set_text(f"t = {times[i]:.2f} s")
+        ax.draw_artist(label)
+        images.append(Image.fromarray(np.array(canvas.buffer_rgba())[..., :3]))
+    path = Path(path)
+    duration_ms = 1000.0 * (t1 - t0) / (n - 1)  # real-time playback
+    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
+                   duration=max(20, round(duration_ms)), loop=0)
+    return path
+
+
+def write_solution_figures(
+    record: MotionRecord, outdir: str | Path, animation: bool = True
+) -> list[Path]:
+    """Write every figure of a solved motion.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion to depict.
+    outdir : str or Path
+        Existing output directory.
+    animation : bool
+        Also write ``motion.gif``.
+
+    Returns
+    -------
+    list of Path
+        ``motion.png``, ``shape.png``, ``inputs.png``, ``effort.png`` [, ``motion.gif``].
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``outdir`` is not an existing directory.
+    """
+    outdir = Path(outdir)
+    if not outdir.is_dir():
+        raise FileNotFoundError(f"output directory {outdir} does not exist")
+    paths = [outdir / f"{name}.png" for name in SOLUTION_FIGURES]
+    for plot, p in zip((plot_motion, plot_shape_history, plot_inputs, plot_effort), paths,
+                       strict=True):
+        plot(record, p)
+    if animation:
+        paths.append(write_animation(record, outdir / "motion.gif"))
+    return paths
+
+
+__all__ = [
+    "MAX_FRAMES", "N_SNAPSHOTS", "SOLUTION_FIGURES", "plot_effort", "plot_inputs",
+    "plot_motion", "plot_shape_history", "snapshot_nodes", "write_animation",
+    "write_solution_figures",
+]

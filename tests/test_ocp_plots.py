@@ -1,0 +1,187 @@
+"""Tests of the figures and animation of an optimal motion (rollerblader_ocp.ocp_plots)."""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+import time
+
+import matplotlib as mpl
+import numpy as np
+import pytest
+from matplotlib.patches import StepPatch
+from PIL import Image
+
+from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.ocp.solution import MotionRecord
+from rollerblader_ocp.ocp_plots import (
+    MAX_FRAMES,
+    N_SNAPSHOTS,
+    plot_effort,
+    plot_inputs,
+    plot_motion,
+    plot_shape_history,
+    snapshot_nodes,
+    write_animation,
+    write_solution_figures,
+)
+from rollerblader_ocp.parameters import Parameters
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+BASELINE = {"gait": "paper_forward", "effort": 100544.4, "duration_s": 1.0,
+            "note": "the paper gait starts and ends with nonzero shape velocities"}
+
+
+def make_record(n: int = 20, duration: float = 1.0, cost: float = 1234.5, ok: bool = True,
+                baseline: dict | None = BASELINE, seed: int = 7) -> MotionRecord:
+    """Straight x motion with a shape oscillation and random inputs."""
+    t = np.linspace(0.0, duration, n + 1)
+    w = 2.0 * np.pi / duration
+    g, d = 0.6 * np.sin(w * t), 0.125 + 0.025 * np.sin(w * t)
+    gd, dd = 0.6 * w * np.cos(w * t), 0.025 * w * np.cos(w * t)
+    q = np.column_stack([0.3 * t / duration, 0.0 * t, 0.1 * np.sin(w * t), -g, d, g, d])
+    qdot = np.column_stack([np.full_like(t, 0.3 / duration), 0.0 * t, 0.1 * w * np.cos(w * t),
+                            -gd, dd, gd, dd])
+    U = np.random.default_rng(seed).normal(scale=[5.0, 50.0, 5.0, 50.0], size=(n, 4))
+    return MotionRecord("synthetic", t, q, qdot, U, cost, baseline, Parameters(), ok)
+
+
+@pytest.fixture(scope="module")
+def record() -> MotionRecord:
+    return make_record()
+
+
+def _by_gid(artists, gid):
+    return [a for a in artists if a.get_gid() == gid]
+
+
+def test_write_solution_figures(record, tmp_path):
+    paths = write_solution_figures(record, tmp_path)
+    assert [p.name for p in paths] == ["motion.png", "shape.png", "inputs.png", "effort.png",
+                                       "motion.gif"]
+    for p in paths[:4]:
+        data = p.read_bytes()
+        assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
+        width, height = struct.unpack(">II", data[16:24])
+        assert width > 400 and height > 200
+        assert len(data) > 10_000
+    gif = paths[4].read_bytes()
+    assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 10_000
+    with Image.open(paths[4]) as im:
+        assert im.n_frames == 21  # fps * T + 1 instants at 20 fps over 1 s
+
+
+def test_write_solution_figures_without_animation(record, tmp_path):
+    paths = write_solution_figures(record, tmp_path, animation=False)
+    assert len(paths) == 4 and not (tmp_path / "motion.gif").exists()
+    with pytest.raises(FileNotFoundError):
+        write_solution_figures(record, tmp_path / "missing")
+
+
+def test_animation_frame_cap_speed_and_motion(tmp_path):
+    long = make_record(n=50, duration=10.0)
+    start = time.perf_counter()
+    out = write_animation(long, tmp_path / "long.gif", fps=20)
+    assert time.perf_counter() - start < 10.0
+    with Image.open(out) as im:
+        assert im.n_frames == MAX_FRAMES
+        assert im.info["duration"] == pytest.approx(1000.0 * 10.0 / (MAX_FRAMES - 1), abs=10)
+        frames = []
+        for k in (0, MAX_FRAMES // 2, MAX_FRAMES - 1):
+            im.seek(k)
+            frames.append(np.asarray(im.convert("RGB"), dtype=int))
+    # The robot moves (frames differ) over a fixed background (the borders do not).
+    assert np.abs(frames[0] - frames[1]).sum() > 0 and np.abs(frames[1] - frames[2]).sum() > 0
+    np.testing.assert_array_equal(frames[0][-5:], frames[2][-5:])
+
+
+def test_inputs_are_steps_of_U(record):
+    fig_axes = plot_inputs(record).axes
+    for ax, names in zip(fig_axes, (("tau_gamma1", "tau_gamma2"), ("f_d1", "f_d2")), strict=True):
+        for name in names:
+            (step,) = _by_gid(ax.patches, name)
+            assert isinstance(step, StepPatch)
+            data = step.get_data()
+            np.testing.assert_array_equal(data.edges, record.t)
+            j = ("tau_gamma1", "f_d1", "tau_gamma2", "f_d2").index(name)
+            np.testing.assert_array_equal(data.values, record.U[:, j])
+    assert fig_axes[0].get_ylabel().endswith("[N m]") and fig_axes[1].get_ylabel().endswith("[N]")
+
+
+def test_motion_snapshots_match_model(record):
+    fig = plot_motion(record)
+    ax = fig.axes[0]
+    nodes = snapshot_nodes(record)
+    assert len(nodes) == N_SNAPSHOTS and nodes[0] == 0 and nodes[-1] == len(record.t) - 1
+    skates = {i: _by_gid(ax.lines, f"skate{i}") for i in (1, 2)}
+    assert all(len(v) == len(nodes) for v in skates.values())
+    f = FullModel(record.params).skate_positions
+    for j, k in enumerate(nodes):
+        s_model = [np.asarray(s, dtype=float).ravel() for s in f(record.q[k])]
+        for i in (1, 2):
+            centre = skates[i][j].get_xydata().mean(axis=0)
+            np.testing.assert_allclose(centre, s_model[i - 1], rtol=0.0, atol=1e-12)
+    # The traces pass through the skates at the nodes, the centre path through the nodes.
+    (path,) = _by_gid(ax.lines, "centre_path")
+    np.testing.assert_array_equal(path.get_xydata(), record.q[:, :2])
+    (trace1,) = _by_gid(ax.lines, "trace1")
+    np.testing.assert_allclose(trace1.get_xydata()[-1], s_model[0], atol=1e-12)
+    assert ax.get_aspect() == 1.0
+    title = ax.get_title()
+    assert "synthetic" in title and "dx = 0.3 m" in title and "FAILED" not in title
+
+
+def test_failed_record_is_flagged_in_red():
+    bad = make_record(ok=False)
+    for plot in (plot_motion, plot_shape_history, plot_inputs, plot_effort):
+        title = plot(bad).axes[0].title
+        assert "NOT VERIFIED / FAILED" in title.get_text()
+        assert mpl.colors.same_color(title.get_color(), "red")
+
+
+def test_shape_history_data(record):
+    ax_g, ax_d = plot_shape_history(record).axes
+    for ax, names in ((ax_g, ("gamma1", "gamma2")), (ax_d, ("d1", "d2"))):
+        for name in names:
+            (line,) = _by_gid(ax.lines, name)
+            col = ("x", "y", "theta", "gamma1", "d1", "gamma2", "d2").index(name)
+            np.testing.assert_array_equal(line.get_xdata(), record.t)
+            np.testing.assert_array_equal(line.get_ydata(), record.q[:, col])
+            assert line.get_marker() not in (None, "None", "")
+
+
+def test_effort_bars(record):
+    ax = plot_effort(record).axes[0]
+    (opt,) = _by_gid(ax.patches, "optimum")
+    (base,) = _by_gid(ax.patches, "baseline")
+    assert opt.get_width() == pytest.approx(record.cost, rel=1e-12)
+    assert base.get_width() == pytest.approx(BASELINE["effort"], rel=1e-12)
+    assert ax.get_xscale() == "log"  # ratio ~ 81
+    text = ax.get_title()
+    assert f"{BASELINE['effort'] / record.cost:.3g}" in text
+    assert "nonzero shape velocities" in text
+    labels = sorted(float(t.get_text().replace(",", "")) for t in ax.texts)
+    np.testing.assert_allclose(labels, [record.cost, BASELINE["effort"]], rtol=1e-3)
+    assert ax.get_xlim()[0] <= record.cost / 5.0  # the short bar stays visible on log scale
+
+
+def test_effort_linear_scale_and_without_baseline():
+    close = make_record(cost=BASELINE["effort"] / 2.0)
+    assert plot_effort(close).axes[0].get_xscale() == "linear"
+    alone = plot_effort(make_record(baseline=None)).axes[0]
+    assert [p.get_gid() for p in alone.patches] == ["optimum"]
+    assert "baseline" not in alone.get_title() and "Note" not in alone.get_title()
+
+
+def test_effort_of_failed_solve_with_nan_cost():
+    ax = plot_effort(make_record(cost=float("nan"), ok=False)).axes[0]
+    assert "NOT VERIFIED / FAILED" in ax.get_title() and "nan" in ax.get_title()
+
+
+def test_default_note_and_shape_checks():
+    nonote = {k: v for k, v in BASELINE.items() if k != "note"}
+    assert "does not start or stop at rest" in plot_effort(
+        make_record(baseline=nonote)).axes[0].get_title()
+    rec = make_record()
+    with pytest.raises(ValueError, match="record.U"):
+        plot_motion(dataclasses.replace(rec, U=rec.U[:-1]))

@@ -95,3 +95,114 @@ def test_subprocess_console_script_json(tmp_path):
     data = json.loads(proc.stdout)
     assert data["theta"] == pytest.approx(-4.14886, abs=5e-6)
     assert (tmp_path / "results" / "paper_rotary" / "simulation.json").is_file()
+
+
+SMALL_OCP = """
+description = "tiny stride for CLI tests"
+[ocp]
+horizon = 1.0
+intervals = 10
+steps_per_interval = 2
+[start]
+gamma1 = 0.4
+d1 = 0.12
+gamma2 = -0.4
+d2 = 0.12
+[end]
+dx = 0.02
+[guess]
+candidates = ["straight"]
+[ipopt]
+mu_strategy = "adaptive"
+"""
+
+
+def write_small(tmp_path: Path, extra: str = "", name: str = "tiny") -> Path:
+    path = tmp_path / f"{name}.toml"
+    text = SMALL_OCP
+    if extra:
+        text = text.replace("[ipopt]\n", extra + "\n[ipopt]\n")
+    path.write_text(text)
+    return path
+
+
+def test_solve_writes_verified_result(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["solve", str(write_small(tmp_path)), "--json", "--quiet", "--out", str(out),
+                 "--no-animation"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in ("name", "success", "status", "cost", "iterations", "wall_time_s", "final",
+                "result_dir", "problem_sha256", "versions", "verification"):
+        assert key in data
+    assert data["success"] and data["verified"] and data["final"]["x"] == pytest.approx(0.02)
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert lines[0] == ("t,x,y,theta,gamma1,d1,gamma2,d2,xdot,ydot,thetadot,gamma1dot,d1dot,"
+                        "gamma2dot,d2dot,tau_gamma1,f_d1,tau_gamma2,f_d2")
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
+    assert len(rows) == 11 and rows[-1][15:] == rows[-2][15:]  # last row repeats last control
+    saved = json.loads((out / "solution.json").read_text())
+    assert saved["cost"] == data["cost"] and not (out / "FAILED").exists()
+    for fig in ("motion.png", "shape.png", "inputs.png", "effort.png"):
+        assert (out / fig).stat().st_size > 0
+    # plot redraws from the saved result
+    (out / "inputs.png").unlink()
+    assert main(["plot", str(out), "--no-animation"]) == 0
+    assert (out / "inputs.png").stat().st_size > 0
+
+
+def test_failed_solve_is_kept_and_marked(tmp_path, capsys):
+    path = write_small(tmp_path, name="short")
+    path.write_text(path.read_text() + "max_iter = 2\n")
+    out = tmp_path / "res"
+    assert main(["solve", str(path), "--json", "--quiet", "--out", str(out),
+                 "--no-animation"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert not data["success"] and "Maximum_Iterations_Exceeded" in data["status"]
+    assert "did not converge" in (out / "FAILED").read_text()
+    assert json.loads((out / "solution.json").read_text())["success"] is False
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (("[ocp]\n", "[ocp]\nmodel = \"reduced\"\n"), None),
+        (("gamma1 = 0.4", "gamma1 = 0.9"), "start state violates the shape bounds"),
+        (("dx = 0.02", "dx = 0.02\nx = 1.0"), "gives both a pose"),
+        (("[ipopt]\n", "[ipopt]\nno_such_option = 3\n"), "solver set-up failed"),
+        (('candidates = ["straight"]', 'candidates = ["gait:nope"]'), "gait 'nope'"),
+        (("horizon = 1.0", "horizon = 1.0\nfoo = 2"), "unknown key 'ocp.foo'"),
+        (("intervals = 10", "intervals = 0"), "key 'ocp.intervals': expected an integer >= 1"),
+    ],
+)
+def test_solve_bad_input_exit_2(tmp_path, capsys, edit, fragment):
+    path = write_small(tmp_path)
+    text = path.read_text()
+    assert edit[0] in text
+    text = text.replace(edit[0], edit[1], 1)
+    if fragment is None:  # reduced model at a singular start shape
+        text = text.replace("gamma1 = 0.4", "gamma1 = 0.0").replace("gamma2 = -0.4",
+                                                                      "gamma2 = 0.0")
+        fragment = "cannot pose it"
+    path.write_text(text)
+    out = tmp_path / "res"
+    assert main(["solve", str(path), "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_solve_refuses_simulation_file_and_plot_refuses_non_result(tmp_path, capsys):
+    assert main(["solve", "paper_forward"]) == 2
+    assert "use 'simulate'" in capsys.readouterr().err
+    assert main(["simulate", "forward_gait"]) == 2
+    assert "use 'solve'" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "not a solve result" in capsys.readouterr().err
+
+
+def test_list_shows_every_named_problem(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("forward_gait", "rotary_gait", "sideways", "point_to_point",
+                 "forward_paper_cycle", "paper_forward", "paper_rotary"):
+        assert name in out

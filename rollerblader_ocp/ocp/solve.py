@@ -37,10 +37,20 @@ def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
                np.asarray(problem.weights))
 
 
-def _rank(attempt: Attempt) -> tuple:
-    """Sort key: solved and verified first, then solved, then by cost."""
-    cost = attempt.cost if np.isfinite(attempt.cost) else np.inf
-    return (not (attempt.success and attempt.verified), not attempt.success, cost)
+def _winner(attempts: list[Attempt]) -> int:
+    """Index of the best attempt: solved and verified first, then solved, then lowest cost.
+
+    Costs equal to 1e-9 (relative) are ties, won by the guess listed first.
+    """
+    def tier(a: Attempt) -> int:
+        return 0 if a.success and a.verified else (1 if a.success else 2)
+
+    top = min(tier(a) for a in attempts)
+    group = [k for k, a in enumerate(attempts) if tier(a) == top]
+    costs = [attempts[k].cost if np.isfinite(attempts[k].cost) else np.inf for k in group]
+    best = min(costs)
+    return next(k for k, c in zip(group, costs, strict=True)
+                if c <= best + 1e-9 * abs(best) + 1e-12)
 
 
 def solve(
@@ -97,7 +107,7 @@ def solve(
                f"{res.iterations} iterations, {res.wall_time_s:.2f} s")
         attempts.append(attempt)
         results.append((res, ver))
-    best = min(range(len(attempts)), key=lambda k: _rank(attempts[k]))
+    best = _winner(attempts)
     res, ver = results[best]
     if ver is None:
         ver = verify(problem, model, np.nan_to_num(res.X), np.nan_to_num(res.U))

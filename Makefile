@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint results clean
+.PHONY: run test results bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -15,15 +15,22 @@ $(STAMP): pyproject.toml | $(PY)
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/rollerblader-ocp simulate paper_forward
+	$(VENV)/bin/rollerblader-ocp solve forward_gait
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 
+OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_cycle
+
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward
 	$(VENV)/bin/rollerblader-ocp simulate paper_rotary
+	for p in $(OCP_PROBLEMS); do $(VENV)/bin/rollerblader-ocp solve $$p || exit 1; done
+
+bench: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[bench]'
+	$(PY) benchmarks/forward_gait.py --rockit-expand
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -12,7 +12,6 @@ import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib as mpl
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -20,7 +19,14 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.plots import DPI, SKATE_LENGTH, draw_robot
+from rollerblader_ocp.plots import (
+    SKATE_LENGTH,
+    _film_strip,
+    _finish,
+    _interp,
+    _new_figure,
+    draw_robot,
+)
 
 if TYPE_CHECKING:  # the figures only read attributes; no import of the solver at run time
     from rollerblader_ocp.ocp.solution import MotionRecord
@@ -29,7 +35,7 @@ SOLUTION_FIGURES = ("motion", "shape", "inputs", "effort")
 """Base names of the PNG files written by :func:`write_solution_figures`."""
 
 N_SNAPSHOTS = 6
-"""Number of robot snapshots drawn by :func:`plot_motion`."""
+"""Number of panels (robot snapshots) of :func:`plot_motion`."""
 
 MAX_FRAMES = 120
 """Largest number of frames of :func:`write_animation`."""
@@ -37,7 +43,6 @@ MAX_FRAMES = 120
 _FAILED = "NOT VERIFIED / FAILED"
 _SUBSTEPS = 8  # linear sub-samples per interval for the skate traces
 _GIF_DPI = 80
-_CMAP = mpl.colormaps["viridis"]
 
 
 # --------------------------------------------------------------------------- helpers
@@ -52,24 +57,16 @@ def _check(record: MotionRecord) -> int:
     return n
 
 
-def _new_figure(figsize: tuple[float, float], nrows: int = 1) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.subplots(nrows, 1, sharex=nrows > 1, squeeze=False)[:, 0]
-
-
-def _finish(fig: Figure, path: str | Path | None) -> Figure:
-    if path is not None:
-        fig.savefig(Path(path), dpi=DPI, format="png")
-    return fig
+def _heading(record: MotionRecord, text: str) -> tuple[str, str | None]:
+    """Title ``"<name>: <text>"`` and its colour: prefixed in red by the failure flag unless ok."""
+    if record.ok:
+        return f"{record.name}: {text}", None
+    return f"{_FAILED}\n{record.name}: {text}", "red"
 
 
 def _title(ax: Axes, record: MotionRecord, text: str) -> None:
-    """Title ``"<name>: <text>"``, prefixed in red by the failure flag when not ``ok``."""
-    if record.ok:
-        ax.set_title(f"{record.name}: {text}")
-    else:
-        ax.set_title(f"{_FAILED}\n{record.name}: {text}", color="red")
+    label, colour = _heading(record, text)
+    ax.set_title(label, **({"color": colour} if colour else {}))
 
 
 def _num(value: float) -> str:
@@ -81,11 +78,6 @@ def _num(value: float) -> str:
     return f"{value:,.0f}" if 1e3 <= abs(value) < 1e9 else f"{value:.4g}"
 
 
-def _interpolate(record: MotionRecord, times: np.ndarray) -> np.ndarray:
-    """Configurations at ``times`` (linear interpolation between nodes), shape (n, 7)."""
-    return np.column_stack([np.interp(times, record.t, record.q[:, k]) for k in range(7)])
-
-
 def _skates(record: MotionRecord, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Skate positions ``(s1, s2)``, each (n, 2), of the configurations ``q`` (n, 7)."""
     f = FullModel(record.params).skate_positions.map(len(q))
@@ -93,28 +85,31 @@ def _skates(record: MotionRecord, q: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.asarray(s1, dtype=float).T, np.asarray(s2, dtype=float).T
 
 
-def snapshot_nodes(record: MotionRecord, count: int = N_SNAPSHOTS) -> np.ndarray:
-    """Indices of the ``count`` (or fewer, for short records) evenly spaced snapshot nodes.
+def snapshot_instants(record: MotionRecord, count: int = N_SNAPSHOTS) -> np.ndarray:
+    """The ``count`` evenly spaced snapshot instants of :func:`plot_motion`.
 
     Parameters
     ----------
     record : MotionRecord
         Motion to depict.
     count : int
-        Wanted number of snapshots (first and last node included).
+        Number of instants (at least 2; the start and end of the horizon included).
 
     Returns
     -------
-    numpy.ndarray of int
-        Strictly increasing node indices from 0 to N.
+    numpy.ndarray
+        ``linspace(t[0], t[-1], count)`` [s]; on a uniform grid of N intervals they
+        are nodes when ``count - 1`` divides N.
     """
-    n = _check(record)
-    return np.unique(np.round(np.linspace(0, n, count)).astype(int))
+    _check(record)
+    if count < 2:
+        raise ValueError(f"count must be at least 2, got {count!r}")
+    return np.linspace(float(record.t[0]), float(record.t[-1]), count)
 
 
 # --------------------------------------------------------------------------- figures
 def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
-    """Path of the platform centre and skates with robot snapshots.
+    """Film strip of the motion, one panel per instant of :func:`snapshot_instants`.
 
     Parameters
     ----------
@@ -126,41 +121,20 @@ def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        ``y`` against ``x`` [m], equal aspect: robot snapshots at :func:`snapshot_nodes`
-        drawn in time order by :func:`draw_robot` (its gids), coloured by time; the
-        centre path (gid ``"centre_path"``) and skate traces (``"trace1"``,
-        ``"trace2"``; ``q`` linear between nodes).  The title gives ``(dx, dy,
+        The panels of :func:`rollerblader_ocp.plots.plot_snapshots` (shared limits,
+        equal aspect, robot, ghost at the start, centre path and skate traces so far,
+        same gids), ``q`` linear between nodes.  The suptitle gives the net ``(dx, dy,
         dtheta)`` and, in red, ``NOT VERIFIED / FAILED`` unless ``record.ok``.
     """
     _check(record)
-    q, t = record.q, record.t
+    t, q = record.t, record.q
     sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
-    s1, s2 = _skates(record, _interpolate(record, np.append(sub.ravel(), t[-1])))
-    fig, (ax,) = _new_figure((7.2, 5.2))
-    for s, gid, style in ((s1, "trace1", "-"), (s2, "trace2", "--")):
-        ax.plot(s[:, 0], s[:, 1], style, color="0.55", linewidth=0.8, gid=gid,
-                label=f"skate {gid[-1]} trace", zorder=1.0)
-    ax.plot(q[:, 0], q[:, 1], ".-", color="k", linewidth=1.0, markersize=3.0, gid="centre_path",
-            label="platform centre (nodes)", zorder=1.5)
-    nodes = snapshot_nodes(record)
-    norm = mpl.colors.Normalize(float(t[0]), float(t[-1]))
-    for j, k in enumerate(nodes):
-        draw_robot(ax, q[k], record.params, alpha=0.55 + 0.45 * j / max(1, len(nodes) - 1),
-                   color=_CMAP(0.9 * norm(t[k])), linewidth=1.2, zorder=2.0 + j)
-    bar = fig.colorbar(mpl.cm.ScalarMappable(norm, mpl.colors.ListedColormap(
-        _CMAP(np.linspace(0.0, 0.9, 256)))), ax=ax, shrink=0.8)
-    bar.set_ticks(t[nodes])
-    bar.set_ticklabels([f"{v:.3g}" for v in t[nodes]])
-    bar.set_label("snapshot time t [s]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.margins(0.05)
-    ax.set(xlabel="x [m]", ylabel="y [m]")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    fig.legend(fontsize="small", loc="outside lower center", ncols=3, frameon=False)
+    dense = np.append(sub.ravel(), t[-1])  # smooth skate traces between the nodes
     dx, dy, dth = (_num(float(v)) for v in q[-1, :3] - q[0, :3])
-    _title(ax, record, f"motion over {t[-1] - t[0]:.3g} s\n"
-           rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
-    return _finish(fig, path)
+    title, colour = _heading(record, f"motion over {t[-1] - t[0]:.3g} s, "
+                             rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
+    return _film_strip(dense, _interp(t, q, dense), record.params, snapshot_instants(record),
+                       title, path, title_color=colour)
 
 
 def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> Figure:
@@ -309,7 +283,7 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
     t0, t1 = float(record.t[0]), float(record.t[-1])
     n = int(np.clip(round(fps * (t1 - t0)) + 1, 2, MAX_FRAMES))
     times = np.linspace(t0, t1, n)
-    qs = _interpolate(record, times)
+    qs = _interp(record.t, record.q, times)
     s1, s2 = _skates(record, qs)
     reach = 1.5 * record.params.b  # platform corners and heading triangle around the centre
     pts = np.vstack([qs[:, :2] - reach, qs[:, :2] + reach,
@@ -390,6 +364,6 @@ def write_solution_figures(
 
 __all__ = [
     "MAX_FRAMES", "N_SNAPSHOTS", "SOLUTION_FIGURES", "plot_effort", "plot_inputs",
-    "plot_motion", "plot_shape_history", "snapshot_nodes", "write_animation",
+    "plot_motion", "plot_shape_history", "snapshot_instants", "write_animation",
     "write_solution_figures",
 ]

@@ -219,14 +219,21 @@ def interpolate_state(result: SimulationResult, times: Sequence[float] | np.ndar
     ValueError
         If an instant lies outside the simulated interval.
     """
+    return _interp(result.t, np.hstack([result.g, result.r]), times)
+
+
+def _interp(t: np.ndarray, q: np.ndarray, times: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Rows of ``q`` (given on the grid ``t``) at ``times``, linear in between.
+
+    Raises ``ValueError`` if an instant lies outside ``[t[0], t[-1]]``.
+    """
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    t0, t1 = float(result.t[0]), float(result.t[-1])
+    t0, t1 = float(t[0]), float(t[-1])
     tol = _TIME_TOL * max(1.0, abs(t1))
     if np.any(~np.isfinite(times)) or np.any(times < t0 - tol) or np.any(times > t1 + tol):
         raise ValueError(f"times must lie in [{t0}, {t1}], got {times!r}")
     times = np.clip(times, t0, t1)
-    q = np.hstack([result.g, result.r])
-    return np.column_stack([np.interp(times, result.t, q[:, k]) for k in range(7)])
+    return np.column_stack([np.interp(times, t, q[:, k]) for k in range(np.shape(q)[1])])
 
 
 def snapshot_times(result: SimulationResult) -> np.ndarray:
@@ -304,43 +311,18 @@ def _time_axis(ax: Axes, result: SimulationResult) -> None:
     ax.set_xlim(float(result.t[0]), float(result.t[-1]))
 
 
-# --------------------------------------------------------------------------- figures
-def plot_snapshots(
-    result: SimulationResult,
-    times: Sequence[float] | np.ndarray,
-    path: str | Path | None = None,
-) -> Figure:
-    """Film strip of robot snapshots, one panel per instant (paper Figs. 2 and 4).
+def _film_strip(t: np.ndarray, q: np.ndarray, params: Parameters, times: np.ndarray, title: str,
+                path: str | Path | None = None, *, title_color: str | None = None) -> Figure:
+    """Film strip of the motion ``q`` (n, 7) on the grid ``t`` (n,), one panel per instant.
 
-    Parameters
-    ----------
-    result : SimulationResult
-        Simulation to depict.
-    times : array_like
-        Snapshot instants [s] inside the simulated interval, in panel order.
-    path : str or Path, optional
-        Where to save the figure as a PNG.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One panel per instant (at most 5 per row) with the same x/y limits [m] and
-        equal aspect.  Each panel, titled ``"t = 0.31 s"``, shows the robot at that
-        instant (gids of :func:`draw_robot`) with its body x axis (gid
-        ``"body_x"``), a grey ghost of the robot at the start (gid ``"ghost"``),
-        and up to that instant the platform-centre path (gid ``"centre_path"``,
-        black) and the skate traces (gids ``"trace1"``, ``"trace2"``, grey).  One
-        legend below the panels explains the glyphs; each panel gives ``theta`` in
-        its lower-left corner.
-
-    Notes
-    -----
-    Because the skates roll without slipping, each drawn skate must be tangent
-    to the grey trace of its own tip, which gives a visual check of the result.
+    Drawing of :func:`plot_snapshots` (which documents panels, gids and legend) and of
+    :func:`rollerblader_ocp.ocp_plots.plot_motion`: ``q`` is linear between grid points,
+    the ghost is ``q[0]``, the traces join the grid points before each instant, and
+    ``title`` is the suptitle (in ``title_color``, default: the text colour).
     """
+    t, q_all = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    qs, n = interpolate_state(result, times), len(times)
-    params, t, q_all = result.problem.params, result.t, np.hstack([result.g, result.r])
+    qs, n = _interp(t, q_all, times), len(times)
     geo = _geometry(q_all, params.b)
     # Shared limits: every robot part over the whole run fits in every panel.
     reach, body = _BODY_AXIS_LENGTH * params.b, np.hypot(_PLATFORM_HALF_LENGTH, 1.0) * params.b
@@ -376,11 +358,7 @@ def plot_snapshots(
                xlabel="x [m]" * bottom, ylabel="y [m]" * left)
         ax.tick_params(labelsize="small", labelleft=left, labelbottom=bottom)
         ax.grid(True, linewidth=0.4, alpha=0.5)
-    kind = result.problem.gait.symmetry()
-    paper = kind is not None and np.array_equal(times, snapshot_times(result))
-    fig.suptitle(f"{result.problem.name}: snapshots " + (
-        f"at the paper's instants (cf. Fig. {2 if kind == 'symmetric' else 4})" if paper
-        else "of the gait"))
+    fig.suptitle(title, color=title_color)
     handles = [
         Line2D([], [], color=colour, linewidth=1.3, label="robot: platform and legs"),
         Line2D([], [], color=colour, linewidth=0.9, marker=">", markersize=7,
@@ -394,6 +372,50 @@ def plot_snapshots(
     fig.legend(handles=handles, loc="outside lower center", ncols=3, frameon=False,
                fontsize="small")
     return _finish(fig, path)
+
+
+# --------------------------------------------------------------------------- figures
+def plot_snapshots(
+    result: SimulationResult,
+    times: Sequence[float] | np.ndarray,
+    path: str | Path | None = None,
+) -> Figure:
+    """Film strip of robot snapshots, one panel per instant (paper Figs. 2 and 4).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        Simulation to depict.
+    times : array_like
+        Snapshot instants [s] inside the simulated interval, in panel order.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per instant (at most 5 per row) with the same x/y limits [m] and
+        equal aspect.  Each panel, titled ``"t = 0.31 s"``, shows the robot at that
+        instant (gids of :func:`draw_robot`) with its body x axis (gid
+        ``"body_x"``), a grey ghost of the robot at the start (gid ``"ghost"``),
+        and up to that instant the platform-centre path (gid ``"centre_path"``,
+        black) and the skate traces (gids ``"trace1"``, ``"trace2"``, grey).  One
+        legend below the panels explains the glyphs; each panel gives ``theta`` in
+        its lower-left corner.
+
+    Notes
+    -----
+    Because the skates roll without slipping, each drawn skate must be tangent
+    to the grey trace of its own tip, which gives a visual check of the result.
+    """
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    kind = result.problem.gait.symmetry()
+    paper = kind is not None and np.array_equal(times, snapshot_times(result))
+    title = f"{result.problem.name}: snapshots " + (
+        f"at the paper's instants (cf. Fig. {2 if kind == 'symmetric' else 4})" if paper
+        else "of the gait")
+    return _film_strip(result.t, np.hstack([result.g, result.r]), result.problem.params, times,
+                       title, path)
 
 
 def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figure:

@@ -168,3 +168,15 @@ def test_gait_problem_dataclass_is_frozen():
     assert isinstance(gp, GaitProblem)
     with pytest.raises(AttributeError):
         gp.duration = 2.0
+
+
+def test_frictionless_robot_coasts_at_zero_effort(full):
+    # Why every shipped gait problem is rest to rest: with the legs at gamma = 0 the robot can
+    # glide along x with u = 0, so a "periodic gait" with a free initial velocity costs nothing.
+    from rollerblader_ocp.simulation import simulate_ode
+
+    z0 = np.array([0, 0, 0, 0, 0.1, 0, 0.1, 0.207443, 0, 0, 0, 0])
+    traj = simulate_ode(full.ode, z0, np.zeros((1, 4)), 1.0)
+    expected = z0.copy()
+    expected[0] = 0.207443
+    np.testing.assert_allclose(traj[-1], expected, atol=1e-10)

@@ -21,7 +21,7 @@ from rollerblader_ocp.ocp_plots import (
     plot_inputs,
     plot_motion,
     plot_shape_history,
-    snapshot_nodes,
+    snapshot_instants,
     write_animation,
     write_solution_figures,
 )
@@ -108,35 +108,63 @@ def test_inputs_are_steps_of_U(record):
     assert fig_axes[0].get_ylabel().endswith("[N m]") and fig_axes[1].get_ylabel().endswith("[N]")
 
 
-def test_motion_snapshots_match_model(record):
-    fig = plot_motion(record)
-    ax = fig.axes[0]
-    nodes = snapshot_nodes(record)
-    assert len(nodes) == N_SNAPSHOTS and nodes[0] == 0 and nodes[-1] == len(record.t) - 1
-    skates = {i: _by_gid(ax.lines, f"skate{i}") for i in (1, 2)}
-    assert all(len(v) == len(nodes) for v in skates.values())
-    f = FullModel(record.params).skate_positions
-    for j, k in enumerate(nodes):
-        s_model = [np.asarray(s, dtype=float).ravel() for s in f(record.q[k])]
-        for i in (1, 2):
-            centre = skates[i][j].get_xydata().mean(axis=0)
-            np.testing.assert_allclose(centre, s_model[i - 1], rtol=0.0, atol=1e-12)
-    # The traces pass through the skates at the nodes, the centre path through the nodes.
-    (path,) = _by_gid(ax.lines, "centre_path")
-    np.testing.assert_array_equal(path.get_xydata(), record.q[:, :2])
-    (trace1,) = _by_gid(ax.lines, "trace1")
-    np.testing.assert_allclose(trace1.get_xydata()[-1], s_model[0], atol=1e-12)
-    assert ax.get_aspect() == 1.0
-    title = ax.get_title()
+@pytest.mark.parametrize("n", [20, 7])  # instants on nodes; between nodes
+def test_motion_film_strip_matches_model(n):
+    rec = make_record(n=n)
+    fig = plot_motion(rec)
+    instants = snapshot_instants(rec)
+    np.testing.assert_allclose(instants, np.linspace(0.0, 1.0, N_SNAPSHOTS), rtol=0.0, atol=0.0)
+    assert 6 <= N_SNAPSHOTS <= 8 and len(fig.axes) == len(instants)
+    f = FullModel(rec.params).skate_positions
+    nodes = [[np.asarray(s, dtype=float).ravel() for s in f(qk)] for qk in rec.q]
+    xlim, ylim = fig.axes[0].get_xlim(), fig.axes[0].get_ylim()
+    for ax, tk in zip(fig.axes, instants, strict=True):
+        q = np.array([np.interp(tk, rec.t, rec.q[:, j]) for j in range(7)])  # linear in between
+        assert ax.get_title() == f"t = {tk:.3g} s"
+        assert ax.get_xlim() == xlim and ax.get_ylim() == ylim and ax.get_aspect() == 1.0
+        assert [len(_by_gid(ax.patches, gid)) for gid in ("platform", "heading")] == [1, 1]
+        (centre,) = _by_gid(ax.lines, "centre")
+        np.testing.assert_allclose(centre.get_xydata()[0], q[:2], rtol=0.0, atol=1e-12)
+        passed = rec.t <= tk + 1e-12
+        for i, s_model in enumerate(f(q), start=1):
+            s_model = np.asarray(s_model, dtype=float).ravel()
+            (skate,) = _by_gid(ax.lines, f"skate{i}")
+            np.testing.assert_allclose(skate.get_xydata().mean(axis=0), s_model, rtol=0.0,
+                                       atol=1e-12)
+            # The trace ends at the skate and passes through the skate at every node so far.
+            (trace,) = _by_gid(ax.lines, f"trace{i}")
+            xy = trace.get_xydata()
+            np.testing.assert_allclose(xy[-1], s_model, rtol=0.0, atol=1e-12)
+            for s_node in (node[i - 1] for node, p in zip(nodes, passed, strict=True) if p):
+                assert np.min(np.linalg.norm(xy - s_node, axis=1)) < 1e-12
+        (path,) = _by_gid(ax.lines, "centre_path")
+        np.testing.assert_allclose(path.get_xydata()[[0, -1]], [rec.q[0, :2], q[:2]], atol=1e-12)
+        # The grey ghost is the robot at the first node.
+        ghost = [a.get_xydata().mean(axis=0) for a in _by_gid(ax.lines, "ghost")]
+        assert all(min(np.linalg.norm(g - s0) for g in ghost) < 1e-12 for s0 in nodes[0])
+    # Shared limits hold every skate at every node.
+    tips = np.array([s for node in nodes for s in node])
+    assert xlim[0] < tips[:, 0].min() and tips[:, 0].max() < xlim[1]
+    assert ylim[0] < tips[:, 1].min() and tips[:, 1].max() < ylim[1]
+    title = fig.get_suptitle()
     assert "synthetic" in title and "dx = 0.3 m" in title and "FAILED" not in title
+    assert "dy = 0 m" in title and "d$\\theta$ = ~0" in title
+
+
+def _suptitle(fig):
+    (text,) = [t for t in fig.texts if t.get_text() == fig.get_suptitle()]
+    return text
 
 
 def test_failed_record_is_flagged_in_red():
     bad = make_record(ok=False)
-    for plot in (plot_motion, plot_shape_history, plot_inputs, plot_effort):
-        title = plot(bad).axes[0].title
+    titles = [_suptitle(plot_motion(bad))]
+    titles += [plot(bad).axes[0].title for plot in (plot_shape_history, plot_inputs, plot_effort)]
+    for title in titles:
         assert "NOT VERIFIED / FAILED" in title.get_text()
         assert mpl.colors.same_color(title.get_color(), "red")
+    assert not mpl.colors.same_color(_suptitle(plot_motion(make_record())).get_color(), "red")
+    assert not mpl.colors.same_color(plot_inputs(make_record()).axes[0].title.get_color(), "red")
 
 
 def test_shape_history_data(record):
@@ -185,3 +213,5 @@ def test_default_note_and_shape_checks():
     rec = make_record()
     with pytest.raises(ValueError, match="record.U"):
         plot_motion(dataclasses.replace(rec, U=rec.U[:-1]))
+    with pytest.raises(ValueError, match="count"):
+        snapshot_instants(rec, count=1)

@@ -26,7 +26,9 @@ OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_c
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward
 	$(VENV)/bin/rollerblader-ocp simulate paper_rotary
-	for p in $(OCP_PROBLEMS); do $(VENV)/bin/rollerblader-ocp solve $$p || exit 1; done
+	@failed=""; for p in $(OCP_PROBLEMS); do \
+	  $(VENV)/bin/rollerblader-ocp solve $$p || failed="$$failed $$p"; done; \
+	if [ -n "$$failed" ]; then echo "not solved and verified:$$failed"; exit 1; fi
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'

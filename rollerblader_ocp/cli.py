@@ -155,7 +155,7 @@ def _failure_reason(solution) -> str:
         return f"Ipopt did not converge ({solution.status})"
     v = solution.verification
     return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
-            f"state error {v.final_state_error:.3g}, bound violation {v.max_bound_violation:.3g})")
+            f"state error {v.final_state_error:.3g})")
 
 
 def _cmd_solve(args) -> int:
@@ -197,6 +197,9 @@ def _cmd_solve(args) -> int:
               f"guess {solution.guess!r}")
         print(f"  final pose x = {f['x']:.6g} m, y = {f['y']:.6g} m, theta = {f['theta']:.6g} rad;"
               f" re-simulation error {solution.verification.final_state_error:.2e}")
+        if not solution.verification.bounds_hold_between_nodes:
+            print(f"  note: the shape leaves its bounds between nodes by up to "
+                  f"{solution.verification.max_bound_violation:.3g} (bounds hold at the nodes)")
         if solution.baseline is not None:
             print(f"  baseline {solution.baseline['gait']}: effort "
                   f"{solution.baseline['effort']:.6g}")

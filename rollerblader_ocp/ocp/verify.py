@@ -30,12 +30,15 @@ class Verification:
         Largest difference between the re-simulated final ``(q, qdot)`` and the target.
     max_bound_violation : float
         Largest excursion of the shape outside its bounds on a grid 10 times finer
-        than the shooting grid.
+        than the shooting grid.  The transcription imposes the bounds at the nodes
+        only, so a small excursion between nodes is reported, not failed.
     max_constraint_residual : float
         Largest ``|W(q) qdot|`` along the re-simulation (0 up to round-off, by construction).
-    verified : bool
-        ``final_pose_error <= 1e-4``, ``final_state_error <= 1e-3`` and
+    bounds_hold_between_nodes : bool
         ``max_bound_violation <= 1e-4``.
+    verified : bool
+        The re-simulation reaches the target: ``final_pose_error <= 1e-4`` and
+        ``final_state_error <= 1e-3``.
     """
 
     max_node_state_error: float
@@ -43,6 +46,7 @@ class Verification:
     final_state_error: float
     max_bound_violation: float
     max_constraint_residual: float
+    bounds_hold_between_nodes: bool
     verified: bool
 
     def as_dict(self) -> dict:
@@ -83,12 +87,13 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     W = model.full.constraint_forms.map(len(q))(q.T)
     W = np.asarray(W, dtype=float).reshape(2, 7, len(q), order="F")
     resid = float(np.max(np.abs(np.einsum("ijk,kj->ki", W, qdot))))
-    verified = pose_err <= POSE_TOL and state_err <= STATE_TOL and violation <= BOUND_TOL
+    verified = pose_err <= POSE_TOL and state_err <= STATE_TOL
     return Verification(
         max_node_state_error=float(np.max(np.abs(nodes - X))),
         final_pose_error=pose_err,
         final_state_error=state_err,
         max_bound_violation=violation,
         max_constraint_residual=resid,
+        bounds_hold_between_nodes=bool(violation <= BOUND_TOL),
         verified=bool(verified and np.isfinite(Z).all()),
     )

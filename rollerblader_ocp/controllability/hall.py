@@ -1,0 +1,111 @@
+"""P. Hall basis of the free Lie algebra on the generators X_0 (drift), X_1, ..., X_m.
+
+A bracket is a nested tuple: a generator is an int ``i``; ``(a, b)`` is ``[a, b]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+Bracket = int | tuple
+
+
+def degree(b: Bracket) -> int:
+    """Total degree (number of leaves)."""
+    return 1 if isinstance(b, int) else degree(b[0]) + degree(b[1])
+
+
+def degrees(b: Bracket, m: int) -> tuple[int, ...]:
+    """Degree in each generator X_0..X_m (number of leaves equal to each index)."""
+    out = [0] * (m + 1)
+    for leaf in leaves(b):
+        out[leaf] += 1
+    return tuple(out)
+
+
+def leaves(b: Bracket) -> Iterator[int]:
+    """Leaves from left to right."""
+    if isinstance(b, int):
+        yield b
+    else:
+        yield from leaves(b[0])
+        yield from leaves(b[1])
+
+
+def relabel(b: Bracket, mapping) -> Bracket:
+    """The same tree with every leaf ``i`` replaced by ``mapping[i]``."""
+    if isinstance(b, int):
+        return mapping[b]
+    return (relabel(b[0], mapping), relabel(b[1], mapping))
+
+
+def name(b: Bracket, labels) -> str:
+    """Readable form, e.g. ``[f1,[f0,f1]]``."""
+    if isinstance(b, int):
+        return labels[b]
+    return f"[{name(b[0], labels)},{name(b[1], labels)}]"
+
+
+def hall_basis(generators: int, max_degree: int) -> list[Bracket]:
+    """P. Hall basis up to ``max_degree``, ordered by degree and then by construction.
+
+    Parameters
+    ----------
+    generators : int
+        Number of generators (drift plus inputs).
+    max_degree : int
+        Largest degree K >= 1.
+
+    Notes
+    -----
+    Generators are Hall elements, ordered ``X_0 < X_1 < ...``; elements are ordered by
+    degree first and then by the order in which they are generated.  ``[u, v]`` is a
+    Hall element when ``u`` and ``v`` are, ``u < v``, and, if ``v = [x, y]``, then
+    ``x <= u``.  The number of elements of degree n is Witt's formula
+    ``(1/n) sum_{d | n} mu(d) m^(n/d)`` (checked in the tests).
+    """
+    if generators < 1 or max_degree < 1:
+        raise ValueError("need at least one generator and max_degree >= 1")
+    order: list[Bracket] = list(range(generators))
+    rank = {b: k for k, b in enumerate(order)}
+    by_degree: dict[int, list[Bracket]] = {1: list(order)}
+    for n in range(2, max_degree + 1):
+        new = []
+        for du in range(1, n):
+            for u in by_degree[du]:
+                for v in by_degree[n - du]:
+                    if not rank[u] < rank[v]:
+                        continue
+                    if isinstance(v, tuple) and not rank[v[0]] <= rank[u]:
+                        continue
+                    new.append((u, v))
+        by_degree[n] = new
+        for b in new:
+            rank[b] = len(order)
+            order.append(b)
+    return order
+
+
+def witt_dimension(generators: int, n: int) -> int:
+    """Dimension of the degree-n part of the free Lie algebra (Witt's formula)."""
+    total = 0
+    for d in range(1, n + 1):
+        if n % d == 0:
+            total += _mobius(d) * generators ** (n // d)
+    return total // n
+
+
+def _mobius(n: int) -> int:
+    result, p = 1, 2
+    while p * p <= n:
+        if n % p == 0:
+            n //= p
+            if n % p == 0:
+                return 0
+            result = -result
+        p += 1
+    return -result if n > 1 else result
+
+
+__all__ = ["Bracket", "degree", "degrees", "hall_basis", "leaves", "name", "relabel",
+           "witt_dimension"]

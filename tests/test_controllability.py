@@ -1,0 +1,110 @@
+"""The controllability checker on textbook systems with known answers."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rollerblader_ocp.controllability import (
+    BracketEvaluator,
+    ControlAffineSystem,
+    NotAnEquilibriumError,
+    check,
+    hall_basis,
+)
+from rollerblader_ocp.controllability.hall import degree, witt_dimension
+
+
+def affine(xdot_of, n, m, names=None):
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    return ControlAffineSystem.from_dynamics(x, u, xdot_of(x, u),
+                                             names or [f"x{i + 1}" for i in range(n)])
+
+
+@pytest.mark.parametrize("m", [2, 3, 5])
+def test_hall_basis_sizes_follow_witt(m):
+    basis = hall_basis(m, 5)
+    for n in range(1, 6):
+        assert sum(1 for b in basis if degree(b) == n) == witt_dimension(m, n)
+    assert witt_dimension(5, 5) == 624  # degree 5 with 5 fields: 624 Hall words, not 5^5 words
+
+
+def test_bracket_sign_convention_on_linear_fields():
+    # [f, g] = (dg/dx) f - (df/dx) g, so [A x, B x] = (B A - A B) x
+    rng = np.random.default_rng(3)
+    A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    x = ca.SX.sym("x", 3)
+    sysm = ControlAffineSystem(x, (ca.mtimes(ca.DM(A), x), ca.mtimes(ca.DM(B), x)),
+                               ("a", "b", "c"))
+    x0 = rng.normal(size=3)
+    v = BracketEvaluator(sysm).values([(0, 1)], x0).ravel()
+    np.testing.assert_allclose(v, (B @ A - A @ B) @ x0, atol=1e-12)
+
+
+def test_double_integrator_is_stlc():
+    res = check(affine(lambda x, u: ca.vertcat(x[1], u[0]), 2, 1), [0, 0], 4)
+    assert res.rank_by_degree[:2] == [1, 2] and res.larc and res.verdict == "STLC"
+
+
+def test_x2_equals_x1_squared_is_not_stlc():
+    res = check(affine(lambda x, u: ca.vertcat(u[0], x[0] ** 2), 2, 1), [0, 0], 4)
+    assert res.larc and res.verdict == "not STLC"
+    bad = {b.name: b for b in res.bad_brackets}
+    assert not bad["[f1[u1],[f0,f1[u1]]]"].neutralized
+    assert bad["[f1[u1],[f0,f1[u1]]]"].norm == pytest.approx(2.0)  # (0, -2): |.| = 2
+
+
+def test_x2_equals_x1_cubed_is_stlc():
+    res = check(affine(lambda x, u: ca.vertcat(u[0], x[0] ** 3), 2, 1), [0, 0], 5)
+    assert res.rank_by_degree == [1, 1, 1, 2, 2]  # x2 only appears at degree 4
+    assert res.verdict == "STLC"
+
+
+def test_unicycle_and_brockett_integrator_driftless_stlc():
+    uni = affine(lambda x, u: ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1]), 3, 2,
+                 ["x", "y", "theta"])
+    res = check(uni, [0.3, -0.2, 0.7], 3)
+    assert res.driftless and res.rank_by_degree[:2] == [2, 3] and res.verdict == "STLC"
+    brockett = affine(lambda x, u: ca.vertcat(u[0], u[1], x[0] * u[1] - x[1] * u[0]), 3, 2)
+    res = check(brockett, [0, 0, 0], 3)
+    assert res.rank_by_degree[:2] == [2, 3] and res.verdict == "STLC"
+
+
+def rigid_body(h):
+    """Planar rigid body (m = J = 1), thrust u1 along body x through the centre of mass and a
+    lateral thrust u2 at distance h behind it (torque -h u2)."""
+    def xdot(x, u):
+        th = x[2]
+        return ca.vertcat(x[3], x[4], x[5], u[0] * ca.cos(th) - u[1] * ca.sin(th),
+                          u[0] * ca.sin(th) + u[1] * ca.cos(th), -h * u[1])
+    return affine(xdot, 6, 2, ["x", "y", "theta", "vx", "vy", "omega"])
+
+
+def test_planar_rigid_body_with_two_thrusters_is_stlc():
+    res = check(rigid_body(0.5), [0.1, 0.2, 0.3, 0, 0, 0], 4)
+    assert res.larc and res.verdict == "STLC"
+    # the bad bracket [f2,[f0,f2]] = 2h f1 is neutralized by f1 itself
+    bad = {b.name: b for b in res.bad_brackets}
+    assert bad["[f2[u2],[f0,f2[u2]]]"].norm == pytest.approx(2 * 0.5)
+    assert bad["[f2[u2],[f0,f2[u2]]]"].neutralized
+
+
+def test_thrusters_through_the_centre_cannot_turn():
+    res = check(rigid_body(0.0), [0, 0, 0, 0, 0, 0], 4)
+    assert res.verdict == "not accessible up to degree 4"
+    assert res.rank_by_degree[-1] == 4
+    assert sorted(res.missing_directions) == ["omega", "theta"]
+
+
+def test_refuses_a_point_that_is_not_an_equilibrium():
+    with pytest.raises(NotAnEquilibriumError, match="not an equilibrium"):
+        check(affine(lambda x, u: ca.vertcat(x[1], u[0]), 2, 1), [0, 1.0], 3)
+    with pytest.raises(ValueError, match="degree"):
+        check(affine(lambda x, u: ca.vertcat(x[1], u[0]), 2, 1), [0, 0], 0)
+
+
+def test_non_affine_dynamics_are_refused():
+    x, u = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
+    with pytest.raises(ValueError, match="not affine"):
+        ControlAffineSystem.from_dynamics(x, u, u**2, ["x"])

@@ -26,6 +26,9 @@ OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_c
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward
 	$(VENV)/bin/rollerblader-ocp simulate paper_rotary
+	$(VENV)/bin/rollerblader-ocp controllability --model full --degree 6 \
+	  --shape 0,0.1,0,0.1 --shape=0.4,0.12,-0.4,0.12 --shape=0.3,0.11,-0.5,0.13 \
+	  --out results/controllability.md > /dev/null
 	@failed=""; for p in $(OCP_PROBLEMS); do \
 	  $(VENV)/bin/rollerblader-ocp solve $$p || failed="$$failed $$p"; done; \
 	if [ -n "$$failed" ]; then echo "not solved and verified:$$failed"; exit 1; fi

@@ -1,4 +1,4 @@
-"""Command-line interface: ``rollerblader-ocp {list,simulate,solve,plot}``.
+"""Command-line interface: ``rollerblader-ocp {list,simulate,solve,plot,controllability}``.
 
 Exit codes: 0 success; 1 the computation failed (the result, if any, is marked);
 2 bad input (unknown name, malformed file, wrong value).  Every error is one line
@@ -61,6 +61,15 @@ def _build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="redraw the figures of a saved solve")
     plot.add_argument("result_dir", metavar="RESULT_DIR", type=Path)
     plot.add_argument("--no-animation", action="store_true", help="skip motion.gif")
+    ctl = sub.add_parser("controllability", help="Lie-bracket LARC / STLC report at a shape")
+    ctl.add_argument("--shape", action="append", metavar="G1,D1,G2,D2",
+                     help="shape (repeat for several); default 0,0.1,0,0.1 (the paper's start)")
+    ctl.add_argument("--model", default="full", help="full (default) or reduced")
+    ctl.add_argument("--degree", type=int, default=5, help="largest bracket degree K (default 5)")
+    ctl.add_argument("--velocity", metavar="V1,...,V5",
+                     help="velocity part of the state (default 0: at rest)")
+    ctl.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ctl.add_argument("--out", type=Path, help="also write the Markdown report to FILE")
     return parser
 
 
@@ -216,8 +225,43 @@ def _cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def _numbers(text: str, count: int, flag: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{flag}: expected {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _cmd_controllability(args) -> int:
+    from rollerblader_ocp.controllability.report import rollerblader_report, to_markdown
+
+    if args.model not in ("full", "reduced"):
+        raise UsageError(f"--model: expected full or reduced, got {args.model!r}")
+    if args.degree < 1:
+        raise UsageError(f"--degree: expected an integer >= 1, got {args.degree}")
+    shapes = [_numbers(s, 4, "--shape") for s in (args.shape or ["0,0.1,0,0.1"])]
+    velocity = _numbers(args.velocity, 5, "--velocity") if args.velocity else None
+    reports = []
+    for shape in shapes:
+        try:
+            reports.append(rollerblader_report(shape, args.model, args.degree, velocity))
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    text = to_markdown(reports)
+    if args.out is not None:
+        rio.write_text_atomic(args.out, text)
+    if args.json:
+        print(json.dumps(reports[0] if len(reports) == 1 else {"reports": reports}))
+    else:
+        print(text)
+    return EXIT_OK
+
+
 COMMANDS = {"list": _cmd_list, "simulate": _cmd_simulate, "solve": _cmd_solve,
-            "plot": _cmd_plot}
+            "plot": _cmd_plot, "controllability": _cmd_controllability}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

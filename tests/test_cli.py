@@ -206,3 +206,35 @@ def test_list_shows_every_named_problem(capsys):
     for name in ("forward_gait", "rotary_gait", "sideways", "point_to_point",
                  "forward_paper_cycle", "paper_forward", "paper_rotary"):
         assert name in out
+
+
+def test_controllability_json_and_markdown(tmp_path, capsys):
+    out = tmp_path / "report.md"
+    assert main(["controllability", "--shape", "0.3,0.11,-0.5,0.13", "--model", "reduced",
+                 "--degree", "4", "--json", "--out", str(out)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["rank_by_degree"] == [4, 8, 9, 12] and data["state_dim"] == 12
+    assert data["larc"] is True and data["verdict"] == "STLC"
+    assert data["missing_directions"] == []
+    text = out.read_text()
+    for part in ("### Configuration", "### Rank by degree", "### Bad brackets", "### Verdict",
+                 "### Physical reading"):
+        assert part in text
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--shape", "1,2"], "--shape: expected 4 comma-separated numbers"),
+        (["--degree", "0"], "--degree: expected an integer >= 1"),
+        (["--model", "lagrangian"], "--model: expected full or reduced"),
+        (["--model", "reduced"], "singular set"),
+        (["--velocity", "0,0,0,1,0"], "not an equilibrium"),
+    ],
+)
+def test_controllability_bad_input(tmp_path, capsys, argv, fragment):
+    out = tmp_path / "r.md"
+    assert main(["controllability", "--degree", "2", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1
+    assert not out.exists()

@@ -108,3 +108,51 @@ def test_non_affine_dynamics_are_refused():
     x, u = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
     with pytest.raises(ValueError, match="not affine"):
         ControlAffineSystem.from_dynamics(x, u, u**2, ["x"])
+
+
+# ---------------------------------------------------------------- the rollerblader
+def test_rollerblader_two_posings_agree_at_a_generic_shape():
+    from rollerblader_ocp.controllability.rollerblader import (
+        equilibrium,
+        full_system,
+        reduced_system,
+    )
+
+    x0 = equilibrium((0.3, 0.11, -0.5, 0.13))
+    red, full = check(reduced_system(), x0, 4), check(full_system(), x0, 4)
+    assert red.rank_by_degree == full.rank_by_degree == [4, 8, 9, 12]
+    assert red.verdict == full.verdict == "STLC"
+
+
+def test_reduced_bad_brackets_are_momentum_build_up():
+    # [f_i,[f0,f_i]] = -(sigma_rr)_ii d/dp at rest: an independent closed form from eq. (16)
+    from rollerblader_ocp.controllability.rollerblader import equilibrium, reduced_system
+    from rollerblader_ocp.model import ReducedModel
+
+    shape = (0.3, 0.11, -0.5, 0.13)
+    ev = BracketEvaluator(reduced_system())
+    V = ev.values([(i, (0, i)) for i in range(1, 5)], equilibrium(shape))
+    sigma_rr = np.asarray(ReducedModel().sigma(shape)[0], dtype=float)
+    expected = np.zeros((12, 4))
+    expected[11] = -np.diag(sigma_rr)
+    np.testing.assert_allclose(V, expected, atol=1e-10)
+
+
+def test_paper_start_needs_degree_6():
+    # on the singular set the constraints force d1dot + d2dot = 0 to first order: that
+    # direction is missing up to degree 5 and appears at degree 6
+    from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+
+    res = check(full_system(), equilibrium((0, 0.1, 0, 0.1)), 5, thetas=(0.0,), scales=(1.0,))
+    assert res.rank_by_degree == [3, 6, 8, 11, 11]
+    assert res.missing_directions == ["0.7071*d1 + 0.7071*d2"]
+    assert res.verdict == "not accessible up to degree 5"
+
+
+@pytest.mark.slow
+def test_paper_start_is_stlc_at_degree_6():
+    from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+
+    res = check(full_system(), equilibrium((0, 0.1, 0, 0.1)), 6, thetas=(0.0,), scales=(1.0,))
+    assert res.rank_by_degree[-1] == 12 and res.verdict == "STLC"
+    assert res.singular_values[-1] > 0.1  # the 12th direction is not a near miss

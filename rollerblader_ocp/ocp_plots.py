@@ -25,6 +25,7 @@ from rollerblader_ocp.plots import (
     _finish,
     _interp,
     _new_figure,
+    _shape_figure,
     draw_robot,
 )
 
@@ -154,16 +155,8 @@ def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> 
         (gids ``"gamma1"`` ...); leg 2 dashed.
     """
     _check(record)
-    t, q = record.t, record.q
-    fig, (ax_g, ax_d) = _new_figure((6.4, 5.0), nrows=2)
-    for ax, (i1, i2), (n1, n2), unit in ((ax_g, (3, 5), ("gamma1", "gamma2"), "rad"),
-                                          (ax_d, (4, 6), ("d1", "d2"), "m")):
-        sym = n1[:-1] if n1.startswith("d") else r"\gamma"
-        ax.plot(t, q[:, i1], "o-", color="C0", markersize=3, gid=n1, label=rf"${sym}_1$")
-        ax.plot(t, q[:, i2], "s--", color="C1", markersize=3, gid=n2, label=rf"${sym}_2$")
-        ax.set_ylabel(rf"${sym}_1, {sym}_2$ [{unit}]")
-        ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(fontsize="small", loc="best")
+    t = record.t
+    fig, ax_g, ax_d = _shape_figure(t, record.q[:, 3:7], markers=True)
     ax_d.set(xlabel="t [s]", xlim=(float(t[0]), float(t[-1])))
     _title(ax_g, record, "shape variables")
     return _finish(fig, path)

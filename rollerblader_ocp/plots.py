@@ -479,19 +479,28 @@ def plot_shape(result: SimulationResult, path: str | Path | None = None) -> Figu
         [m].  Leg 2 is dashed so that coincident curves stay visible.
     """
     t, r = result.t, result.r
-    fig, (ax_g, ax_d) = _new_figure((6.4, 5.0), nrows=2)
-    ax_g.plot(t, r[:, 0], "-", color="C0", label=r"$\gamma_1$")
-    ax_g.plot(t, r[:, 2], "--", color="C1", label=r"$\gamma_2$")
-    ax_g.set_ylabel(r"$\gamma_1, \gamma_2$ [rad]")
-    ax_d.plot(t, r[:, 1], "-", color="C0", label=r"$d_1$")
-    ax_d.plot(t, r[:, 3], "--", color="C1", label=r"$d_2$")
-    ax_d.set_ylabel(r"$d_1, d_2$ [m]")
-    for ax in (ax_g, ax_d):
-        ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(fontsize="small", loc="upper right")
+    fig, ax_g, ax_d = _shape_figure(t, r, markers=False)
     _time_axis(ax_d, result)
     ax_g.set_title(f"{result.problem.name}: shape variables (driven inputs, eq. 23)")
     return _finish(fig, path)
+
+
+def _shape_figure(t: np.ndarray, r: np.ndarray, markers: bool):
+    """Two rows sharing the time axis: gamma1, gamma2 [rad] and d1, d2 [m]; leg 2 dashed.
+
+    ``r`` has columns ``(gamma1, d1, gamma2, d2)``; the lines carry gids ``"gamma1"`` etc.
+    """
+    fig, (ax_g, ax_d) = _new_figure((6.4, 5.0), nrows=2)
+    for ax, (i1, i2), (n1, n2), unit in ((ax_g, (0, 2), ("gamma1", "gamma2"), "rad"),
+                                          (ax_d, (1, 3), ("d1", "d2"), "m")):
+        sym = "d" if n1.startswith("d") else r"\gamma"
+        style1, style2 = ("o-", "s--") if markers else ("-", "--")
+        ax.plot(t, r[:, i1], style1, color="C0", markersize=3, gid=n1, label=rf"${sym}_1$")
+        ax.plot(t, r[:, i2], style2, color="C1", markersize=3, gid=n2, label=rf"${sym}_2$")
+        ax.set_ylabel(rf"${sym}_1, {sym}_2$ [{unit}]")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.legend(fontsize="small", loc="best")
+    return fig, ax_g, ax_d
 
 
 def plot_theta(result: SimulationResult, path: str | Path | None = None) -> Figure:

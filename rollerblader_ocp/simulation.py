@@ -82,6 +82,14 @@ class SimulationResult:
     rdot: np.ndarray
     xi: np.ndarray
 
+    def full_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qdot)`` on the grid, two (n, 7) arrays (eq. 5 inverted for the group)."""
+        th = self.g[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        gdot = np.column_stack([c * self.xi[:, 0] - s * self.xi[:, 1],
+                                s * self.xi[:, 0] + c * self.xi[:, 1], self.xi[:, 2]])
+        return np.hstack([self.g, self.r]), np.hstack([gdot, self.rdot])
+
     def final(self) -> dict[str, float]:
         """Final time, pose and momentum."""
         x, y, theta = (float(v) for v in self.g[-1])
@@ -290,8 +298,5 @@ def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
         steps_per_second=steps_per_second,
     )
     k = -1 if t > 0 else 0
-    th = res.g[k, 2]
-    xi = res.xi[k]
-    gdot = [math.cos(th) * xi[0] - math.sin(th) * xi[1],
-            math.sin(th) * xi[0] + math.cos(th) * xi[1], xi[2]]
-    return np.concatenate([res.g[k], res.r[k]]), np.concatenate([gdot, res.rdot[k]])
+    q, qdot = res.full_state()
+    return q[k], qdot[k]

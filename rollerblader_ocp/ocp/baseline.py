@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from rollerblader_ocp.model.full import FullModel
@@ -41,8 +43,7 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     if problem.gait.symmetry() is not None and problem.p0 == 0.0:
         p = np.zeros_like(t)
     else:
-        sim = simulate_gait(problem.__class__(problem.name, problem.gait, float(t.max()),
-                                              problem.g0, problem.p0, problem.params))
+        sim = simulate_gait(replace(problem, duration=float(t.max())))
         p = np.interp(t, sim.t, sim.p)
     n = len(t)
     xi = np.asarray(red.body_velocity.map(n)(r.T, rdot.T, p), dtype=float)

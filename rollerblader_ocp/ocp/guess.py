@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rollerblader_ocp.model.full import FREE_INDEX
@@ -61,14 +59,10 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: Ga
                               problem.params)
     sim = simulate_gait(sim_problem, steps_per_second=max(400, 4 * len(t)))
     X = np.empty((len(t), model.nx))
+    q, qdot = sim.full_state()
     for k, tk in enumerate(t):
         j = int(np.argmin(np.abs(sim.t - tk)))
-        th = sim.g[j, 2]
-        xi = sim.xi[j]
-        gdot = [math.cos(th) * xi[0] - math.sin(th) * xi[1],
-                math.sin(th) * xi[0] + math.cos(th) * xi[1], xi[2]]
-        q = np.concatenate([sim.g[j], sim.r[j]])
-        X[k] = _encode_loose(model, q, np.concatenate([gdot, sim.rdot[j]]))
+        X[k] = _encode_loose(model, q[j], qdot[j])
     mid = 0.5 * (t[:-1] + t[1:])
     U = gait_inputs(sim_problem, mid)
     return X, U

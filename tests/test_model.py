@@ -275,3 +275,13 @@ def test_reduced_and_full_accelerations_agree(full, reduced, rng):
         qdd, _ = ev(full.kkt_dynamics, q, qdot, u)
         np.testing.assert_allclose(zdot[7:11], qdd.ravel()[3:], atol=1e-9)
         assert zdot[11] == pytest.approx(float(reduced.momentum_equation(q, qdot, u)), abs=1e-9)
+
+
+def test_reconstruction_inverts_eq5(reduced, rng):
+    # eq. (5): xi = (R(theta)^T (xdot, ydot), thetadot); reconstruction maps it back
+    for _ in range(5):
+        g, gdot = rng.normal(size=3), rng.normal(size=3)
+        th = g[2]
+        xi = [np.cos(th) * gdot[0] + np.sin(th) * gdot[1],
+              -np.sin(th) * gdot[0] + np.cos(th) * gdot[1], gdot[2]]
+        np.testing.assert_allclose(ev(reduced.reconstruction, g, xi).ravel(), gdot, atol=1e-14)

@@ -232,6 +232,13 @@ class ReducedModel:
         )
 
     @cached_property
+    def reconstruction(self) -> ca.Function:
+        """``(g, xi) -> gdot``: eq. (5) inverted, ``gdot = (R(theta) (xi_x, xi_y), xi_theta)``."""
+        g = ca.SX.sym("g", 3)
+        return self._fn("reconstruction", [g, self.xi], [ca.mtimes(_body_rot(g[2]), self.xi)],
+                        ["g", "xi"], ["gdot"])
+
+    @cached_property
     def sigma(self) -> ca.Function:
         """``(r) -> (sigma_rr, sigma_pr, sigma_pp)``: coefficients of eq. (16)."""
         return self._fn(
@@ -280,7 +287,7 @@ class ReducedModel:
         """
         z = ca.SX.sym("z", 4)
         xi = ca.substitute(self.xi_expr, self.p, z[3])
-        gdot = ca.mtimes(_body_rot(z[2]), xi)
+        gdot = self.reconstruction(z[0:3], xi)
         pdot = ca.substitute(self.G, self.p, z[3])
         return self._fn(
             "driven_ode", [z, self.r, self.rdot], [ca.vertcat(gdot, pdot)],
@@ -307,7 +314,7 @@ class ReducedModel:
             f.u - ca.substitute([self.N_total], sub, val)[0],
         )
         pdot = ca.substitute([self.G], sub, val)[0]
-        zdot = ca.vertcat(ca.mtimes(_body_rot(g[2]), xi), rd, rdd, pdot)
+        zdot = ca.vertcat(self.reconstruction(g, xi), rd, rdd, pdot)
         return self._fn("reduced_ode", [z, f.u], [zdot], ["z", "u"], ["zdot"])
 
     @cached_property

@@ -65,9 +65,11 @@ def test_paper_forward_effort_converges():
     e1 = gait_effort(gp, np.ones(4), 1.0, panels=40)
     e2 = gait_effort(gp, np.ones(4), 1.0, panels=160)
     assert e1 == pytest.approx(e2, rel=1e-9)
-    # the leg torques dominate: tau ~ Ip * gamma1ddot + ..., so the effort exceeds
-    # 2 * int (Ip * 0.8 (2 pi)^2 sin)^2 dt = (Ip * 0.8 * 4 pi^2)^2, minus the other terms
-    assert 0.9e5 < e2 < 1.1e5
+    # independent estimate: the leg inertia dominates, tau_gamma_i ~ Ip * gamma_iddot with
+    # gamma_i = 0.8 sin(2 pi t), so the effort ~ 2 * int (Ip 0.8 (2 pi)^2 sin)^2 dt
+    # = (Ip 0.8 4 pi^2)^2 = 99 741; the skates' inertia and the d forces add under 2 %
+    estimate = (10.0 * 0.8 * 4 * math.pi**2) ** 2
+    assert e2 == pytest.approx(estimate, rel=0.02)
 
 
 def small_problem(model: str = "full", **kw) -> OcpProblem:
@@ -180,3 +182,12 @@ def test_frictionless_robot_coasts_at_zero_effort(full):
     expected = z0.copy()
     expected[0] = 0.207443
     np.testing.assert_allclose(traj[-1], expected, atol=1e-10)
+
+
+def test_read_record_rejects_incomplete_results(tmp_path):
+    with pytest.raises(rio.ProblemFileError, match="not a solve result"):
+        rio.read_record(tmp_path)
+    (tmp_path / "solution.json").write_text("{}")
+    (tmp_path / "trajectory.csv").write_text("t,x\n0,0\n")
+    with pytest.raises(rio.ProblemFileError, match="unexpected columns"):
+        rio.read_record(tmp_path)

@@ -172,6 +172,8 @@ def test_failed_solve_is_kept_and_marked(tmp_path, capsys):
         (('candidates = ["straight"]', 'candidates = ["gait:nope"]'), "gait 'nope'"),
         (("horizon = 1.0", "horizon = 1.0\nfoo = 2"), "unknown key 'ocp.foo'"),
         (("intervals = 10", "intervals = 0"), "key 'ocp.intervals': expected an integer >= 1"),
+        (("horizon = 1.0", 'horizon = 1.0\ntranscription = "pseudospectral"'),
+         "key 'ocp.transcription': expected one of multiple_shooting, collocation"),
     ],
 )
 def test_solve_bad_input_exit_2(tmp_path, capsys, edit, fragment):

@@ -191,3 +191,25 @@ def test_read_record_rejects_incomplete_results(tmp_path):
     (tmp_path / "trajectory.csv").write_text("t,x\n0,0\n")
     with pytest.raises(rio.ProblemFileError, match="unexpected columns"):
         rio.read_record(tmp_path)
+
+
+def test_collocation_double_integrator_closed_form():
+    # Legendre collocation integrates the quadratic ZOH solution exactly: same closed form
+    from rollerblader_ocp.ocp.collocation import DirectCollocation
+
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+    ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], u)])
+    T, N = 2.0, 20
+    ocp = Ocp(ode, T, np.zeros(2), np.array([1.0, 0.0]), np.full(2, -np.inf), np.full(2, np.inf),
+              np.array([-np.inf]), np.array([np.inf]), np.array([1.0]))
+    res = DirectCollocation(N, 3, threads=1).build(ocp).solve(np.zeros((N + 1, 2)),
+                                                               np.zeros((N, 1)))
+    assert res.success
+    assert res.cost == pytest.approx(12 / T**3 * N**2 / (N**2 - 1), rel=1e-8)
+
+
+def test_collocation_and_multiple_shooting_agree(small_full):
+    sol = solve(small_problem("full", transcription="collocation", collocation_degree=3))
+    assert sol.ok
+    assert sol.cost == pytest.approx(small_full.cost, rel=1e-5)
+    assert np.max(np.abs(sol.q - small_full.q)) < 1e-5

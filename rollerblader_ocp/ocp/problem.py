@@ -9,6 +9,7 @@ from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
 from rollerblader_ocp.parameters import Parameters
 
 MODELS = ("full", "reduced")
+TRANSCRIPTIONS = ("multiple_shooting", "collocation")
 SHAPE_NAMES = Q_NAMES[3:]
 
 
@@ -105,6 +106,11 @@ class OcpProblem:
         One line for listings.
     baseline : str, optional
         Name of a gait whose effort is reported next to the optimum.
+    transcription : str
+        ``"multiple_shooting"`` (default; uses ``steps_per_interval``) or ``"collocation"``
+        (Legendre points; uses ``collocation_degree``).
+    collocation_degree : int
+        Collocation points per interval.
     """
 
     name: str
@@ -121,13 +127,18 @@ class OcpProblem:
     params: Parameters = field(default_factory=Parameters)
     description: str = ""
     baseline: str | None = None
+    transcription: str = "multiple_shooting"
+    collocation_degree: int = 3
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
         if not (math.isfinite(self.horizon) and self.horizon > 0):
             raise ValueError(f"horizon must be finite and > 0, got {self.horizon!r}")
-        for key in ("intervals", "steps_per_interval"):
+        if self.transcription not in TRANSCRIPTIONS:
+            raise ValueError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
+                             f"got {self.transcription!r}")
+        for key in ("intervals", "steps_per_interval", "collocation_degree"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{key} must be an integer >= 1, got {value!r}")

@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from rollerblader_ocp.ocp.baseline import gait_effort
+from rollerblader_ocp.ocp.collocation import DirectCollocation
 from rollerblader_ocp.ocp.dynamics import ControlModel, control_model
 from rollerblader_ocp.ocp.guess import gait_guess, straight_guess
 from rollerblader_ocp.ocp.problem import OcpProblem
@@ -70,7 +71,8 @@ def solve(
     progress : callable, optional
         Receives short progress lines.
     method : transcription strategy, optional
-        Defaults to :class:`MultipleShooting` with the problem's N and M.
+        Defaults to the problem's: :class:`MultipleShooting` (N, M) or
+        :class:`~rollerblader_ocp.ocp.collocation.DirectCollocation` (N, degree).
 
     Returns
     -------
@@ -86,7 +88,10 @@ def solve(
     report = progress or (lambda _line: None)
     model = control_model(problem.model, problem.params)
     ocp = build_ocp(problem, model)
-    method = method or MultipleShooting(problem.intervals, problem.steps_per_interval)
+    if method is None:
+        method = (MultipleShooting(problem.intervals, problem.steps_per_interval)
+                  if problem.transcription == "multiple_shooting"
+                  else DirectCollocation(problem.intervals, problem.collocation_degree))
     start = time.perf_counter()
     nlp = method.build(ocp, dict(problem.ipopt), progress)
     build_time = time.perf_counter() - start

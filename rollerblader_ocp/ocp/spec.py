@@ -11,7 +11,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rollerblader_ocp.model.full import U_NAMES
-from rollerblader_ocp.ocp.problem import MODELS, SHAPE_NAMES, BoundaryState, Bounds, OcpProblem
+from rollerblader_ocp.ocp.problem import (
+    MODELS,
+    SHAPE_NAMES,
+    TRANSCRIPTIONS,
+    BoundaryState,
+    Bounds,
+    OcpProblem,
+)
 from rollerblader_ocp.schema import ProblemFileError, Table, read_parameters
 from rollerblader_ocp.simulation import GaitProblem, gait_state
 
@@ -118,6 +125,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     intervals = ocp.integer("intervals", 50)
     steps = ocp.integer("steps_per_interval", 2)
     baseline = ocp.string("baseline", "") or None
+    transcription = ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS)
+    degree = ocp.integer("collocation_degree", 3)
     ocp.finish()
     params = read_parameters(root)
     start = _start(root, load_gait)
@@ -151,7 +160,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
             name=name, start=start, end=end, horizon=horizon, intervals=intervals,
             steps_per_interval=steps, model=model, bounds=bounds, weights=weights,
             guesses=guesses, ipopt=ipopt, params=params, description=description,
-            baseline=baseline,
+            baseline=baseline, transcription=transcription, collocation_degree=degree,
         )
     except ValueError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None

@@ -154,7 +154,7 @@ class MultipleShooting:
         """Node times ``t_0..t_N``."""
         return np.linspace(0.0, horizon, self.intervals + 1)
 
-    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> _MultipleShootingNlp:
+    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> IpoptNlp:
         """Transcribe ``ocp`` and create the Ipopt solver.
 
         Parameters
@@ -166,30 +166,55 @@ class MultipleShooting:
         progress : callable, optional
             Called with one line of text every 20 iterations.
         """
-        return _MultipleShootingNlp(self, ocp, ipopt or {}, progress)
+        N = self.intervals
+        F = rk4(ocp.ode, ocp.horizon / N, self.steps_per_interval)
+        X = ca.MX.sym("X", ocp.nx, N + 1)
+        U = ca.MX.sym("U", ocp.nu, N)
+        g = ca.vec(_map(F, N, self.threads)(X[:, :N], U) - X[:, 1:])
+        empty = (np.zeros(0), np.zeros(0))
+        return IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.MX(0, 1), empty, g,
+                        ipopt or {}, progress)
 
 
-class _MultipleShootingNlp:
-    def __init__(self, method: MultipleShooting, ocp: Ocp, ipopt: dict, progress) -> None:
-        N, nx, nu = method.intervals, ocp.nx, ocp.nu
+class IpoptNlp:
+    """An NLP over node states ``X`` (nx x N+1), controls ``U`` (nu x N) and extra variables.
+
+    Transcription strategies build the constraints and call this to create the Ipopt
+    solver; the node states and controls come first in the decision vector so that
+    every strategy returns the same :class:`NlpResult`.
+
+    Parameters
+    ----------
+    ocp : Ocp
+        The problem (bounds, boundary states and weights).
+    t : numpy.ndarray
+        Node times.
+    X, U : casadi.MX
+        Node states and controls.
+    extra : casadi.MX
+        Additional variables (a column; may be empty).
+    extra_bounds : tuple of numpy.ndarray
+        Bounds of the extra variables.
+    g : casadi.MX
+        Equality constraints ``g = 0``.
+    ipopt : dict
+        Ipopt options over :data:`DEFAULT_IPOPT`.
+    progress : callable or None
+        Progress reporter.
+    """
+
+    def __init__(self, ocp: Ocp, t, X, U, extra, extra_bounds, g, ipopt: dict, progress) -> None:
+        N = U.shape[1]
+        self.t, self.N, self.nx, self.nu = t, N, ocp.nx, ocp.nu
         h = ocp.horizon / N
-        self.t = method.grid(ocp.horizon)
-        self.N, self.nx, self.nu = N, nx, nu
-        F = rk4(ocp.ode, h, method.steps_per_interval)
-        X = ca.MX.sym("X", nx, N + 1)
-        U = ca.MX.sym("U", nu, N)
-        Fmap = F.map(N, "thread", method.threads) if method.threads > 1 else F.map(N)
-        Xnext = Fmap(X[:, :N], U)
-        g = ca.vec(Xnext - X[:, 1:])
-        W = ca.DM(ocp.weights)
-        f = h * ca.sum2(ca.mtimes(W.T, U**2))
-        w = ca.vertcat(ca.vec(X), ca.vec(U))
+        f = h * ca.sum2(ca.mtimes(ca.DM(ocp.weights).T, U**2))
+        w = ca.vertcat(ca.vec(X), ca.vec(U), extra)
         lbx = np.tile(ocp.x_lb[:, None], (1, N + 1))
         ubx = np.tile(ocp.x_ub[:, None], (1, N + 1))
         lbx[:, 0] = ubx[:, 0] = ocp.x0
         lbx[:, N] = ubx[:, N] = ocp.xf
-        self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N)])
-        self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N)])
+        self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N), extra_bounds[0]])
+        self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N), extra_bounds[1]])
         self.ng = int(g.numel())
         opts = {"print_time": False, "ipopt": {**DEFAULT_IPOPT, **ipopt}}
         self._callback = None
@@ -197,12 +222,16 @@ class _MultipleShootingNlp:
             self._callback = _Progress(w.numel(), self.ng, np.zeros(self.ng), np.zeros(self.ng),
                                        progress, every=20)
             opts["iteration_callback"] = self._callback
-        self.solver = ca.nlpsol("rollerblader_ms", "ipopt", {"x": w, "f": f, "g": g}, opts)
+        self.solver = ca.nlpsol("rollerblader", "ipopt", {"x": w, "f": f, "g": g}, opts)
+
+    def extra_guess(self, X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
+        """Initial values of the extra variables (none by default)."""
+        return np.zeros(0)
 
     def solve(self, X0: np.ndarray, U0: np.ndarray) -> NlpResult:
         """Solve from the guess ``X0`` (N+1, nx) and ``U0`` (N, nu)."""
-        w0 = np.concatenate([np.asarray(X0, dtype=float).ravel(),
-                             np.asarray(U0, dtype=float).ravel()])
+        X0, U0 = np.asarray(X0, dtype=float), np.asarray(U0, dtype=float)
+        w0 = np.concatenate([X0.ravel(), U0.ravel(), self.extra_guess(X0, U0)])
         w0 = np.clip(w0, self.lbw, self.ubw)
         if self._callback is not None:
             self._callback.iteration = 0
@@ -211,9 +240,9 @@ class _MultipleShootingNlp:
         wall = time.perf_counter() - start
         stats = self.solver.stats()
         w = np.asarray(sol["x"], dtype=float).ravel()
-        nX = self.nx * (self.N + 1)
+        nX, nU = self.nx * (self.N + 1), self.nu * self.N
         X = w[:nX].reshape(self.N + 1, self.nx)
-        U = w[nX:].reshape(self.N, self.nu)
+        U = w[nX:nX + nU].reshape(self.N, self.nu)
         keep = ("return_status", "success", "iter_count", "t_wall_total", "t_proc_total",
                 "n_call_nlp_f", "n_call_nlp_grad_f", "n_call_nlp_hess_l", "n_call_nlp_jac_g")
         clean = {}
@@ -226,3 +255,7 @@ class _MultipleShootingNlp:
             success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
             wall_time_s=wall, stats=clean,
         )
+
+
+def _map(F: ca.Function, N: int, threads: int) -> ca.Function:
+    return F.map(N, "thread", threads) if threads > 1 else F.map(N)

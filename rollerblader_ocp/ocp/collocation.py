@@ -1,0 +1,91 @@
+"""Direct collocation: a second transcription beside multiple shooting."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.ocp.transcription import IpoptNlp, Ocp, _map
+
+
+def collocation_coefficients(degree: int, scheme: str = "legendre"):
+    """Collocation times ``tau`` (with 0 first), derivative matrix ``C`` and end weights ``D``.
+
+    Notes
+    -----
+    With Lagrange polynomials ``l_r`` on ``tau_0 = 0, tau_1..tau_d``, the state on an interval
+    is ``x(t_k + tau h) = sum_r l_r(tau) X_{k,r}``; ``C[r, j] = l_r'(tau_j)`` and
+    ``D[r] = l_r(1)``.
+    """
+    tau = np.append(0.0, ca.collocation_points(degree, scheme))
+    C = np.zeros((degree + 1, degree + 1))
+    D = np.zeros(degree + 1)
+    for r in range(degree + 1):
+        others = np.delete(tau, r)
+        lr = np.poly1d(np.poly(others) / np.prod(tau[r] - others))
+        D[r] = lr(1.0)
+        C[r] = np.polyder(lr)(tau)
+    return tau, C, D
+
+
+class DirectCollocation:
+    """Direct collocation with Legendre points and piecewise-constant controls.
+
+    Parameters
+    ----------
+    intervals : int
+        Number of intervals N.
+    degree : int
+        Collocation points per interval d (order 2d at the interval ends).
+    threads : int
+        Worker threads for the interval map.
+
+    Notes
+    -----
+    Decision variables: the node states ``X_0..X_N``, the controls ``U_k`` and the
+    collocation states ``X_{k,1..d}``.  Constraints: the collocation equations
+    ``sum_r C[r, j] X_{k,r} = h f(X_{k,j}, U_k)`` and continuity
+    ``sum_r D[r] X_{k,r} = X_{k+1}``.  The bounds apply at the nodes and at the
+    collocation points.  Same :class:`Ocp`, same :class:`NlpResult` as
+    :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`.
+    """
+
+    name = "collocation"
+
+    def __init__(self, intervals: int, degree: int = 3, threads: int = 2) -> None:
+        if intervals < 1 or degree < 1 or threads < 1:
+            raise ValueError("intervals, degree and threads must be >= 1")
+        self.intervals, self.degree, self.threads = intervals, degree, threads
+
+    def grid(self, horizon: float) -> np.ndarray:
+        """Node times ``t_0..t_N``."""
+        return np.linspace(0.0, horizon, self.intervals + 1)
+
+    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> IpoptNlp:
+        """Transcribe ``ocp`` and create the Ipopt solver."""
+        N, d, nx, nu = self.intervals, self.degree, ocp.nx, ocp.nu
+        h = ocp.horizon / N
+        tau, C, D = collocation_coefficients(d)
+        xk, xc, uk = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, d), ca.SX.sym("uk", nu)
+        pts = ca.horzcat(xk, xc)
+        resid = [ca.mtimes(pts, ca.DM(C[:, j])) - h * ocp.ode(xc[:, j - 1], uk)
+                 for j in range(1, d + 1)]
+        G = ca.Function("interval", [xk, ca.vec(xc), uk],
+                        [ca.vertcat(*resid), ca.mtimes(pts, ca.DM(D))])
+        X = ca.MX.sym("X", nx, N + 1)
+        U = ca.MX.sym("U", nu, N)
+        Xc = ca.MX.sym("Xc", nx * d, N)
+        coll, xend = _map(G, N, self.threads)(X[:, :N], Xc, U)
+        g = ca.vertcat(ca.vec(coll), ca.vec(xend - X[:, 1:]))
+        bounds = (np.tile(ocp.x_lb, d * N), np.tile(ocp.x_ub, d * N))
+        nlp = IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.vec(Xc), bounds, g,
+                       ipopt or {}, progress)
+
+        def extra_guess(X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
+            # collocation states interpolated linearly between the guessed nodes
+            s = tau[1:]
+            Xc0 = [(1 - sj) * X0[k] + sj * X0[k + 1] for k in range(N) for sj in s]
+            return np.concatenate(Xc0)
+
+        nlp.extra_guess = extra_guess
+        return nlp

@@ -11,7 +11,7 @@ import numpy as np
 from rollerblader_ocp.gait import Gait
 from rollerblader_ocp.integrators import collocation_derivative, gauss_legendre_step
 from rollerblader_ocp.model.full import GROUP_INDEX, SHAPE_INDEX, FullModel
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import ReducedModel, reconstruct
 from rollerblader_ocp.parameters import Parameters
 
 
@@ -84,10 +84,7 @@ class SimulationResult:
 
     def full_state(self) -> tuple[np.ndarray, np.ndarray]:
         """``(q, qdot)`` on the grid, two (n, 7) arrays (eq. 5 inverted for the group)."""
-        th = self.g[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        gdot = np.column_stack([c * self.xi[:, 0] - s * self.xi[:, 1],
-                                s * self.xi[:, 0] + c * self.xi[:, 1], self.xi[:, 2]])
+        gdot = reconstruct(self.g, self.xi)
         return np.hstack([self.g, self.r]), np.hstack([gdot, self.rdot])
 
     def final(self) -> dict[str, float]:

@@ -8,6 +8,7 @@ from conftest import random_q
 
 from rollerblader_ocp.model import SingularConfigurationError
 from rollerblader_ocp.model.full import group_action
+from rollerblader_ocp.model.reduced import reconstruct
 
 
 def ev(fun, *args) -> np.ndarray:
@@ -285,3 +286,4 @@ def test_reconstruction_inverts_eq5(reduced, rng):
         xi = [np.cos(th) * gdot[0] + np.sin(th) * gdot[1],
               -np.sin(th) * gdot[0] + np.cos(th) * gdot[1], gdot[2]]
         np.testing.assert_allclose(ev(reduced.reconstruction, g, xi).ravel(), gdot, atol=1e-14)
+        np.testing.assert_allclose(reconstruct(g, xi).ravel(), gdot, atol=1e-14)

@@ -26,6 +26,25 @@ class SingularConfigurationError(ValueError):
     """Raised when the reduced model is evaluated on its singular set."""
 
 
+def reconstruct(g: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """Eq. (5) inverted for arrays: ``gdot = (R(theta) (xi_x, xi_y), xi_theta)``, row by row.
+
+    Parameters
+    ----------
+    g, xi : numpy.ndarray
+        Poses and body velocities, shape (n, 3) (or (3,)).
+
+    Returns
+    -------
+    numpy.ndarray
+        World-frame group velocities, the shape of ``xi``.
+    """
+    g, xi = np.atleast_2d(g), np.atleast_2d(xi)
+    c, s = np.cos(g[:, 2]), np.sin(g[:, 2])
+    out = np.column_stack([c * xi[:, 0] - s * xi[:, 1], s * xi[:, 0] + c * xi[:, 1], xi[:, 2]])
+    return out
+
+
 def _body_rot(theta: ca.SX) -> ca.SX:
     """3x3 map from body velocity xi to (xdot, ydot, thetadot), inverse of eq. (5)."""
     return ca.diagcat(_rot(theta), ca.SX(1.0))

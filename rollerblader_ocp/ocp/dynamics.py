@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.model.full import FREE_INDEX, V_NAMES, FullModel
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import ReducedModel, reconstruct
 from rollerblader_ocp.ocp.problem import BoundaryState
 from rollerblader_ocp.parameters import Parameters
 
@@ -79,10 +79,7 @@ class ControlModel:
         xi = np.asarray(
             self.reduced.body_velocity.map(n)(z[:, 3:7].T, z[:, 7:11].T, z[:, 11]), dtype=float
         ).T
-        th = z[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        gdot = np.column_stack([c * xi[:, 0] - s * xi[:, 1], s * xi[:, 0] + c * xi[:, 1], xi[:, 2]])
-        return q, np.column_stack([gdot, z[:, 7:11]])
+        return q, np.column_stack([reconstruct(z[:, 0:3], xi), z[:, 7:11]])
 
 
 def control_model(name: str, params: Parameters) -> ControlModel:

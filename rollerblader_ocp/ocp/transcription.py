@@ -216,7 +216,8 @@ class IpoptNlp:
         self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N), extra_bounds[0]])
         self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N), extra_bounds[1]])
         self.ng = int(g.numel())
-        opts = {"print_time": False, "ipopt": {**DEFAULT_IPOPT, **ipopt}}
+        opts = {"print_time": False, "show_eval_warnings": False,
+                "ipopt": {**DEFAULT_IPOPT, **ipopt}}
         self._callback = None
         if progress is not None:
             self._callback = _Progress(w.numel(), self.ng, np.zeros(self.ng), np.zeros(self.ng),

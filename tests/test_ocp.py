@@ -213,3 +213,12 @@ def test_collocation_and_multiple_shooting_agree(small_full):
     assert sol.ok
     assert sol.cost == pytest.approx(small_full.cost, rel=1e-5)
     assert np.max(np.abs(sol.q - small_full.q)) < 1e-5
+
+
+def test_verification_of_unusable_controls_fails_cleanly(small_full):
+    problem = small_problem("full")
+    model = control_model("full", problem.params)
+    U = small_full.U.copy()
+    U[3, 1] = np.nan  # CVODES cannot integrate this: reported as unverified, not raised
+    v = verify(problem, model, small_full.X, U)
+    assert not v.verified and v.final_pose_error == np.inf

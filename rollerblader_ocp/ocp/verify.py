@@ -73,7 +73,11 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     """
     refine = 10
     U_fine = np.repeat(U, refine, axis=0)
-    Z = simulate_ode(model.ode, X[0], U_fine, problem.horizon, tol=1e-10)
+    try:
+        Z = simulate_ode(model.ode, X[0], U_fine, problem.horizon, tol=1e-10)
+    except RuntimeError:  # CVODES gave up: the controls do not produce a usable motion
+        inf = float("inf")
+        return Verification(inf, inf, inf, inf, inf, False, False)
     nodes = Z[::refine]
     q, qdot = model.to_full(Z)
     target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)

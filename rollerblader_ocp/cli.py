@@ -18,7 +18,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp import __version__
+from rollerblader_ocp import __version__, results
 from rollerblader_ocp import io as rio
 from rollerblader_ocp.gait import closed_form_pose
 from rollerblader_ocp.model.reduced import SingularConfigurationError
@@ -108,10 +108,10 @@ def _write_simulation(tmp: Path, result: SimulationResult, summary: dict) -> Non
     header = ["t", "x", "y", "theta", "gamma1", "d1", "gamma2", "d2",
               "gamma1dot", "d1dot", "gamma2dot", "d2dot", "xi_x", "xi_y", "xi_theta", "p"]
     rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
-    rio.write_csv(tmp / "trajectory.csv", header, rows)
+    results.write_csv(tmp / "trajectory.csv", header, rows)
     figures = write_simulation_figures(result, tmp)
     summary["figures"] = [p.name for p in figures]
-    rio.write_json(tmp / "simulation.json", summary)
+    results.write_json(tmp / "simulation.json", summary)
 
 
 def _cmd_simulate(args) -> int:
@@ -132,7 +132,7 @@ def _cmd_simulate(args) -> int:
     summary = simulation_summary(result, source)
     out = args.out if args.out is not None else Path("results") / problem.name
     summary["result_dir"] = str(out)
-    rio.write_result(out, lambda tmp: _write_simulation(tmp, result, summary))
+    results.write_result(out, lambda tmp: _write_simulation(tmp, result, summary))
     if args.json:
         print(json.dumps(summary))
     else:
@@ -150,11 +150,11 @@ def _cmd_simulate(args) -> int:
 def _write_solution(tmp: Path, solution, summary: dict, animation: bool) -> None:
     from rollerblader_ocp.ocp_plots import write_solution_figures
 
-    rio.write_csv(tmp / "trajectory.csv", list(TRAJECTORY_COLUMNS), solution.trajectory_rows())
-    rio.write_json(tmp / "solution.json", summary)
+    results.write_csv(tmp / "trajectory.csv", list(TRAJECTORY_COLUMNS), solution.trajectory_rows())
+    results.write_json(tmp / "solution.json", summary)
     figures = write_solution_figures(solution.record(), tmp, animation=animation)
     summary["figures"] = [p.name for p in figures]
-    rio.write_json(tmp / "solution.json", summary)
+    results.write_json(tmp / "solution.json", summary)
     if not solution.ok:
         (tmp / "FAILED").write_text(summary["reason"] + "\n", encoding="utf-8")
 
@@ -189,11 +189,11 @@ def _cmd_solve(args) -> int:
         **solution.summary(),
         "problem_file": rio.display_path(source.path),
         "problem_sha256": source.sha256,
-        "versions": rio.software_versions(),
+        "versions": results.software_versions(),
         "result_dir": str(out),
         "reason": "solved and verified" if solution.ok else _failure_reason(solution),
     }
-    rio.write_result(out, lambda tmp: _write_solution(tmp, solution, summary,
+    results.write_result(out, lambda tmp: _write_solution(tmp, solution, summary,
                                                       not args.no_animation))
     if args.json:
         print(json.dumps(summary))
@@ -219,7 +219,7 @@ def _cmd_solve(args) -> int:
 def _cmd_plot(args) -> int:
     from rollerblader_ocp.ocp_plots import write_solution_figures
 
-    record = rio.read_record(args.result_dir)
+    record = results.read_record(args.result_dir)
     paths = write_solution_figures(record, args.result_dir, animation=not args.no_animation)
     print(f"{record.name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK
@@ -252,7 +252,7 @@ def _cmd_controllability(args) -> int:
             raise UsageError(str(exc)) from None
     text = to_markdown(reports)
     if args.out is not None:
-        rio.write_text_atomic(args.out, text)
+        results.write_text_atomic(args.out, text)
     if args.json:
         print(json.dumps(reports[0] if len(reports) == 1 else {"reports": reports}))
     else:

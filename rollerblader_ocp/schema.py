@@ -6,13 +6,14 @@ import math
 from pathlib import Path
 from typing import Any
 
+from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.gait import Channel, Gait
 from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import GaitProblem
 
 
-class ProblemFileError(ValueError):
+class ProblemFileError(InputError):
     """A problem file is missing, malformed or holds a wrong value (CLI exit code 2)."""
 
 

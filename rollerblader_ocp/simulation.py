@@ -8,14 +8,17 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from rollerblader_ocp.errors import ComputationError
 from rollerblader_ocp.gait import Gait
 from rollerblader_ocp.integrators import collocation_derivative, gauss_legendre_step
 from rollerblader_ocp.model.full import GROUP_INDEX, SHAPE_INDEX, FullModel
-from rollerblader_ocp.model.reduced import ReducedModel, reconstruct
+from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.se2 import body_velocity, world_velocity
+from rollerblader_ocp.trajectory import Trajectory
 
 
-class SimulationError(RuntimeError):
+class SimulationError(ComputationError):
     """The integration of a driven-shape gait failed."""
 
 
@@ -55,42 +58,53 @@ class GaitProblem:
             raise ValueError(f"p0 must be finite, got {self.p0!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """Time histories of a driven-shape simulation (all arrays share the time axis).
+    """A driven-shape simulation: its problem, its :class:`Trajectory` and the integrated p.
 
     Attributes
     ----------
-    t : (n,) array
-        Time grid [s].
-    g : (n, 3) array
-        Pose ``(x, y, theta)``.
+    problem : GaitProblem
+        What was simulated.
+    trajectory : Trajectory
+        The motion on the step grid (no inputs: the shape is driven).
     p : (n,) array
-        Generalized momentum.
-    r, rdot : (n, 4) arrays
-        Shape and shape velocity ``(gamma1, d1, gamma2, d2)``.
+        Generalized momentum, as integrated by eq. (16) (the trajectory's
+        :meth:`~rollerblader_ocp.trajectory.Trajectory.p` recomputes it from
+        ``(q, qdot)`` by eq. (13), an independent check).
     xi : (n, 3) array
-        Body velocity (eq. 5/15); on the singular set it is the limit value,
-        taken from the collocation polynomial.
+        Body velocity by eq. (15); on the singular set it is the limit value, taken
+        from the collocation polynomial.
     """
 
     problem: GaitProblem
-    t: np.ndarray
-    g: np.ndarray
+    trajectory: Trajectory
     p: np.ndarray
-    r: np.ndarray
-    rdot: np.ndarray
     xi: np.ndarray
 
-    def full_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, qdot)`` on the grid, two (n, 7) arrays (eq. 5 inverted for the group)."""
-        gdot = reconstruct(self.g, self.xi)
-        return np.hstack([self.g, self.r]), np.hstack([gdot, self.rdot])
+    @property
+    def t(self) -> np.ndarray:
+        """Time grid [s], (n,)."""
+        return self.trajectory.t
+
+    @property
+    def g(self) -> np.ndarray:
+        """Pose ``(x, y, theta)``, (n, 3)."""
+        return self.trajectory.pose
+
+    @property
+    def r(self) -> np.ndarray:
+        """Shape ``(gamma1, d1, gamma2, d2)``, (n, 4)."""
+        return self.trajectory.shape
+
+    @property
+    def rdot(self) -> np.ndarray:
+        """Shape velocity, (n, 4)."""
+        return self.trajectory.shape_rate
 
     def final(self) -> dict[str, float]:
         """Final time, pose and momentum."""
-        x, y, theta = (float(v) for v in self.g[-1])
-        return {"t": float(self.t[-1]), "x": x, "y": y, "theta": theta, "p": float(self.p[-1])}
+        return {**self.trajectory.final(), "p": float(self.p[-1])}
 
 
 def simulate_gait(
@@ -156,7 +170,10 @@ def simulate_gait(
     tgrid = np.linspace(0.0, problem.duration, n + 1)
     rs, rdots, _ = problem.gait.evaluate(tgrid)
     xi = _body_velocity_on_grid(reduced, zs[:, 1:], rs, rdots, Ks, stages)
-    return SimulationResult(problem, tgrid, zs[:, 1:4], zs[:, 4], rs, rdots, xi)
+    g = zs[:, 1:4]
+    trajectory = Trajectory(tgrid, np.hstack([g, rs]), np.hstack([world_velocity(g, xi), rdots]),
+                            None, reduced.full)
+    return SimulationResult(problem, trajectory, zs[:, 4], xi)
 
 
 def _body_velocity_on_grid(reduced, z, rs, rdots, Ks, stages, tol=1e-6) -> np.ndarray:
@@ -169,9 +186,7 @@ def _body_velocity_on_grid(reduced, z, rs, rdots, Ks, stages, tol=1e-6) -> np.nd
         # Removable singularity: use the collocation polynomial of an adjacent step.
         step, tau = (k - 1, 1.0) if k > 0 else (0, 0.0)
         gdot = collocation_derivative(Ks[:3, :, step], tau, stages)
-        th = z[k, 2]
-        c, s = math.cos(th), math.sin(th)
-        xi[k] = (c * gdot[0] + s * gdot[1], -s * gdot[0] + c * gdot[1], gdot[2])
+        xi[k] = body_velocity(z[k, :3], gdot)
     return xi
 
 
@@ -295,5 +310,4 @@ def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
         steps_per_second=steps_per_second,
     )
     k = -1 if t > 0 else 0
-    q, qdot = res.full_state()
-    return q[k], qdot[k]
+    return res.trajectory.q[k], res.trajectory.qdot[k]

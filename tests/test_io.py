@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from rollerblader_ocp import io as rio
+from rollerblader_ocp import results
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -71,12 +72,12 @@ def test_invalid_toml_and_unknown_name(tmp_path):
 
 def test_atomic_directory_keeps_old_result_on_failure(tmp_path):
     target = tmp_path / "res"
-    rio.write_result(target, lambda d: (d / "a.txt").write_text("first"))
+    results.write_result(target, lambda d: (d / "a.txt").write_text("first"))
     with pytest.raises(RuntimeError):
-        with rio.atomic_directory(target) as d:
+        with results.atomic_directory(target) as d:
             (d / "a.txt").write_text("half")
             raise RuntimeError("interrupted")
     assert (target / "a.txt").read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary leftovers
-    rio.write_result(target, lambda d: (d / "b.txt").write_text("second"))
+    results.write_result(target, lambda d: (d / "b.txt").write_text("second"))
     assert sorted(p.name for p in target.iterdir()) == ["b.txt"]

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from rollerblader_ocp import io as rio
+from rollerblader_ocp import results
 from rollerblader_ocp.integrators import rk4
 from rollerblader_ocp.ocp.baseline import gait_effort, gait_inputs
 from rollerblader_ocp.ocp.dynamics import control_model
@@ -186,11 +187,11 @@ def test_frictionless_robot_coasts_at_zero_effort(full):
 
 def test_read_record_rejects_incomplete_results(tmp_path):
     with pytest.raises(rio.ProblemFileError, match="not a solve result"):
-        rio.read_record(tmp_path)
+        results.read_record(tmp_path)
     (tmp_path / "solution.json").write_text("{}")
     (tmp_path / "trajectory.csv").write_text("t,x\n0,0\n")
     with pytest.raises(rio.ProblemFileError, match="unexpected columns"):
-        rio.read_record(tmp_path)
+        results.read_record(tmp_path)
 
 
 def test_collocation_double_integrator_closed_form():

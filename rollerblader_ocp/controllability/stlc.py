@@ -12,6 +12,7 @@ import numpy as np
 
 from rollerblader_ocp.controllability.hall import Bracket, degrees, hall_basis, name, relabel
 from rollerblader_ocp.controllability.system import BracketEvaluator, ControlAffineSystem
+from rollerblader_ocp.errors import InputError
 
 REL_TOL = 1e-8
 """Relative SVD tolerance for ranks and span membership (on unit-normalised brackets)."""
@@ -20,7 +21,7 @@ DEFAULT_THETAS = tuple(np.round(np.linspace(0.0, 1.0, 21), 4))
 DEFAULT_SCALES = (1.0, 2.0, 0.5)
 
 
-class NotAnEquilibriumError(ValueError):
+class NotAnEquilibriumError(InputError):
     """The point is not an equilibrium of the drift: STLC is undefined there."""
 
 

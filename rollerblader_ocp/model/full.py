@@ -10,31 +10,28 @@ distribution are all obtained by automatic differentiation, never transcribed.
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
 
+from rollerblader_ocp.layout import Q, U, V
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.se2 import rotate, rotation
 
-Q_NAMES = ("x", "y", "theta", "gamma1", "d1", "gamma2", "d2")
+Q_NAMES = Q.names
 """Names of the generalized coordinates q."""
 
-V_NAMES = ("xdot", "ydot", "thetadot", "gamma1dot", "gamma2dot")
+V_NAMES = V.names
 """Names of the minimal (independent) velocities v, with qdot = B(q) v."""
 
-U_NAMES = ("tau_gamma1", "f_d1", "tau_gamma2", "f_d2")
+U_NAMES = U.names
 """Names of the inputs, acting on (gamma1, d1, gamma2, d2)."""
 
-SHAPE_INDEX = (3, 4, 5, 6)
-GROUP_INDEX = (0, 1, 2)
-FREE_INDEX = (0, 1, 2, 3, 5)  # coordinates whose velocities are independent
-SLAVED_INDEX = (4, 6)  # d1, d2: their velocities are fixed by the constraints
-
-
-def _rot(theta: ca.SX) -> ca.SX:
-    c, s = ca.cos(theta), ca.sin(theta)
-    return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
+SHAPE_INDEX = tuple(Q.index("shape"))
+GROUP_INDEX = tuple(Q.index("pose"))
+FREE_INDEX = tuple(Q.index("free"))  # coordinates whose velocities are independent
+SLAVED_INDEX = tuple(Q.index("slaved"))  # d1, d2: their velocities are fixed by the constraints
 
 
 class FullModel:
@@ -140,6 +137,33 @@ class FullModel:
             "skate_velocities", [self.q, self.qdot], [self.s1dot, self.s2dot],
             ["q", "qdot"], ["s1dot", "s2dot"],
         )
+
+    @cached_property
+    def drawing_geometry(self) -> ca.Function:
+        """``(q) -> (centre, heading, lateral, joint1, joint2, tip1, tip2, roll1, roll2)``.
+
+        Notes
+        -----
+        The points and unit directions that figures draw, from the same kinematics as
+        the model: the platform centre ``(x, y)``, the body x and y axes, the leg joints
+        at the body points ``(0, -b)`` and ``(0, +b)``, the leg tips (the skate
+        positions ``s1``, ``s2``) and the rolling directions
+        ``(cos(theta + gamma_i), sin(theta + gamma_i))`` of the skates.
+        """
+        q, b = self.q, self.params.b
+        th, g1, g2 = q[2], q[3], q[5]
+        R = rotation(th)
+        centre = q[0:2]
+        outs = [
+            centre, R[:, 0], R[:, 1],
+            centre + ca.mtimes(R, ca.DM([0.0, -b])), centre + ca.mtimes(R, ca.DM([0.0, b])),
+            self.s1, self.s2,
+            ca.vertcat(ca.cos(th + g1), ca.sin(th + g1)),
+            ca.vertcat(ca.cos(th + g2), ca.sin(th + g2)),
+        ]
+        names = ["centre", "heading", "lateral", "joint1", "joint2", "tip1", "tip2", "roll1",
+                 "roll2"]
+        return ca.Function("drawing_geometry", [q], outs, ["q"], names)
 
     @cached_property
     def lagrangian(self) -> ca.Function:
@@ -281,12 +305,9 @@ def group_action(h: tuple[float, float, float], q, qdot):
         ``(Phi_h(q), T Phi_h qdot)``.
     """
     x1, y1, alpha = h
-    q = ca.DM(q)
-    qdot = ca.DM(qdot)
-    R = ca.DM([[math.cos(alpha), -math.sin(alpha)], [math.sin(alpha), math.cos(alpha)]])
-    q_new = ca.DM(q)
-    q_new[0:2] = ca.mtimes(R, q[0:2]) + ca.DM([x1, y1])
-    q_new[2] = q[2] + alpha
-    qdot_new = ca.DM(qdot)
-    qdot_new[0:2] = ca.mtimes(R, qdot[0:2])
-    return q_new, qdot_new
+    q_new = np.array(q, dtype=float).ravel()
+    qdot_new = np.array(qdot, dtype=float).ravel()
+    q_new[0:2] = rotate(alpha, q_new[0:2]) + np.array([x1, y1])
+    q_new[2] += alpha
+    qdot_new[0:2] = rotate(alpha, qdot_new[0:2])
+    return ca.DM(q_new), ca.DM(qdot_new)

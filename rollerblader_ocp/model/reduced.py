@@ -13,41 +13,25 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.model.full import SHAPE_INDEX, FullModel, _rot
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.layout import XI, R
+from rollerblader_ocp.model.full import SHAPE_INDEX, FullModel
+from rollerblader_ocp.se2 import body_to_world, world_velocity
 
-R_NAMES = ("gamma1", "d1", "gamma2", "d2")
+R_NAMES = R.names
 """Names of the shape variables r."""
 
-XI_NAMES = ("xi_x", "xi_y", "xi_theta")
+XI_NAMES = XI.names
 """Names of the body-velocity components (eq. 5)."""
 
 
-class SingularConfigurationError(ValueError):
+class SingularConfigurationError(InputError):
     """Raised when the reduced model is evaluated on its singular set."""
 
 
 def reconstruct(g: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """Eq. (5) inverted for arrays: ``gdot = (R(theta) (xi_x, xi_y), xi_theta)``, row by row.
-
-    Parameters
-    ----------
-    g, xi : numpy.ndarray
-        Poses and body velocities, shape (n, 3) (or (3,)).
-
-    Returns
-    -------
-    numpy.ndarray
-        World-frame group velocities, the shape of ``xi``.
-    """
-    g, xi = np.atleast_2d(g), np.atleast_2d(xi)
-    c, s = np.cos(g[:, 2]), np.sin(g[:, 2])
-    out = np.column_stack([c * xi[:, 0] - s * xi[:, 1], s * xi[:, 0] + c * xi[:, 1], xi[:, 2]])
-    return out
-
-
-def _body_rot(theta: ca.SX) -> ca.SX:
-    """3x3 map from body velocity xi to (xdot, ydot, thetadot), inverse of eq. (5)."""
-    return ca.diagcat(_rot(theta), ca.SX(1.0))
+    """Eq. (5) inverted for arrays, row by row (see :func:`rollerblader_ocp.se2.world_velocity`)."""
+    return np.atleast_2d(world_velocity(g, xi))
 
 
 class ReducedModel:
@@ -138,7 +122,7 @@ class ReducedModel:
 
         # eq. (17): horizontal lifts H and vertical vector K as fields on Q.
         rq = q[list(SHAPE_INDEX)]
-        Rb = _body_rot(q[2])
+        Rb = body_to_world(q[2])
         A_q = ca.substitute(self.A, self.r, rq)
         I_inv_q = ca.substitute(self.I_inv, self.r, rq)
         H = ca.vertcat(-ca.mtimes(Rb, A_q), ca.SX.eye(4))
@@ -254,7 +238,7 @@ class ReducedModel:
     def reconstruction(self) -> ca.Function:
         """``(g, xi) -> gdot``: eq. (5) inverted, ``gdot = (R(theta) (xi_x, xi_y), xi_theta)``."""
         g = ca.SX.sym("g", 3)
-        return self._fn("reconstruction", [g, self.xi], [ca.mtimes(_body_rot(g[2]), self.xi)],
+        return self._fn("reconstruction", [g, self.xi], [ca.mtimes(body_to_world(g[2]), self.xi)],
                         ["g", "xi"], ["gdot"])
 
     @cached_property

@@ -59,7 +59,7 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: Ga
                               problem.params)
     sim = simulate_gait(sim_problem, steps_per_second=max(400, 4 * len(t)))
     X = np.empty((len(t), model.nx))
-    q, qdot = sim.full_state()
+    q, qdot = sim.trajectory.q, sim.trajectory.qdot
     for k, tk in enumerate(t):
         j = int(np.argmin(np.abs(sim.t - tk)))
         X[k] = _encode_loose(model, q[j], qdot[j])

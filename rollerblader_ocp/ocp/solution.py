@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
+from rollerblader_ocp.model.full import Q_NAMES, U_NAMES, FullModel
 from rollerblader_ocp.ocp.verify import Verification
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.trajectory import Trajectory
 
 TRAJECTORY_COLUMNS = (
     "t", *Q_NAMES, *(f"{n}dot" for n in Q_NAMES), *U_NAMES,
@@ -16,7 +17,7 @@ TRAJECTORY_COLUMNS = (
 """Columns of ``trajectory.csv``."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MotionRecord:
     """What the figures need of a solved motion; built from a solution or read from disk.
 
@@ -24,30 +25,20 @@ class MotionRecord:
     ----------
     name : str
         Problem name.
-    t : (N+1,) array
-        Node times.
-    q, qdot : (N+1, 7) arrays
-        Configuration and velocity at the nodes.
-    U : (N, 4) array
-        Piecewise-constant inputs.
+    trajectory : Trajectory
+        Nodes ``t``, ``q``, ``qdot`` and the piecewise-constant inputs ``u``.
     cost : float
-        Effort of the optimum.
+        Objective value of the optimum.
     baseline : dict or None
         ``{"gait": ..., "effort": ...}`` of the reference gait, if any.
-    params : Parameters
-        Physical parameters (for drawing the robot).
     ok : bool
         Solved and verified.
     """
 
     name: str
-    t: np.ndarray
-    q: np.ndarray
-    qdot: np.ndarray
-    U: np.ndarray
+    trajectory: Trajectory
     cost: float
     baseline: dict | None
-    params: Parameters
     ok: bool
 
 
@@ -120,8 +111,8 @@ class OcpSolution:
 
     def record(self) -> MotionRecord:
         """The :class:`MotionRecord` of this solution."""
-        return MotionRecord(self.name, self.t, self.q, self.qdot, self.U, self.cost,
-                            self.baseline, self.params, self.ok)
+        trajectory = Trajectory(self.t, self.q, self.qdot, self.U, FullModel(self.params))
+        return MotionRecord(self.name, trajectory, self.cost, self.baseline, self.ok)
 
     def final(self) -> dict[str, float]:
         """Final pose of the optimised trajectory."""

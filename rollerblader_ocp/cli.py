@@ -1,8 +1,11 @@
 """Command-line interface: ``rollerblader-ocp {list,simulate,solve,plot,controllability}``.
 
-Exit codes: 0 success; 1 the computation failed (the result, if any, is marked);
-2 bad input (unknown name, malformed file, wrong value).  Every error is one line
-on stderr, never a traceback.
+The CLI parses the arguments, calls one function of :mod:`rollerblader_ocp.application`,
+prints, and maps error classes to exit codes: 0 success; 1 the computation failed
+(:class:`~rollerblader_ocp.errors.ComputationError`; a failed solve is kept and marked);
+2 bad input (:class:`~rollerblader_ocp.errors.InputError`); 3 a bug (anything else; the
+traceback only with ``--debug``); 130 / 143 interrupted by SIGINT / SIGTERM (nothing
+written).  Every message is one line on stderr.
 """
 
 from __future__ import annotations
@@ -11,51 +14,55 @@ import argparse
 import json
 import math
 import sys
+import traceback
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 
-import casadi as ca
-import numpy as np
+from rollerblader_ocp import __version__, application
+from rollerblader_ocp.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_BUG,
+    EXIT_FAILED,
+    EXIT_OK,
+    ComputationError,
+    InputError,
+    Interrupted,
+    shown,
+)
+from rollerblader_ocp.limits import Limits
 
-from rollerblader_ocp import __version__, results
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.gait import closed_form_pose
-from rollerblader_ocp.model.reduced import SingularConfigurationError
-from rollerblader_ocp.ocp.solution import TRAJECTORY_COLUMNS
-from rollerblader_ocp.simulation import SimulationError, SimulationResult, simulate_gait
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-class UsageError(Exception):
-    """Bad command-line input (exit code 2)."""
-
-
-class ComputationError(Exception):
-    """The computation ran but failed (exit code 1)."""
+PROG = "rollerblader-ocp"
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit code 2
-        raise UsageError(message)
+        raise InputError(message)
+
+
+def _common(parser: argparse.ArgumentParser, out_help: str) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--out", type=Path, help=out_help)
+    parser.add_argument("--force", action="store_true",
+                        help="replace --out even if this tool did not write it")
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="rollerblader-ocp", description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of a bug")
+    parser.add_argument("--limit", action="append", default=[], metavar="NAME=VALUE",
+                        help="raise a size limit (see docs/limits.md), e.g. intervals=5000")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the named problems")
     sim = sub.add_parser("simulate", help="simulate a gait file (shape driven by eq. 23)")
     sim.add_argument("problem", metavar="NAME_OR_FILE")
     sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
-    sim.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    sim.add_argument("--out", type=Path, help="result directory (default results/<name>)")
-    sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
+    _common(sim, "result directory (default results/<name>)")
+    sim.add_argument("--steps-per-second", type=int, default=application.STEPS_PER_SECOND,
+                     help=argparse.SUPPRESS)
     sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
     sol.add_argument("problem", metavar="NAME_OR_FILE")
-    sol.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    sol.add_argument("--out", type=Path, help="result directory (default results/<name>)")
+    _common(sol, "result directory (default results/<name>)")
     sol.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     sol.add_argument("--no-animation", action="store_true", help="skip motion.gif")
     plot = sub.add_parser("plot", help="redraw the figures of a saved solve")
@@ -68,160 +75,69 @@ def _build_parser() -> argparse.ArgumentParser:
     ctl.add_argument("--degree", type=int, default=5, help="largest bracket degree K (default 5)")
     ctl.add_argument("--velocity", metavar="V1,...,V5",
                      help="velocity part of the state (default 0: at rest)")
-    ctl.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    ctl.add_argument("--out", type=Path, help="also write the Markdown report to FILE")
+    _common(ctl, "also write the Markdown report to FILE")
     return parser
 
 
-def _cmd_list(args) -> int:
-    for name, path in rio.named_problems().items():
-        print(f"{name:22s} {rio.describe(path)}")
+def _progress(quiet: bool):
+    return None if quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+
+
+def _cmd_list(args, limits: Limits) -> int:
+    for name, description in application.list_problems():
+        print(f"{name:22s} {description}")
     return EXIT_OK
 
 
-def simulation_summary(result: SimulationResult, source: rio.ProblemSource) -> dict:
-    """JSON-ready summary of a simulation, with the closed-form check when one exists."""
-    prob = result.problem
-    summary = {
-        "name": prob.name,
-        "kind": "simulation",
-        "problem_file": rio.display_path(source.path),
-        "problem_sha256": source.sha256,
-        **result.final(),
-        "gait_symmetry": prob.gait.symmetry(),
-        "xi_initial": [float(v) for v in result.xi[0]],
-        "max_abs_p": float(np.max(np.abs(result.p))),
-        "steps": len(result.t) - 1,
-        "parameters": prob.params.as_dict(),
-        "casadi_version": ca.__version__,
-    }
-    if prob.gait.symmetry() is not None:
-        ref = closed_form_pose(prob.gait, prob.duration, prob.params.b, prob.g0)
-        summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
-        summary["closed_form_error"] = float(np.max(np.abs(np.asarray(ref) - result.g[-1])))
-    return summary
-
-
-def _write_simulation(tmp: Path, result: SimulationResult, summary: dict) -> None:
-    from rollerblader_ocp.plots import write_simulation_figures
-
-    header = ["t", "x", "y", "theta", "gamma1", "d1", "gamma2", "d2",
-              "gamma1dot", "d1dot", "gamma2dot", "d2dot", "xi_x", "xi_y", "xi_theta", "p"]
-    rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
-    results.write_csv(tmp / "trajectory.csv", header, rows)
-    figures = write_simulation_figures(result, tmp)
-    summary["figures"] = [p.name for p in figures]
-    results.write_json(tmp / "simulation.json", summary)
-
-
-def _cmd_simulate(args) -> int:
-    source = rio.resolve(args.problem)
-    if rio.problem_kind(source) != "simulation":
-        raise UsageError(f"{source.path} is an optimal-control problem; use 'solve'")
-    problem = rio.load_gait_problem(source)
-    if args.duration is not None:
-        if not (math.isfinite(args.duration) and args.duration > 0):
-            raise UsageError(f"--duration: expected a number > 0, got {args.duration!r}")
-        problem = replace(problem, duration=args.duration)
-    if args.steps_per_second < 1:
-        raise UsageError("--steps-per-second: expected an integer >= 1")
-    try:
-        result = simulate_gait(problem, steps_per_second=args.steps_per_second)
-    except SimulationError as exc:
-        raise ComputationError(f"{problem.name}: {exc}") from None
-    summary = simulation_summary(result, source)
-    out = args.out if args.out is not None else Path("results") / problem.name
-    summary["result_dir"] = str(out)
-    results.write_result(out, lambda tmp: _write_simulation(tmp, result, summary))
+def _cmd_simulate(args, limits: Limits) -> int:
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InputError(f"--duration: expected a finite number > 0, got {args.duration!r}")
+    report = application.simulate_problem(
+        args.problem, duration=args.duration, out=args.out, force=args.force,
+        steps_per_second=args.steps_per_second, limits=limits)
+    s = report.summary
     if args.json:
-        print(json.dumps(summary))
-    else:
-        print(
-            f"{problem.name}: t = {summary['t']:.6g} s, x = {summary['x']:.9g} m, "
-            f"y = {summary['y']:.3g} m, theta = {summary['theta']:.9g} rad, "
-            f"p = {summary['p']:.3g}"
-        )
-        if "closed_form_error" in summary:
-            print(f"  closed-form quadrature agrees to {summary['closed_form_error']:.2e}")
-        print(f"  wrote {out}/ ({', '.join(summary['figures'])}, trajectory.csv)")
+        print(json.dumps(s))
+        return EXIT_OK
+    print(f"{s['name']}: t = {s['t']:.6g} s, x = {s['x']:.9g} m, y = {s['y']:.3g} m, "
+          f"theta = {s['theta']:.9g} rad, p = {s['p']:.3g}")
+    if "closed_form_error" in s:
+        print(f"  closed-form quadrature agrees to {s['closed_form_error']:.2e}")
+    print(f"  wrote {report.result_dir}/ ({', '.join(s['figures'])}, trajectory.csv)")
     return EXIT_OK
 
 
-def _write_solution(tmp: Path, solution, summary: dict, animation: bool) -> None:
-    from rollerblader_ocp.ocp_plots import write_solution_figures
-
-    results.write_csv(tmp / "trajectory.csv", list(TRAJECTORY_COLUMNS), solution.trajectory_rows())
-    results.write_json(tmp / "solution.json", summary)
-    figures = write_solution_figures(solution.record(), tmp, animation=animation)
-    summary["figures"] = [p.name for p in figures]
-    results.write_json(tmp / "solution.json", summary)
-    if not solution.ok:
-        (tmp / "FAILED").write_text(summary["reason"] + "\n", encoding="utf-8")
-
-
-def _failure_reason(solution) -> str:
-    if not solution.success:
-        return f"Ipopt did not converge ({solution.status})"
+def _cmd_solve(args, limits: Limits) -> int:
+    report = application.solve_problem(
+        args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
+        animation=not args.no_animation, limits=limits)
+    solution, s = report.solution, report.summary
+    code = EXIT_OK if report.ok else EXIT_FAILED
+    if args.json:
+        print(json.dumps(s))
+        return code
     v = solution.verification
-    return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
-            f"state error {v.final_state_error:.3g})")
+    print(f"{solution.name}: " + ("solved and verified" if report.ok
+                                  else "FAILED: " + report.reason))
+    print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
+          f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
+          f"guess {solution.guess!r}")
+    x, y, theta = v.final_pose
+    print(f"  re-simulated final pose x = {x:.6g} m, y = {y:.6g} m, theta = {theta:.6g} rad;"
+          f" error {v.final_state_error:.2e}")
+    if not v.bounds_hold_between_nodes:
+        print(f"  note: the shape leaves its bounds between nodes by up to "
+              f"{v.max_bound_violation:.3g} (bounds hold at the nodes)")
+    if solution.baseline is not None:
+        print(f"  baseline {solution.baseline['gait']}: effort "
+              f"{solution.baseline['effort']:.6g}")
+    print(f"  wrote {report.result_dir}/")
+    return code
 
 
-def _cmd_solve(args) -> int:
-    from rollerblader_ocp.ocp.solve import solve
-
-    source = rio.resolve(args.problem)
-    if rio.problem_kind(source) != "ocp":
-        raise UsageError(f"{source.path} is a simulation problem; use 'simulate'")
-    problem, gaits = rio.load_ocp_problem(source)
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    try:
-        solution = solve(problem, gaits, progress=progress)
-    except SingularConfigurationError as exc:
-        raise UsageError(f"{source.path}: model '{problem.model}' cannot pose it: {exc}") from None
-    except ValueError as exc:
-        raise UsageError(f"{source.path}: {exc}") from None
-    except RuntimeError as exc:  # Ipopt refused an option, or similar set-up failure
-        last = str(exc).strip().splitlines()[-1] if str(exc).strip() else "solver set-up failed"
-        raise UsageError(f"{source.path}: solver set-up failed: {last}") from None
-    out = args.out if args.out is not None else Path("results") / problem.name
-    summary = {
-        **solution.summary(),
-        "problem_file": rio.display_path(source.path),
-        "problem_sha256": source.sha256,
-        "versions": results.software_versions(),
-        "result_dir": str(out),
-        "reason": "solved and verified" if solution.ok else _failure_reason(solution),
-    }
-    results.write_result(out, lambda tmp: _write_solution(tmp, solution, summary,
-                                                      not args.no_animation))
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        f = summary["final"]
-        state = "solved and verified" if solution.ok else "FAILED: " + summary["reason"]
-        print(f"{problem.name}: {state}")
-        print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
-              f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
-              f"guess {solution.guess!r}")
-        print(f"  final pose x = {f['x']:.6g} m, y = {f['y']:.6g} m, theta = {f['theta']:.6g} rad;"
-              f" re-simulation error {solution.verification.final_state_error:.2e}")
-        if not solution.verification.bounds_hold_between_nodes:
-            print(f"  note: the shape leaves its bounds between nodes by up to "
-                  f"{solution.verification.max_bound_violation:.3g} (bounds hold at the nodes)")
-        if solution.baseline is not None:
-            print(f"  baseline {solution.baseline['gait']}: effort "
-                  f"{solution.baseline['effort']:.6g}")
-        print(f"  wrote {out}/")
-    return EXIT_OK if solution.ok else EXIT_FAILED
-
-
-def _cmd_plot(args) -> int:
-    from rollerblader_ocp.ocp_plots import write_solution_figures
-
-    record = results.read_record(args.result_dir)
-    paths = write_solution_figures(record, args.result_dir, animation=not args.no_animation)
-    print(f"{record.name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
+def _cmd_plot(args, limits: Limits) -> int:
+    name, paths = application.plot_result(args.result_dir, animation=not args.no_animation)
+    print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK
 
 
@@ -231,37 +147,30 @@ def _numbers(text: str, count: int, flag: str) -> list[float]:
     except ValueError:
         values = []
     if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise UsageError(f"{flag}: expected {count} comma-separated numbers, got {text!r}")
+        raise InputError(f"{flag}: expected {count} comma-separated numbers, got {shown(text)}")
     return values
 
 
-def _cmd_controllability(args) -> int:
-    from rollerblader_ocp.controllability.report import rollerblader_report, to_markdown
-
-    if args.model not in ("full", "reduced"):
-        raise UsageError(f"--model: expected full or reduced, got {args.model!r}")
-    if args.degree < 1:
-        raise UsageError(f"--degree: expected an integer >= 1, got {args.degree}")
+def _cmd_controllability(args, limits: Limits) -> int:
     shapes = [_numbers(s, 4, "--shape") for s in (args.shape or ["0,0.1,0,0.1"])]
     velocity = _numbers(args.velocity, 5, "--velocity") if args.velocity else None
-    reports = []
-    for shape in shapes:
-        try:
-            reports.append(rollerblader_report(shape, args.model, args.degree, velocity))
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
-    text = to_markdown(reports)
-    if args.out is not None:
-        results.write_text_atomic(args.out, text)
+    report = application.controllability_report(
+        shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
+        limits=limits)
     if args.json:
+        reports = report.reports
         print(json.dumps(reports[0] if len(reports) == 1 else {"reports": reports}))
     else:
-        print(text)
+        print(report.markdown)
     return EXIT_OK
 
 
 COMMANDS = {"list": _cmd_list, "simulate": _cmd_simulate, "solve": _cmd_solve,
             "plot": _cmd_plot, "controllability": _cmd_controllability}
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split()) or "(no message)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -272,21 +181,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments without the program name; ``sys.argv[1:]`` if omitted.
     """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
     try:
         args = _build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
-    except (UsageError, rio.ProblemFileError) as exc:
-        print(f"rollerblader-ocp: error: {exc}", file=sys.stderr)
+        limits = Limits().with_overrides(args.limit)
+        return COMMANDS[args.command](args, limits)
+    except InputError as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except ComputationError as exc:
-        print(f"rollerblader-ocp: failed: {exc}", file=sys.stderr)
+        print(f"{PROG}: failed: {_one_line(exc)}", file=sys.stderr)
         return EXIT_FAILED
-    except ValueError as exc:  # validation in dataclasses (parameters, gait channels)
-        print(f"rollerblader-ocp: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("rollerblader-ocp: interrupted", file=sys.stderr)
-        return 130
+    except (Interrupted, KeyboardInterrupt) as exc:
+        code = exc.exit_code if isinstance(exc, Interrupted) else 130
+        print(f"{PROG}: interrupted; nothing written", file=sys.stderr)
+        return code
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if debug:
+            traceback.print_exc()
+        print(f"{PROG}: internal error (a bug, please report it): {type(exc).__name__}: "
+              f"{_one_line(shown(str(exc), 200))} (run with --debug for the traceback)",
+              file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":

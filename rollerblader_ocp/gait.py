@@ -8,7 +8,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.reduced import R_NAMES
+
+MIN_CHANNEL_PERIOD = 1e-6
+"""Shortest period a :class:`Channel` accepts [s] (files need one a simulation resolves)."""
 
 
 @dataclass(frozen=True)
@@ -17,8 +22,10 @@ class Channel:
 
     Raises
     ------
-    ValueError
-        If a value is not finite or ``period <= 0``.
+    InputError
+        If a value is not a finite number of magnitude at most
+        :data:`~rollerblader_ocp.limits.MAX_MAGNITUDE`, or ``period`` is shorter than
+        :data:`MIN_CHANNEL_PERIOD` (a ``ValueError``).
     """
 
     offset: float
@@ -30,12 +37,18 @@ class Channel:
         for name in ("offset", "amplitude", "period", "phase"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ValueError(f"{name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if self.period <= 0.0:
-            raise ValueError(f"period must be > 0, got {self.period!r}")
+                raise InputError(f"{name} must be a number, got {shown(value)}")
+            try:
+                value = float(value)
+            except OverflowError:
+                value = math.inf
+            if not (math.isfinite(value) and abs(value) <= MAX_MAGNITUDE):
+                raise InputError(f"{name} must be a finite number of magnitude <= "
+                                 f"{MAX_MAGNITUDE:g}, got {shown(value)}")
+            object.__setattr__(self, name, value)
+        if self.period < MIN_CHANNEL_PERIOD:
+            raise InputError(f"period must be >= {MIN_CHANNEL_PERIOD:g} s, got "
+                             f"{shown(self.period)}")
 
     def expressions(self, t):
         """Return ``(value, rate, acceleration)`` at ``t`` (float, array or CasADi)."""
@@ -54,12 +67,32 @@ class Channel:
 
 @dataclass(frozen=True)
 class Gait:
-    """A shape trajectory ``r(t) = (gamma1, d1, gamma2, d2)(t)`` built from eq. (23)."""
+    """A shape trajectory ``r(t) = (gamma1, d1, gamma2, d2)(t)`` built from eq. (23).
+
+    Raises
+    ------
+    InputError
+        If a channel is not a :class:`Channel`, a leg extension can reach 0
+        (``offset - |amplitude| <= 0``) or a leg angle can reach +-pi
+        (``|offset| + |amplitude| >= pi``).
+    """
 
     gamma1: Channel
     d1: Channel
     gamma2: Channel
     d2: Channel
+
+    def __post_init__(self) -> None:
+        for name, ch in zip(R_NAMES, self.channels, strict=True):
+            if not isinstance(ch, Channel):
+                raise InputError(f"gait channel {name} must be a Channel, got {shown(ch)}")
+            reach = abs(ch.amplitude)
+            if name.startswith("d") and not ch.offset - reach > 0.0:
+                raise InputError(f"gait channel {name}: offset - |amplitude| must be > 0 (a "
+                                 f"leg extension), got {ch.offset:g} - {reach:g}")
+            if name.startswith("gamma") and not abs(ch.offset) + reach < math.pi:
+                raise InputError(f"gait channel {name}: |offset| + |amplitude| must be < pi, "
+                                 f"got {abs(ch.offset):g} + {reach:g}")
 
     @property
     def channels(self) -> tuple[Channel, Channel, Channel, Channel]:

@@ -5,6 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.quadrature import lagrange_polynomial, lagrange_weights
+
 
 def gauss_legendre_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Butcher tableau ``(A, b, c)`` of the s-stage Gauss-Legendre method (order 2s).
@@ -16,15 +19,13 @@ def gauss_legendre_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     the Lagrange basis on the nodes.
     """
     if s < 1:
-        raise ValueError(f"number of stages must be >= 1, got {s}")
+        raise InputError(f"number of stages must be >= 1, got {s}")
     x, _ = np.polynomial.legendre.leggauss(s)
     c = 0.5 * (x + 1.0)
     A = np.zeros((s, s))
     b = np.zeros(s)
     for j in range(s):
-        others = np.delete(c, j)
-        lj = np.poly1d(np.poly(others) / np.prod(c[j] - others))
-        Lj = np.polyint(lj)
+        Lj = np.polyint(lagrange_polynomial(c, j))
         b[j] = Lj(1.0) - Lj(0.0)
         A[:, j] = Lj(c) - Lj(0.0)
     return A, b, c
@@ -96,11 +97,7 @@ def collocation_derivative(K: np.ndarray, tau: float, s: int = 3) -> np.ndarray:
     the right-hand side there (useful where it has a removable singularity).
     """
     _, _, c = gauss_legendre_tableau(s)
-    weights = np.empty(s)
-    for j in range(s):
-        others = np.delete(c, j)
-        weights[j] = np.prod(tau - others) / np.prod(c[j] - others)
-    return np.asarray(K) @ weights
+    return np.asarray(K) @ lagrange_weights(c, tau)
 
 
 def rk4(ode: ca.Function, h: float, steps: int) -> ca.Function:

@@ -1,23 +1,50 @@
-"""File I/O: problem files (TOML), named-problem lookup and atomic result directories.
+"""File I/O: problem files (TOML) and named-problem lookup.
 
-This is the only module besides :mod:`rollerblader_ocp.cli` that touches files.
+Every file is read through :func:`read_bounded_text` (regular files only, at most a
+limit of bytes, never blocking on a FIFO) and checked by :func:`check_nesting` before it
+is parsed, so a hostile file cannot hang the program, exhaust its memory or overflow the
+parser's recursion.  This is the only module besides :mod:`rollerblader_ocp.cli` and
+:mod:`rollerblader_ocp.results` that touches files.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp import schema
+from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.limits import FLAG, Limits
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.spec import ocp_problem
 from rollerblader_ocp.schema import ProblemFileError
 from rollerblader_ocp.simulation import GaitProblem
 
 PROBLEMS_ENV = "ROLLERBLADER_PROBLEMS"
+MAX_NAME_CHARS = 100
+"""Longest problem name (a file stem; it also names the result directory)."""
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_.+-]+")
+"""Characters a problem name may use."""
+
+_TOKENS = re.compile(
+    r'"""(?:[^"\\]|\\.|"(?!""))*"""'    # multi-line basic string (TOML)
+    r"|'''.*?'''"                       # multi-line literal string (TOML)
+    r'|"(?:[^"\\\n]|\\.)*"'             # basic string (TOML and JSON)
+    r"|'[^'\n]*'"                       # literal string (TOML)
+    r"|#[^\n]*"                         # comment (TOML)
+    r"|[\[\]{}]",                       # a bracket
+    re.DOTALL,
+)
+
+
+def _cut(text: str, limit: int = 80) -> str:
+    """``text`` for a message; a longer one is elided (see :func:`errors.shown`)."""
+    return text if len(text) <= limit else shown(text, limit)
 
 
 @dataclass(frozen=True)
@@ -30,8 +57,150 @@ class ProblemSource:
     data: dict
 
 
+def read_bounded_bytes(path: str | os.PathLike, max_bytes: int, what: str = "file") -> bytes:
+    """The bytes of the regular file ``path``, refused when larger than ``max_bytes``.
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+    max_bytes : int
+        Largest size accepted.
+    what : str
+        What the file is (``"problem file"``, ``"solution file"``), for messages.
+
+    Returns
+    -------
+    bytes
+        The whole file.
+
+    Raises
+    ------
+    InputError
+        Unreadable, not a regular file (a FIFO, a directory, a device) or too large.
+
+    Notes
+    -----
+    The file is opened with ``O_NONBLOCK``, so opening a FIFO returns at once, and its
+    type is taken from ``fstat`` of the open descriptor, so it cannot change in between.
+    """
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise InputError(f"{path}: {what} is not a regular file ({_kind(mode)})")
+        chunks, size = [], 0
+        while size <= max_bytes:
+            chunk = os.read(fd, min(1 << 16, max_bytes + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    finally:
+        os.close(fd)
+    if size > max_bytes:
+        raise InputError(f"{path}: {what} is larger than {max_bytes} bytes, the limit "
+                         f"(raise it with {FLAG} file_bytes=N)")
+    return b"".join(chunks)
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for messages."""
+    kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"),
+             (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "a special file")
+
+
+def read_bounded_text(path: str | os.PathLike, max_bytes: int, what: str = "file") -> str:
+    """The UTF-8 text of the regular file ``path`` (see :func:`read_bounded_bytes`).
+
+    Raises
+    ------
+    InputError
+        As :func:`read_bounded_bytes`, or when the bytes are not UTF-8.
+    """
+    raw = read_bounded_bytes(path, max_bytes, what)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
+
+
+def check_nesting(text: str, max_depth: int, source: str | os.PathLike) -> None:
+    """Refuse ``[`` / ``{`` nested deeper than ``max_depth``, before any parser recurses.
+
+    Parameters
+    ----------
+    text : str
+        TOML or JSON text.  Strings (basic, literal and triple-quoted, with escapes) and
+        ``#`` comments are skipped; anything skipped that is not valid there makes the
+        parser stop before it, so skipping it is safe for JSON too.
+    max_depth : int
+        Deepest nesting accepted.
+    source : str or path
+        The file, for the message.
+
+    Raises
+    ------
+    InputError
+        Naming the line where the nesting goes too deep.
+    """
+    depth = 0
+    for match in _TOKENS.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            if depth > max_depth:
+                line = text.count("\n", 0, match.start()) + 1
+                raise InputError(f"{source}: line {line}: [ and {{ nested deeper than "
+                                 f"{max_depth} levels, the limit (raise it with {FLAG} "
+                                 "nesting=N)")
+        elif token in "]}":
+            depth = max(0, depth - 1)
+
+
+def _data_depth(data: object) -> int:
+    """Nesting depth of parsed tables and arrays (iterative: no recursion)."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict | list):
+            depth += 1
+            deepest = max(deepest, depth)
+            stack.extend((v, depth) for v in (value.values() if isinstance(value, dict)
+                                              else value))
+    return deepest
+
+
+def check_problem_name(name: str, source: str) -> None:
+    """Refuse a problem name (a file stem) that is too long or uses other characters.
+
+    Raises
+    ------
+    ProblemFileError
+        Longer than :data:`MAX_NAME_CHARS` or outside ``[A-Za-z0-9_.+-]``.
+    """
+    if len(name) > MAX_NAME_CHARS:
+        raise ProblemFileError(f"{_cut(source)}: problem name is {len(name)} characters long; "
+                               f"at most {MAX_NAME_CHARS} are allowed")
+    if not NAME_PATTERN.fullmatch(name):
+        raise ProblemFileError(f"{_cut(source)}: problem name {shown(name)} may use only "
+                               "letters, digits and _ . + -")
+
+
 def problems_dir() -> Path:
     """Directory of named problems.
+
+    Raises
+    ------
+    InputError
+        ``$ROLLERBLADER_PROBLEMS`` is set but is not a directory.
 
     Notes
     -----
@@ -40,7 +209,10 @@ def problems_dir() -> Path:
     """
     env = os.environ.get(PROBLEMS_ENV)
     if env:
-        return Path(env)
+        path = Path(env)
+        if not path.is_dir():
+            raise InputError(f"{PROBLEMS_ENV}={_cut(env)}: not a directory")
+        return path
     local = Path.cwd() / "problems"
     if local.is_dir():
         return local
@@ -48,41 +220,68 @@ def problems_dir() -> Path:
 
 
 def named_problems() -> dict[str, Path]:
-    """Map of problem name to path for every ``*.toml`` in :func:`problems_dir`."""
+    """Map of problem name to path for every ``*.toml`` with a valid name in the directory."""
     d = problems_dir()
     if not d.is_dir():
         return {}
-    return {p.stem: p for p in sorted(d.glob("*.toml"))}
+    return {p.stem: p for p in sorted(d.glob("*.toml"))
+            if len(p.stem) <= MAX_NAME_CHARS and NAME_PATTERN.fullmatch(p.stem)}
 
 
-def resolve(name_or_file: str) -> ProblemSource:
-    """Locate and parse a problem given by name or by path.
+def _locate(name_or_file: str) -> Path:
+    """The path of a problem given by name or by path (names checked first)."""
+    looks_like_path = name_or_file.endswith(".toml") or os.sep in name_or_file
+    if looks_like_path:
+        path = Path(name_or_file)
+        check_problem_name(path.stem, name_or_file)
+    else:
+        check_problem_name(name_or_file, name_or_file)
+        path = Path(name_or_file)
+        if not path.exists():
+            known = named_problems()
+            if name_or_file not in known:
+                listing = ", ".join(known) or "none"
+                raise ProblemFileError(f"unknown problem {name_or_file!r} (known: {listing})")
+            return known[name_or_file]
+    if not path.exists():
+        raise ProblemFileError(f"{_cut(name_or_file)}: no such problem file")
+    return path
+
+
+def resolve(name_or_file: str, limits: Limits | None = None) -> ProblemSource:
+    """Locate, read (bounded) and parse a problem given by name or by path.
+
+    Parameters
+    ----------
+    name_or_file : str
+        A problem name (a ``*.toml`` stem in :func:`problems_dir`) or a file.
+    limits : Limits, optional
+        ``file_bytes`` and ``nesting`` bound the file (defaults: 1 MiB, 32 levels).
 
     Raises
     ------
     ProblemFileError
-        Unknown name, unreadable file or invalid TOML.
+        Bad or unknown name, unreadable, irregular or oversized file, too deep nesting or
+        invalid TOML.
     """
-    candidate = Path(name_or_file)
-    if candidate.suffix == ".toml" or candidate.exists() or os.sep in name_or_file:
-        path = candidate
-        if not path.is_file():
-            raise ProblemFileError(f"{name_or_file}: no such problem file")
-    else:
-        known = named_problems()
-        if name_or_file not in known:
-            listing = ", ".join(known) or "none"
-            raise ProblemFileError(f"unknown problem {name_or_file!r} (known: {listing})")
-        path = known[name_or_file]
+    limits = limits or Limits()
+    path = _locate(name_or_file)
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ProblemFileError(f"{path}: cannot read ({exc.strerror})") from None
+        text = read_bounded_text(path, limits.file_bytes, "problem file")
+        check_nesting(text, limits.nesting, path)
+    except ProblemFileError:
+        raise
+    except InputError as exc:
+        raise ProblemFileError(str(exc)) from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{path}: not valid TOML ({exc})") from None
-    return ProblemSource(path.stem, path, hashlib.sha256(raw).hexdigest(), data)
+    if _data_depth(data) > limits.nesting + 1:
+        raise ProblemFileError(f"{path}: tables nested deeper than {limits.nesting} levels, "
+                               f"the limit (raise it with {FLAG} nesting=N)")
+    sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return ProblemSource(path.stem, path, sha, data)
 
 
 def display_path(path: Path) -> str:
@@ -108,8 +307,17 @@ def problem_kind(source: ProblemSource) -> str:
     raise ProblemFileError(f"{source.path}: neither an [ocp] nor a [simulation] problem")
 
 
-def load_ocp_problem(source: ProblemSource) -> tuple[OcpProblem, dict[str, GaitProblem]]:
+def load_ocp_problem(
+    source: ProblemSource, limits: Limits | None = None,
+) -> tuple[OcpProblem, dict[str, GaitProblem]]:
     """Build an :class:`OcpProblem` and load the gaits it refers to.
+
+    Parameters
+    ----------
+    source : ProblemSource
+        The resolved OCP file.
+    limits : Limits, optional
+        Bounds on the gait files read (see :func:`resolve`).
 
     Returns
     -------
@@ -121,7 +329,7 @@ def load_ocp_problem(source: ProblemSource) -> tuple[OcpProblem, dict[str, GaitP
     def load_gait(name: str) -> GaitProblem:
         if name not in gaits:
             try:
-                ref = resolve(name)
+                ref = resolve(name, limits)
                 if problem_kind(ref) != "simulation":
                     raise ProblemFileError(f"{ref.path} is not a gait (simulation) file")
                 gaits[name] = load_gait_problem(ref)
@@ -134,9 +342,12 @@ def load_ocp_problem(source: ProblemSource) -> tuple[OcpProblem, dict[str, GaitP
 
 def describe(path: Path) -> str:
     """One-line description of a problem file (its ``description`` key)."""
+    limits = Limits()
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        text = read_bounded_text(path, limits.file_bytes, "problem file")
+        check_nesting(text, limits.nesting, path)
+        data = tomllib.loads(text)
+    except (InputError, tomllib.TOMLDecodeError):
         return "(unreadable)"
     text = data.get("description", "")
     return text if isinstance(text, str) else ""

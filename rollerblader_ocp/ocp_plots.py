@@ -1,9 +1,14 @@
 """Figures and animation of an optimal motion (a :class:`MotionRecord`).
 
-Same conventions as :mod:`rollerblader_ocp.plots`: every figure is a
-:class:`matplotlib.figure.Figure` on an Agg canvas (no ``pyplot``, no window), saved as
-a PNG at :data:`~rollerblader_ocp.plots.DPI` when a path is given.  The inputs
-``U[k] = (tau_gamma1, f_d1, tau_gamma2, f_d2)`` are constant on ``[t_k, t_k+1)``.
+Same conventions as :mod:`rollerblader_ocp.plots` (helpers in
+:mod:`rollerblader_ocp.figure`): every figure is a :class:`matplotlib.figure.Figure` on
+an Agg canvas (no ``pyplot``, no window), saved as a PNG at
+:data:`~rollerblader_ocp.figure.DPI` when a path is given.  The inputs
+``u[k] = (tau_gamma1, f_d1, tau_gamma2, f_d2)`` are constant on ``[t_k, t_k+1)``.
+
+A failed solve may carry NaN or inf in ``q`` or ``u``: the figures are still drawn,
+with limits from the finite values, gaps at the others and no robot where its
+configuration is not finite.
 """
 
 from __future__ import annotations
@@ -18,16 +23,24 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.plots import (
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.figure import (
+    GREY,
     SKATE_LENGTH,
-    _film_strip,
-    _finish,
-    _interp,
-    _new_figure,
-    _shape_figure,
+    configuration,
     draw_robot,
+    film_strip,
+    finite,
+    finite_points,
+    finite_range,
+    is_drawable,
+    new_figure,
+    save,
+    shape_figure,
+    time_axis,
 )
+from rollerblader_ocp.layout import U
+from rollerblader_ocp.trajectory import robot_geometry
 
 if TYPE_CHECKING:  # the figures only read attributes; no import of the solver at run time
     from rollerblader_ocp.ocp.solution import MotionRecord
@@ -47,17 +60,6 @@ _GIF_DPI = 80
 
 
 # --------------------------------------------------------------------------- helpers
-def _check(record: MotionRecord) -> int:
-    """Validate the array shapes of ``record`` and return the number of intervals N."""
-    n = len(record.t) - 1
-    for key, shape in {"q": (n + 1, 7), "qdot": (n + 1, 7), "U": (n, 4)}.items():
-        if np.shape(getattr(record, key)) != shape:
-            raise ValueError(f"record.{key} has shape {np.shape(getattr(record, key))} != {shape}")
-    if n < 1 or np.any(np.diff(record.t) <= 0.0):
-        raise ValueError("record.t must hold at least 2 strictly increasing times")
-    return n
-
-
 def _heading(record: MotionRecord, text: str) -> tuple[str, str | None]:
     """Title ``"<name>: <text>"`` and its colour: prefixed in red by the failure flag unless ok."""
     if record.ok:
@@ -79,13 +81,6 @@ def _num(value: float) -> str:
     return f"{value:,.0f}" if 1e3 <= abs(value) < 1e9 else f"{value:.4g}"
 
 
-def _skates(record: MotionRecord, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Skate positions ``(s1, s2)``, each (n, 2), of the configurations ``q`` (n, 7)."""
-    f = FullModel(record.params).skate_positions.map(len(q))
-    s1, s2 = f(np.asarray(q, dtype=float).T)
-    return np.asarray(s1, dtype=float).T, np.asarray(s2, dtype=float).T
-
-
 def snapshot_instants(record: MotionRecord, count: int = N_SNAPSHOTS) -> np.ndarray:
     """The ``count`` evenly spaced snapshot instants of :func:`plot_motion`.
 
@@ -101,11 +96,16 @@ def snapshot_instants(record: MotionRecord, count: int = N_SNAPSHOTS) -> np.ndar
     numpy.ndarray
         ``linspace(t[0], t[-1], count)`` [s]; on a uniform grid of N intervals they
         are nodes when ``count - 1`` divides N.
+
+    Raises
+    ------
+    InputError
+        If ``count`` is below 2.
     """
-    _check(record)
     if count < 2:
-        raise ValueError(f"count must be at least 2, got {count!r}")
-    return np.linspace(float(record.t[0]), float(record.t[-1]), count)
+        raise InputError(f"count must be at least 2, got {count!r}")
+    t = record.trajectory.t
+    return np.linspace(float(t[0]), float(t[-1]), count)
 
 
 # --------------------------------------------------------------------------- figures
@@ -122,20 +122,23 @@ def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        The panels of :func:`rollerblader_ocp.plots.plot_snapshots` (shared limits,
+        The panels of :func:`rollerblader_ocp.figure.film_strip` (shared limits,
         equal aspect, robot, ghost at the start, centre path and skate traces so far,
-        same gids), ``q`` linear between nodes.  The suptitle gives the net ``(dx, dy,
-        dtheta)`` and, in red, ``NOT VERIFIED / FAILED`` unless ``record.ok``.
+        same gids as :func:`rollerblader_ocp.plots.plot_snapshots`), ``q`` linear
+        between nodes and the traces sampled :data:`_SUBSTEPS` times per interval.
+        The suptitle gives the net ``(dx, dy, dtheta)`` and, in red,
+        ``NOT VERIFIED / FAILED`` unless ``record.ok``.
     """
-    _check(record)
-    t, q = record.t, record.q
+    traj = record.trajectory
+    t = traj.t
     sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
     dense = np.append(sub.ravel(), t[-1])  # smooth skate traces between the nodes
-    dx, dy, dth = (_num(float(v)) for v in q[-1, :3] - q[0, :3])
+    pose = traj.pose
+    dx, dy, dth = (_num(float(v)) for v in pose[-1] - pose[0])
     title, colour = _heading(record, f"motion over {t[-1] - t[0]:.3g} s, "
                              rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
-    return _film_strip(dense, _interp(t, q, dense), record.params, snapshot_instants(record),
-                       title, path, title_color=colour)
+    return film_strip(traj, snapshot_instants(record), title, path, trace_times=dense,
+                      title_color=colour)
 
 
 def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> Figure:
@@ -154,12 +157,11 @@ def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> 
         Two rows sharing the time axis: ``gamma1, gamma2`` [rad] and ``d1, d2`` [m]
         (gids ``"gamma1"`` ...); leg 2 dashed.
     """
-    _check(record)
-    t = record.t
-    fig, ax_g, ax_d = _shape_figure(t, record.q[:, 3:7], markers=True)
-    ax_d.set(xlabel="t [s]", xlim=(float(t[0]), float(t[-1])))
+    traj = record.trajectory
+    fig, ax_g, ax_d = shape_figure(traj.t, traj.shape, markers=True)
+    time_axis(ax_d, traj.t)
     _title(ax_g, record, "shape variables")
-    return _finish(fig, path)
+    return save(fig, path)
 
 
 def plot_inputs(record: MotionRecord, path: str | Path | None = None) -> Figure:
@@ -176,30 +178,30 @@ def plot_inputs(record: MotionRecord, path: str | Path | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
         Rows: torques ``tau_gamma1, tau_gamma2`` [N m], forces ``f_d1, f_d2`` [N];
-        each an ``ax.stairs`` StepPatch (edges ``t``, values ``U[:, j]``, gid its name).
+        each an ``ax.stairs`` StepPatch (edges ``t``, values ``u[:, j]``, gid its name;
+        non-finite values are NaN, i.e. gaps).  Without inputs the rows are empty.
     """
-    _check(record)
-    t, U = record.t, np.asarray(record.U, dtype=float)
-    fig, (ax_t, ax_f) = _new_figure((6.4, 5.0), nrows=2)
-    tau1, tau2 = r"$\tau_{\gamma_1}$", r"$\tau_{\gamma_2}$"
-    rows = ((ax_t, ((0, "tau_gamma1", tau1), (2, "tau_gamma2", tau2)),
+    t, u = record.trajectory.t, record.trajectory.u
+    u = finite(np.full((len(t) - 1, len(U)), np.nan) if u is None else u)
+    fig, (ax_t, ax_f) = new_figure((6.4, 5.0), nrows=2)
+    rows = ((ax_t, "tau", (r"$\tau_{\gamma_1}$", r"$\tau_{\gamma_2}$"),
              r"$\tau_{\gamma_1}, \tau_{\gamma_2}$ [N m]"),
-            (ax_f, ((1, "f_d1", r"$f_{d_1}$"), (3, "f_d2", r"$f_{d_2}$")),
-             r"$f_{d_1}, f_{d_2}$ [N]"))
-    for ax, channels, ylabel in rows:
-        for (j, gid, label), (colour, style) in zip(channels, (("C0", "-"), ("C1", "--")),
-                                                     strict=True):
-            ax.stairs(U[:, j], t, color=colour, linestyle=style, linewidth=1.3, baseline=None,
+            (ax_f, "f", (r"$f_{d_1}$", r"$f_{d_2}$"), r"$f_{d_1}, f_{d_2}$ [N]"))
+    for ax, group, labels, ylabel in rows:
+        channels = zip(U.index(group), U.group_names(group), labels, ("C0", "C1"), ("-", "--"),
+                       strict=True)
+        for j, gid, label, colour, style in channels:
+            ax.stairs(u[:, j], t, color=colour, linestyle=style, linewidth=1.3, baseline=None,
                       gid=gid, label=label)
-        both = U[:, [channels[0][0], channels[1][0]]]
-        if both.min() < 0.0 < both.max():  # a zero line only where the sign changes
+        lo, hi = finite_range(U.take(u, group), fallback=(0.0, 0.0))
+        if lo < 0.0 < hi:  # a zero line only where the sign changes
             ax.axhline(0.0, color="0.3", linewidth=0.6)
         ax.set_ylabel(ylabel)
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.legend(fontsize="small", loc="best")
-    ax_f.set(xlabel="t [s]", xlim=(float(t[0]), float(t[-1])))
+    time_axis(ax_f, t)
     _title(ax_t, record, "inputs (constant on each interval)")
-    return _finish(fig, path)
+    return save(fig, path)
 
 
 def plot_effort(record: MotionRecord, path: str | Path | None = None) -> Figure:
@@ -227,33 +229,56 @@ def plot_effort(record: MotionRecord, path: str | Path | None = None) -> Figure:
         values.insert(0, float(base["effort"]))
         colours.insert(0, "C7")
         gids.insert(0, "baseline")
-    fig, (ax,) = _new_figure((6.4, 2.2 + 0.7 * len(values)))
-    bars = ax.barh(names, values, color=colours, height=0.6)
+    fig, (ax,) = new_figure((6.4, 2.2 + 0.7 * len(values)))
+    widths = [v if np.isfinite(v) else 0.0 for v in values]  # nan / inf: an empty bar
+    bars = ax.barh(names, widths, color=colours, height=0.6)
     for patch, gid in zip(bars.patches, gids, strict=True):
         patch.set_gid(gid)
     ax.bar_label(bars, labels=[_num(v) for v in values], padding=3, fontsize="small")
     lines, log = ["effort"], False
     if len(values) == 2:
         ratio = values[0] / values[1] if values[1] != 0.0 else np.inf
+        ratio = ratio if np.isfinite(values).all() else np.nan  # failed solve: no ratio
         lines[0] += f", baseline / optimum = {ratio:.3g}"
         log = bool(ratio > 20.0) and min(values) > 0.0
         note = base.get("note") or ("the paper gait does not start or stop at rest, "
                                     "so the comparison is indicative only")
         lines += textwrap.wrap(f"Note: {note}", 80)
-    finite = [v for v in values if np.isfinite(v)]  # a failed solve may carry nan / inf
-    if log and len(finite) == 2:  # bars start a decade below the smaller value: both visible
+    usable = [v for v in values if np.isfinite(v)]  # a failed solve may carry nan / inf
+    if log and len(usable) == 2:  # bars start a decade below the smaller value: both visible
         ax.set_xscale("log")
-        ax.set_xlim(min(finite) / 10.0, max(finite) * 4.0)
-    elif finite:
-        ax.set_xlim(0.0, max(max(finite), 1e-300) * 1.18)
+        ax.set_xlim(min(usable) / 10.0, max(usable) * 4.0)
+    else:
+        ax.set_xlim(0.0, max([*usable, 1e-300]) * 1.18)
     ax.set_xlabel(r"$\int u^T W u\, dt$" + " (log scale)" * log)
     ax.grid(True, axis="x", linewidth=0.4, alpha=0.5)
     _title(ax, record, "\n".join(lines))
     ax.title.set_fontsize("small")
-    return _finish(fig, path)
+    return save(fig, path)
 
 
 # --------------------------------------------------------------------------- animation
+def _animation_axes(record: MotionRecord, geo: dict[str, np.ndarray]):
+    """Figure, canvas and axes of :func:`write_animation`, fitted to every finite frame."""
+    reach = 1.5 * record.trajectory.model.params.b  # platform and heading around the centre
+    centre, tips = geo["centre"], (geo["tip1"], geo["tip2"])
+    pts = finite_points(np.vstack([centre - reach, centre + reach,
+                                   *(s + k * SKATE_LENGTH for s in tips for k in (-1.0, 1.0))]))
+    if len(pts) == 0:  # nothing finite to draw: a box around the origin
+        pts = np.array([[-reach, -reach], [reach, reach]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * float(np.max(hi - lo))
+    ratio = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.4, 1.6))  # height / width
+    fig = Figure(figsize=(5.0, 0.9 + 4.2 * ratio), dpi=_GIF_DPI, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad), aspect="equal",
+           xlabel="x [m]", ylabel="y [m]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    _title(ax, record, "motion")
+    return fig, canvas, ax
+
+
 def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Path:
     """Write a GIF of the robot moving.
 
@@ -270,29 +295,17 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
     Returns
     -------
     Path
-        ``path``.
+        ``path``.  Frames whose configuration is not finite show no robot.
     """
-    _check(record)
-    t0, t1 = float(record.t[0]), float(record.t[-1])
+    traj = record.trajectory
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
     n = int(np.clip(round(fps * (t1 - t0)) + 1, 2, MAX_FRAMES))
     times = np.linspace(t0, t1, n)
-    qs = _interp(record.t, record.q, times)
-    s1, s2 = _skates(record, qs)
-    reach = 1.5 * record.params.b  # platform corners and heading triangle around the centre
-    pts = np.vstack([qs[:, :2] - reach, qs[:, :2] + reach,
-                     s1 - SKATE_LENGTH, s1 + SKATE_LENGTH, s2 - SKATE_LENGTH, s2 + SKATE_LENGTH])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    pad = 0.05 * float(np.max(hi - lo))
-    ratio = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.4, 1.6))  # height / width
-    fig = Figure(figsize=(5.0, 0.9 + 4.2 * ratio), dpi=_GIF_DPI, layout="constrained")
-    canvas = FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad), aspect="equal",
-           xlabel="x [m]", ylabel="y [m]")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    _title(ax, record, "motion")
+    geo = robot_geometry(traj.model, traj.sample(times))
+    fig, canvas, ax = _animation_axes(record, geo)
     traces = [ax.plot([], [], "-", color=c, linewidth=w, animated=True)[0]
-              for c, w in (("0.55", 0.8), ("0.55", 0.8), ("k", 1.0))]
+              for c, w in ((GREY, 0.8), (GREY, 0.8), ("k", 1.0))]
+    paths = [finite(geo[key]) for key in ("tip1", "tip2", "centre")]
     label = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top", animated=True)
     # Blitting: the static part (axes, ticks, title) is rendered once, each frame only
     # draws the moving artists over it (a full redraw per frame is ~20 times slower).
@@ -302,13 +315,15 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
     images = []
     for i in range(n):
         canvas.restore_region(background)
-        for line, xy in zip(traces, (s1, s2, qs[:, :2]), strict=True):
+        for line, xy in zip(traces, paths, strict=True):
             line.set_data(xy[: i + 1, 0], xy[: i + 1, 1])
             ax.draw_artist(line)
-        robot = draw_robot(ax, qs[i], record.params, color="C0", linewidth=1.3)
-        for artist in (robot.platform, robot.heading, robot.centre, *robot.legs, *robot.skates):
-            ax.draw_artist(artist)
-            artist.remove()
+        now = configuration(geo, i)
+        if is_drawable(now):
+            robot = draw_robot(ax, now, traj.model.params.b, color="C0", linewidth=1.3)
+            for artist in robot.all():
+                ax.draw_artist(artist)
+                artist.remove()
         label.set_text(f"t = {times[i]:.2f} s")
         ax.draw_artist(label)
         images.append(Image.fromarray(np.array(canvas.buffer_rgba())[..., :3]))

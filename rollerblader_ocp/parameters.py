@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.limits import MAX_MAGNITUDE
+
 
 @dataclass(frozen=True)
 class Parameters:
@@ -25,8 +28,9 @@ class Parameters:
 
     Raises
     ------
-    ValueError
-        If any value is not a finite, strictly positive number.
+    InputError
+        If any value is not a finite, strictly positive number of magnitude at most
+        :data:`~rollerblader_ocp.limits.MAX_MAGNITUDE` (a ``ValueError``).
     """
 
     m: float = 2.0
@@ -39,10 +43,15 @@ class Parameters:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ValueError(f"parameter {f.name!r} must be a number, got {value!r}")
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"parameter {f.name!r} must be finite and > 0, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
+                raise InputError(f"parameter {f.name!r} must be a number, got {shown(value)}")
+            try:
+                value = float(value)
+            except OverflowError:
+                value = math.inf
+            if not (math.isfinite(value) and 0.0 < value <= MAX_MAGNITUDE):
+                raise InputError(f"parameter {f.name!r} must be finite, > 0 and <= "
+                                 f"{MAX_MAGNITUDE:g}, got {shown(value)}")
+            object.__setattr__(self, f.name, value)
 
     def as_dict(self) -> dict[str, float]:
         """Return the parameters as a plain dictionary."""

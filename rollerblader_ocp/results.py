@@ -1,25 +1,65 @@
-"""Result directories: their layout, atomic writing and reading back.
+"""Result directories: their layout, safe and atomic writing, and validated reading back.
 
-This module and :mod:`rollerblader_ocp.io` (problem files) are the only ones that touch files.
+This module and :mod:`rollerblader_ocp.io` (problem files) are the only ones that touch
+files.  A result directory holds
+
+* ``trajectory.csv`` (columns :data:`SIMULATION_COLUMNS` or :data:`SOLUTION_COLUMNS`),
+* ``simulation.json`` or ``solution.json`` (the run's summary),
+* the figures, ``FAILED`` (the reason) for a failed solve, and
+* the marker file :data:`MARKER`, by which the tool recognises a directory it wrote.
+
+``--out`` replaces only such a directory; anything else is refused unless forced.  Files
+are written into a temporary sibling directory that replaces the target by a rename,
+so an interrupted run leaves the previous result as it was.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
+import re
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from rollerblader_ocp import interrupts, io
+from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.layout import QDOT, XI, Q, R, U
 from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.ocp.solution import TRAJECTORY_COLUMNS, MotionRecord
+from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.schema import ProblemFileError
+from rollerblader_ocp.simulation import SimulationResult
 from rollerblader_ocp.trajectory import Trajectory
+
+SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
+"""Columns of a simulation's ``trajectory.csv``."""
+
+SOLUTION_COLUMNS = ("t", *Q.names, *QDOT.names, *U.names)
+"""Columns of a solve's ``trajectory.csv``: row k holds the state at ``t_k`` and the input
+applied on ``[t_k, t_k+1)``; the last row repeats the last input."""
+
+MARKER = ".rollerblader-result"
+"""File that marks a directory written by this tool."""
+
+KNOWN_FILES = frozenset({
+    "trajectory.csv", "simulation.json", "solution.json", "FAILED", "motion.gif", MARKER,
+    "snapshots.png", "path.png", "shape.png", "theta.png", "velocity.png", "motion.png",
+    "inputs.png", "effort.png",
+})
+"""Every file a result directory can hold (a directory of only these counts as ours)."""
+
+MAX_RESULT_BYTES = 64 * 2**20
+"""Largest ``solution.json`` or ``trajectory.csv`` that :func:`read_solution` reads."""
+
+MAX_JSON_NESTING = 16
+REPORT_TITLE = "# ROLLERBLADER controllability report"
+"""First line of a controllability report: ``--out`` replaces only such a file."""
+_TMP = re.compile(r"^\.tmp-(?:old-)?(?P<name>.+)-(?P<pid>\d+)-[^-]+$")
 
 
 def software_versions() -> dict[str, str]:
@@ -31,34 +71,109 @@ def software_versions() -> dict[str, str]:
     return {"casadi": casadi.__version__, "ipopt": ipopt}
 
 
-def read_record(result_dir: Path) -> MotionRecord:
-    """Read ``solution.json`` and ``trajectory.csv`` of a saved solve.
+# --------------------------------------------------------------------------- output targets
+def is_result_directory(path: Path) -> bool:
+    """Whether ``path`` is a directory this tool wrote (its marker, or only result files)."""
+    path = Path(path)
+    if path.is_symlink() or not path.is_dir():
+        return False
+    if (path / MARKER).is_file():
+        return True
+    try:
+        names = {p.name for p in path.iterdir()}
+    except OSError:
+        return False
+    return bool(names) and names <= KNOWN_FILES and bool(names & {"simulation.json",
+                                                                   "solution.json"})
+
+
+def _nearest_existing(path: Path) -> Path:
+    for parent in (path, *path.parents):
+        if parent.exists() or parent.is_symlink():
+            return parent
+    return Path("/")
+
+
+def check_output(target: Path, *, force: bool = False, flag: str = "--out",
+                 directory: bool = True) -> Path:
+    """Check, before any computation, that ``target`` can be written and may be replaced.
+
+    Parameters
+    ----------
+    target : Path
+        The result directory (or, with ``directory=False``, a file).
+    force : bool
+        Replace whatever is there (never follows a symlink: the link itself is replaced).
+    flag : str
+        The option that named the target, for messages.
+    directory : bool
+        Whether the target is a result directory or a single file.
+
+    Returns
+    -------
+    Path
+        ``target``.
 
     Raises
     ------
-    ProblemFileError
-        If the directory is not a complete result.
+    InputError
+        If the target exists and is not a result of this tool (unless ``force``), or if
+        its location cannot be written (below a regular file, in ``/proc``, read-only).
     """
-    result_dir = Path(result_dir)
+    target = Path(target)
+    if target.is_symlink() or target.exists():
+        ours = is_result_directory(target) if directory else _is_our_report(target)
+        if not ours and not force:
+            kind = ("a symlink" if target.is_symlink() else "a directory" if target.is_dir()
+                    else "a file")
+            raise InputError(f"{flag} {target}: exists and is {kind} this tool did not write; "
+                             "refusing to replace it (use --force to replace it)")
+    base = _nearest_existing(target.parent)
+    if not base.is_dir():
+        raise InputError(f"{flag} {target}: {base} is not a directory")
     try:
-        summary = json.loads((result_dir / "solution.json").read_text(encoding="utf-8"))
-        lines = (result_dir / "trajectory.csv").read_text(encoding="utf-8").splitlines()
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ProblemFileError(f"{result_dir}: not a solve result ({exc})") from None
-    header = lines[0].split(",") if lines else []
-    if tuple(header) != TRAJECTORY_COLUMNS:
-        raise ProblemFileError(f"{result_dir}/trajectory.csv: unexpected columns")
+        probe = tempfile.mkdtemp(prefix=".tmp-probe-", dir=base)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise InputError(f"{flag} {target}: cannot write in {base} ({exc.strerror})") from None
+    return target
+
+
+def _is_our_report(path: Path) -> bool:
+    if path.is_symlink() or not path.is_file():
+        return False
     try:
-        data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
-        params = Parameters(**summary["parameters"])
-        trajectory = Trajectory(data[:, 0], data[:, 1:8], data[:, 8:15], data[:-1, 15:19],
-                                FullModel(params))
-        return MotionRecord(
-            name=summary["name"], trajectory=trajectory, cost=float(summary["cost"]),
-            baseline=summary.get("baseline"), ok=bool(summary["success"] and summary["verified"]),
-        )
-    except (KeyError, ValueError, IndexError, TypeError) as exc:
-        raise ProblemFileError(f"{result_dir}: malformed result ({exc})") from None
+        with path.open("rb") as fh:
+            head = fh.read(64)
+    except OSError:
+        return False
+    return head.startswith(REPORT_TITLE.encode())
+
+
+# --------------------------------------------------------------------------- atomic writing
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(parent: Path, name: str) -> None:
+    """Remove temporary siblings ``.tmp-[old-]<name>-<pid>-*`` left by killed runs."""
+    with contextlib.suppress(OSError):
+        for entry in Path(parent).iterdir():
+            m = _TMP.match(entry.name)
+            if m and m["name"] == name and not _pid_alive(int(m["pid"])):
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -67,23 +182,30 @@ def atomic_directory(target: Path) -> Iterator[Path]:
 
     Notes
     -----
-    The files are written into a sibling temporary directory, which is renamed onto
-    ``target`` at the end, so an interrupted run never leaves a half-written
-    ``target``.  A previous ``target`` is replaced only after the new one is
-    complete.
+    The files go to a sibling ``.tmp-<name>-<pid>-*`` directory, renamed onto ``target``
+    at the end (the renames run with signals deferred), so an interrupted run never
+    leaves a half-written ``target`` and removes its temporary directory; one killed
+    outright is cleaned up by the next run into the same target.  The directory gets
+    the usual permissions (``0777`` minus the umask) and the :data:`MARKER` file.
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-", dir=target.parent))
+    remove_stale(target.parent, target.name)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-{os.getpid()}-", dir=target.parent))
     try:
+        os.chmod(tmp, 0o777 & ~_umask())
         yield tmp
-        old = None
-        if target.exists():
-            old = target.with_name(f".tmp-old-{target.name}-{os.getpid()}")
-            target.rename(old)
-        tmp.rename(target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        (tmp / MARKER).write_text("rollerblader-ocp result directory\n", encoding="utf-8")
+        with interrupts.deferred():
+            old = None
+            if target.is_symlink() or target.is_file():
+                target.unlink()
+            elif target.exists():
+                old = target.with_name(f".tmp-old-{target.name}-{os.getpid()}-x")
+                target.rename(old)
+            tmp.rename(target)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -93,11 +215,13 @@ def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary sibling file and a rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-{os.getpid()}-", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
-        os.replace(tmp, path)
+        os.chmod(tmp, 0o666 & ~_umask())
+        with interrupts.deferred():
+            os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -109,7 +233,7 @@ def write_json(path: Path, obj: dict) -> None:
     path.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n", encoding="utf-8")
 
 
-def write_csv(path: Path, header: list[str], rows) -> None:
+def write_csv(path: Path, header: Sequence[str], rows) -> None:
     """Write a CSV file with full float precision (``repr`` round-trips)."""
     with path.open("w", encoding="utf-8") as fh:
         fh.write(",".join(header) + "\n")
@@ -117,8 +241,150 @@ def write_csv(path: Path, header: list[str], rows) -> None:
             fh.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
-def write_result(target: Path, writer: Callable[[Path], None]) -> Path:
-    """Run ``writer(tmpdir)`` inside :func:`atomic_directory` and return ``target``."""
+Figures = Callable[[Path], list[Path]]
+
+
+def write_simulation(target: Path, result: SimulationResult, summary: dict,
+                     figures: Figures) -> Path:
+    """Write a simulation's result directory atomically; ``summary`` gets ``figures``."""
+    rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
     with atomic_directory(target) as tmp:
-        writer(tmp)
-    return target
+        write_csv(tmp / "trajectory.csv", SIMULATION_COLUMNS, rows)
+        summary["figures"] = [p.name for p in figures(tmp)]
+        write_json(tmp / "simulation.json", summary)
+    return Path(target)
+
+
+def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures: Figures,
+                   failure: str | None) -> Path:
+    """Write a solve's result directory atomically; ``FAILED`` holds ``failure`` if any."""
+    rows = np.column_stack([trajectory.t, trajectory.q, trajectory.qdot,
+                            trajectory.inputs_at_nodes()])
+    with atomic_directory(target) as tmp:
+        write_csv(tmp / "trajectory.csv", SOLUTION_COLUMNS, rows)
+        summary["figures"] = [p.name for p in figures(tmp)]
+        write_json(tmp / "solution.json", summary)
+        if failure is not None:
+            (tmp / "FAILED").write_text(failure + "\n", encoding="utf-8")
+    return Path(target)
+
+
+# --------------------------------------------------------------------------- reading back
+def _read(path: Path) -> str:
+    return io.read_bounded_text(path, MAX_RESULT_BYTES, "result file")
+
+
+def read_summary(result_dir: Path) -> dict:
+    """``solution.json`` of a saved solve, parsed with bounded size and nesting.
+
+    Raises
+    ------
+    InputError
+        If it is missing, not a regular file, too large, too deeply nested or not JSON.
+    """
+    path = Path(result_dir) / "solution.json"
+    if not path.exists():
+        raise InputError(f"{result_dir}: not a solve result (no solution.json)")
+    text = _read(path)
+    io.check_nesting(text, MAX_JSON_NESTING, str(path))
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a JSON object")
+    return data
+
+
+def _field(summary: dict, path: Path, key: str, kinds: tuple[type, ...], what: str):
+    value = summary.get(key)
+    ok = (key in summary and isinstance(value, kinds)
+          and (bool in kinds or not isinstance(value, bool)))
+    if not ok:
+        raise InputError(f"{path}: key '{key}': expected {what}, got {shown(value)}")
+    return value
+
+
+def _read_rows(path: Path, nodes: int) -> np.ndarray:
+    lines = _read(path).splitlines()
+    if not lines or tuple(lines[0].split(",")) != SOLUTION_COLUMNS:
+        raise InputError(f"{path}: expected the columns {','.join(SOLUTION_COLUMNS)}")
+    if len(lines) - 1 != nodes:
+        raise InputError(f"{path}: {len(lines) - 1} rows, but solution.json says {nodes} nodes")
+    try:
+        data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    except ValueError:
+        raise InputError(f"{path}: a row does not hold {len(SOLUTION_COLUMNS)} numbers") from None
+    if data.shape != (nodes, len(SOLUTION_COLUMNS)):
+        raise InputError(f"{path}: every row must hold {len(SOLUTION_COLUMNS)} numbers")
+    return data
+
+
+def read_solution(result_dir: Path) -> MotionRecord:
+    """Read and validate ``solution.json`` and ``trajectory.csv`` of a saved solve.
+
+    Raises
+    ------
+    InputError
+        If the directory is not a complete, consistent result: wrong columns, a row count
+        that differs from ``solution.json``'s ``nodes``, non-numeric or (in ``t``, ``q``)
+        non-finite entries, ill-typed summary keys, non-regular files.
+    """
+    result_dir = Path(result_dir)
+    if not result_dir.is_dir():
+        raise InputError(f"{result_dir}: not a result directory")
+    summary = read_summary(result_dir)
+    jpath = result_dir / "solution.json"
+    if "nodes" not in summary:
+        raise InputError(f"{jpath}: no key 'nodes' (written by an older version; solve again)")
+    nodes = _field(summary, jpath, "nodes", (int,), "an integer >= 2")
+    if nodes < 2:
+        raise InputError(f"{jpath}: key 'nodes': expected an integer >= 2, got {nodes}")
+    name = _field(summary, jpath, "name", (str,), "a string")
+    cost = _field(summary, jpath, "cost", (int, float), "a number")
+    flags = [_field(summary, jpath, k, (bool,), "true or false") for k in ("success", "verified")]
+    baseline = summary.get("baseline")
+    if baseline is not None and not (isinstance(baseline, dict)
+                                     and _valid_baseline(baseline)):
+        raise InputError(f"{jpath}: key 'baseline': expected null or a table with a numeric "
+                         f"'effort', got {shown(baseline)}")
+    params = _parameters(summary, jpath)
+    cpath = result_dir / "trajectory.csv"
+    data = _read_rows(cpath, nodes)
+    state = data[:, :15]
+    if not np.isfinite(state).all() or np.any(np.diff(data[:, 0]) <= 0.0):
+        raise InputError(f"{cpath}: t, q and qdot must be finite, with t increasing")
+    trajectory = Trajectory(data[:, 0], data[:, 1:8], data[:, 8:15], data[:-1, 15:19],
+                            FullModel(params))
+    return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
+                        ok=bool(flags[0] and flags[1]))
+
+
+def _valid_baseline(baseline: dict) -> bool:
+    effort = baseline.get("effort")
+    duration = baseline.get("duration_s")
+    numeric = (isinstance(effort, int | float) and not isinstance(effort, bool)
+               and math.isfinite(effort))
+    dur_ok = duration is None or (isinstance(duration, int | float)
+                                  and not isinstance(duration, bool) and math.isfinite(duration))
+    text_ok = all(isinstance(baseline.get(k, ""), str) for k in ("gait", "note"))
+    return numeric and dur_ok and text_ok
+
+
+def _parameters(summary: dict, path: Path) -> Parameters:
+    values = summary.get("parameters")
+    if not isinstance(values, dict) or set(values) != set(Parameters().as_dict()):
+        raise InputError(f"{path}: key 'parameters': expected the table "
+                         f"{sorted(Parameters().as_dict())}, got {shown(values)}")
+    try:
+        return Parameters(**values)
+    except ValueError as exc:
+        raise InputError(f"{path}: key 'parameters': {exc}") from None
+
+
+__all__ = [
+    "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS", "SOLUTION_COLUMNS", "atomic_directory",
+    "check_output", "is_result_directory", "read_solution", "read_summary", "remove_stale",
+    "software_versions", "write_csv", "write_json", "write_simulation", "write_solution",
+    "write_text_atomic",
+]

@@ -6,15 +6,45 @@ import math
 from pathlib import Path
 from typing import Any
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.gait import Channel, Gait
+from rollerblader_ocp.limits import MAX_MAGNITUDE, MIN_STEPS_PER_PERIOD
 from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import GaitProblem
 
+MAX_INTEGER = 10**9
+"""Largest integer a problem file may hold (sizes are further bounded by :mod:`limits`)."""
+DEFAULT_STEPS_PER_SECOND = 1000
+"""Steps per second of ``simulate`` by default; a gait period must span 20 of them."""
+MIN_PERIOD = MIN_STEPS_PER_PERIOD / DEFAULT_STEPS_PER_SECOND
+
 
 class ProblemFileError(InputError):
     """A problem file is missing, malformed or holds a wrong value (CLI exit code 2)."""
+
+
+def key_text(key: str) -> str:
+    """``key`` for a message, elided when a file uses an absurdly long key."""
+    return key if len(key) <= 60 else shown(key)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _float(value: float) -> float:
+    """``float(value)``, NaN for an integer too large for a float."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.nan
+
+
+def _bounded(value: float) -> bool:
+    """Finite and of magnitude <= :data:`MAX_MAGNITUDE`."""
+    value = _float(value)
+    return math.isfinite(value) and abs(value) <= MAX_MAGNITUDE
 
 
 class Table:
@@ -25,11 +55,11 @@ class Table:
         self.used: set[str] = set()
 
     def _key(self, key: str) -> str:
-        return f"{self.prefix}{key}"
+        return key_text(f"{self.prefix}{key}")
 
     def fail(self, key: str, expected: str, got: Any = None) -> ProblemFileError:
-        """Build the one-line error for ``key``."""
-        tail = "" if got is None else f", got {got!r}"
+        """Build the one-line error for ``key`` (the value shown cut to 60 characters)."""
+        tail = "" if got is None else f", got {shown(got)}"
         return ProblemFileError(f"{self.source}: key '{self._key(key)}': expected {expected}{tail}")
 
     def has(self, key: str) -> bool:
@@ -52,18 +82,21 @@ class Table:
         self, key: str, default: float | None = None, *, positive: bool = False,
         lo: float | None = None, hi: float | None = None,
     ) -> float:
-        """A finite float (ints accepted), optionally required to be > 0 or in [lo, hi]."""
+        """A finite float (ints accepted), optionally required to be > 0 or in [lo, hi].
+
+        Every number has magnitude at most :data:`MAX_MAGNITUDE`.
+        """
         self.used.add(key)
         if key not in self.data:
             if default is None:
                 raise self.fail(key, "a number (missing)")
             return default
         value = self.data[key]
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not _is_number(value):
             raise self.fail(key, "a number", value)
+        if not _bounded(value):
+            raise self.fail(key, f"a finite number of magnitude <= {MAX_MAGNITUDE:g}", value)
         value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(key, "a finite number", value)
         if positive and value <= 0.0:
             raise self.fail(key, "a number > 0", value)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -71,15 +104,16 @@ class Table:
         return value
 
     def integer(self, key: str, default: int | None = None, *, minimum: int = 1) -> int:
-        """An integer >= ``minimum``."""
+        """An integer in ``[minimum, MAX_INTEGER]``."""
         self.used.add(key)
         if key not in self.data:
             if default is None:
                 raise self.fail(key, "an integer (missing)")
             return default
         value = self.data[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(key, f"an integer >= {minimum}", value)
+        if isinstance(value, bool) or not isinstance(value, int) \
+                or not minimum <= value <= MAX_INTEGER:
+            raise self.fail(key, f"an integer in [{minimum}, {MAX_INTEGER}]", value)
         return value
 
     def string(self, key: str, default: str | None = None, choices=None) -> str:
@@ -96,15 +130,16 @@ class Table:
         return value
 
     def interval(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
-        """A pair ``[lo, hi]`` of numbers with ``lo <= hi`` (``inf`` and ``-inf`` allowed)."""
+        """A pair ``[lo, hi]`` with ``lo <= hi``: ``inf``, ``-inf`` or bounded finite numbers."""
         self.used.add(key)
         if key not in self.data:
             return default
         value = self.data[key]
-        ok = (isinstance(value, list) and len(value) == 2
-              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value))
-        if not ok or any(math.isnan(v) for v in value) or value[0] > value[1]:
-            raise self.fail(key, "a pair [lo, hi] of numbers with lo <= hi", value)
+        ok = (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)
+              and all(math.isinf(_float(v)) or _bounded(v) for v in value) and value[0] <= value[1])
+        if not ok:
+            raise self.fail(key, "a pair [lo, hi] of numbers with lo <= hi (finite ones of "
+                            f"magnitude <= {MAX_MAGNITUDE:g}, or -inf, inf)", value)
         return (float(value[0]), float(value[1]))
 
     def numbers(self, key: str, length: int, default: tuple[float, ...]) -> tuple[float, ...]:
@@ -114,10 +149,10 @@ class Table:
             return default
         value = self.data[key]
         ok = (isinstance(value, list) and len(value) == length
-              and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                      for v in value))
+              and all(_is_number(v) and _bounded(v) for v in value))
         if not ok:
-            raise self.fail(key, f"a list of {length} finite numbers", value)
+            raise self.fail(key, f"a list of {length} finite numbers of magnitude <= "
+                            f"{MAX_MAGNITUDE:g}", value)
         return tuple(float(v) for v in value)
 
     def strings(self, key: str, default: tuple[str, ...]) -> tuple[str, ...]:
@@ -144,7 +179,7 @@ class Table:
         """Reject keys that were never read: unknown keys are errors."""
         for key in self.data:
             if key not in self.used:
-                raise ProblemFileError(f"{self.source}: unknown key '{self._key(key)}'")
+                raise ProblemFileError(f"{self.source}: unknown key '{self._key(str(key))}'")
 
 
 def read_parameters(root: Table) -> Parameters:
@@ -165,15 +200,29 @@ def read_gait(root: Table, key: str = "gait") -> Gait:
     channels = {}
     for name in R_NAMES:
         ch = table.table(name)
-        channels[name] = Channel(
-            offset=ch.number("offset"),
-            amplitude=ch.number("amplitude"),
-            period=ch.number("period", positive=True),
-            phase=ch.number("phase"),
-        )
+        offset, amplitude = ch.number("offset"), ch.number("amplitude")
+        period, phase = ch.number("period", positive=True), ch.number("phase")
+        if period < MIN_PERIOD:
+            raise ch.fail("period", f"a period >= {MIN_PERIOD:g} s (at least "
+                          f"{MIN_STEPS_PER_PERIOD} integration steps at the default "
+                          f"{DEFAULT_STEPS_PER_SECOND} steps/s)", period)
         ch.finish()
+        envelope = _envelope_error(name, offset, amplitude)
+        if envelope:
+            raise table.fail(name, envelope, f"offset {offset:g}, amplitude {amplitude:g}")
+        channels[name] = Channel(offset, amplitude, period, phase)
     table.finish()
     return Gait(**channels)
+
+
+def _envelope_error(name: str, offset: float, amplitude: float) -> str | None:
+    """What the envelope ``offset +- amplitude`` of channel ``name`` must satisfy, if it fails."""
+    reach = abs(amplitude)
+    if name.startswith("d") and not offset - reach > 0.0:
+        return "offset - |amplitude| > 0 (the leg extension must stay positive)"
+    if name.startswith("gamma") and not abs(offset) + reach < math.pi:
+        return "|offset| + |amplitude| < pi (the leg angle must stay in (-pi, pi))"
+    return None
 
 
 def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
@@ -207,4 +256,7 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     gait = read_gait(root)
     params = read_parameters(root)
     root.finish()
-    return GaitProblem(name, gait, duration, g0, p0, params)
+    try:
+        return GaitProblem(name, gait, duration, g0, p0, params)
+    except ValueError as exc:
+        raise ProblemFileError(f"{path}: {exc}") from None

@@ -1,14 +1,19 @@
-"""Problem-file parsing, validation and atomic result directories."""
+"""Problem-file reading (bounded, regular files only), parsing and validation."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
+import time
 from pathlib import Path
 
 import pytest
 
 from rollerblader_ocp import io as rio
 from rollerblader_ocp import results
+from rollerblader_ocp.errors import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -72,12 +77,135 @@ def test_invalid_toml_and_unknown_name(tmp_path):
 
 def test_atomic_directory_keeps_old_result_on_failure(tmp_path):
     target = tmp_path / "res"
-    results.write_result(target, lambda d: (d / "a.txt").write_text("first"))
+    with results.atomic_directory(target) as d:
+        (d / "a.txt").write_text("first")
     with pytest.raises(RuntimeError):
         with results.atomic_directory(target) as d:
             (d / "a.txt").write_text("half")
             raise RuntimeError("interrupted")
     assert (target / "a.txt").read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary leftovers
-    results.write_result(target, lambda d: (d / "b.txt").write_text("second"))
-    assert sorted(p.name for p in target.iterdir()) == ["b.txt"]
+    with results.atomic_directory(target) as d:
+        (d / "b.txt").write_text("second")
+    assert "a.txt" not in {p.name for p in target.iterdir()}
+    assert (target / "b.txt").read_text() == "second"
+
+
+# --- bounded reading --------------------------------------------------------------------
+
+
+def refused(call, *args) -> str:
+    """The message of the InputError that ``call(*args)`` raises (one line)."""
+    with pytest.raises(InputError) as info:
+        call(*args)
+    text = str(info.value)
+    assert "\n" not in text and len(text) < 400
+    return text
+
+
+@pytest.mark.parametrize("name", [f.name for f in sorted((ROOT / "problems").glob("*.toml"))])
+def test_shipped_problems_still_load(name):
+    source = rio.resolve(str(ROOT / "problems" / name))
+    raw = (ROOT / "problems" / name).read_bytes()
+    assert source.sha256 == hashlib.sha256(raw).hexdigest()
+    if rio.problem_kind(source) == "ocp":
+        problem, _ = rio.load_ocp_problem(source)
+        assert problem.ipopt == (("mu_strategy", "adaptive"),)
+    else:
+        rio.load_gait_problem(source)
+
+
+def test_fifo_problem_file_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    start = time.monotonic()
+    text = refused(rio.resolve, str(fifo))
+    assert str(fifo) in text and "not a regular file (a FIFO)" in text
+    text = refused(rio.read_bounded_text, fifo, 100, "solution file")
+    assert "solution file is not a regular file" in text
+    assert time.monotonic() - start < 1.0
+
+
+def test_directories_and_devices_are_refused(tmp_path):
+    assert "(a directory)" in refused(rio.read_bounded_text, tmp_path, 100, "problem file")
+    assert "(a device)" in refused(rio.read_bounded_text, "/dev/zero", 100, "problem file")
+    assert "cannot read" in refused(rio.read_bounded_text, tmp_path / "none", 100, "file")
+
+
+def test_oversized_file_is_refused_naming_the_limit(tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"# padding\n" * 200_000)  # 2 MB
+    text = refused(rio.resolve, str(big))
+    assert isinstance(_error(rio.resolve, str(big)), rio.ProblemFileError)
+    assert str(big) in text and "1048576 bytes" in text and "--limit file_bytes=N" in text
+    assert rio.read_bounded_text(big, 3 << 20, "file").startswith("# padding")
+    exact = tmp_path / "exact.txt"
+    exact.write_bytes(b"x" * 100)
+    assert rio.read_bounded_text(exact, 100, "file") == "x" * 100
+    assert "larger than 99 bytes" in refused(rio.read_bounded_text, exact, 99, "file")
+
+
+def test_non_utf8_file_is_refused(tmp_path):
+    bad = tmp_path / "latin.toml"
+    bad.write_bytes(b"description = '\xe9'\n")
+    assert "not UTF-8" in refused(rio.resolve, str(bad))
+
+
+def _error(call, *args) -> Exception:
+    with pytest.raises(InputError) as info:
+        call(*args)
+    return info.value
+
+
+@pytest.mark.parametrize("text", [
+    "a = " + "[" * 900 + "]" * 900,
+    "a = " + "{b = " * 900 + "1" + "}" * 900,
+    "[x]\na = 1\nb = " + "[" * 33 + "]" * 33,
+])
+def test_deep_nesting_is_refused_before_parsing(tmp_path, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    message = refused(rio.resolve, str(path))
+    assert str(path) in message and "nested deeper than 32" in message
+    assert "--limit nesting=N" in message
+
+
+def test_deep_dotted_tables_are_refused_after_parsing(tmp_path):
+    path = tmp_path / "dotted.toml"
+    path.write_text("a" + ".a" * 100 + " = 1\n")
+    assert "tables nested deeper than 32" in refused(rio.resolve, str(path))
+
+
+def test_nesting_scan_skips_strings_and_comments():
+    brackets = "[" * 100
+    text = (f'a = "{brackets}\\" {brackets}"\nb = \'{brackets}\'\n# {brackets}\n'
+            f'c = """\n{brackets}\n"""\nd = \'\'\'{brackets}\'\'\'\ne = [[1], [2]]\n')
+    rio.check_nesting(text, 2, "t.toml")
+    assert "line 8" in refused(rio.check_nesting, text, 1, "t.toml")  # e = [[1], ...]
+    rio.check_nesting(json.dumps({"k": ["]]]" + brackets, {"x": [1]}]}), 4, "s.json")
+    assert "s.json" in refused(rio.check_nesting, "[" * 33 + "]" * 33, 32, "s.json")
+    rio.check_nesting("[" * 32 + "]" * 32, 32, "s.json")
+
+
+def test_problems_env_must_be_a_directory(tmp_path, monkeypatch):
+    monkeypatch.setenv(rio.PROBLEMS_ENV, str(tmp_path / "missing"))
+    text = refused(rio.resolve, "paper_forward")
+    assert text == f"ROLLERBLADER_PROBLEMS={tmp_path / 'missing'}: not a directory"
+    afile = tmp_path / "file"
+    afile.write_text("")
+    monkeypatch.setenv(rio.PROBLEMS_ENV, str(afile))
+    assert "not a directory" in refused(rio.named_problems)
+
+
+@pytest.mark.parametrize("name", ["x" * 300, "x" * 101, "a b", "caf\u00e9", "semi;colon"])
+def test_bad_problem_names_are_refused(tmp_path, name):
+    text = refused(rio.resolve, name)
+    assert "problem name" in text
+    assert "problem name" in refused(rio.resolve, str(tmp_path / f"{name}.toml"))
+
+
+def test_long_valid_names_still_resolve(tmp_path):
+    name = "a" * 100
+    path = tmp_path / f"{name}.toml"
+    path.write_text((ROOT / "problems" / "paper_forward.toml").read_text())
+    assert rio.resolve(str(path)).name == name

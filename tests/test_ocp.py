@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 from rollerblader_ocp import io as rio
-from rollerblader_ocp import results
 from rollerblader_ocp.integrators import rk4
 from rollerblader_ocp.ocp.baseline import gait_effort, gait_inputs
-from rollerblader_ocp.ocp.dynamics import control_model
+from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
@@ -183,15 +182,6 @@ def test_frictionless_robot_coasts_at_zero_effort(full):
     expected = z0.copy()
     expected[0] = 0.207443
     np.testing.assert_allclose(traj[-1], expected, atol=1e-10)
-
-
-def test_read_record_rejects_incomplete_results(tmp_path):
-    with pytest.raises(rio.ProblemFileError, match="not a solve result"):
-        results.read_record(tmp_path)
-    (tmp_path / "solution.json").write_text("{}")
-    (tmp_path / "trajectory.csv").write_text("t,x\n0,0\n")
-    with pytest.raises(rio.ProblemFileError, match="unexpected columns"):
-        results.read_record(tmp_path)
 
 
 def test_collocation_double_integrator_closed_form():

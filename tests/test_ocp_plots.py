@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import struct
 import time
+import warnings
 
 import matplotlib as mpl
 import numpy as np
@@ -12,6 +13,8 @@ import pytest
 from matplotlib.patches import StepPatch
 from PIL import Image
 
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.figure import robot_extent
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp_plots import (
@@ -26,6 +29,7 @@ from rollerblader_ocp.ocp_plots import (
     write_solution_figures,
 )
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.trajectory import Trajectory
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 BASELINE = {"gait": "paper_forward", "effort": 100544.4, "duration_s": 1.0,
@@ -43,7 +47,8 @@ def make_record(n: int = 20, duration: float = 1.0, cost: float = 1234.5, ok: bo
     qdot = np.column_stack([np.full_like(t, 0.3 / duration), 0.0 * t, 0.1 * w * np.cos(w * t),
                             -gd, dd, gd, dd])
     U = np.random.default_rng(seed).normal(scale=[5.0, 50.0, 5.0, 50.0], size=(n, 4))
-    return MotionRecord("synthetic", t, q, qdot, U, cost, baseline, Parameters(), ok)
+    return MotionRecord("synthetic", Trajectory(t, q, qdot, U, FullModel(Parameters())), cost,
+                        baseline, ok)
 
 
 @pytest.fixture(scope="module")
@@ -102,9 +107,9 @@ def test_inputs_are_steps_of_U(record):
             (step,) = _by_gid(ax.patches, name)
             assert isinstance(step, StepPatch)
             data = step.get_data()
-            np.testing.assert_array_equal(data.edges, record.t)
+            np.testing.assert_array_equal(data.edges, record.trajectory.t)
             j = ("tau_gamma1", "f_d1", "tau_gamma2", "f_d2").index(name)
-            np.testing.assert_array_equal(data.values, record.U[:, j])
+            np.testing.assert_array_equal(data.values, record.trajectory.u[:, j])
     assert fig_axes[0].get_ylabel().endswith("[N m]") and fig_axes[1].get_ylabel().endswith("[N]")
 
 
@@ -115,17 +120,18 @@ def test_motion_film_strip_matches_model(n):
     instants = snapshot_instants(rec)
     np.testing.assert_allclose(instants, np.linspace(0.0, 1.0, N_SNAPSHOTS), rtol=0.0, atol=0.0)
     assert 6 <= N_SNAPSHOTS <= 8 and len(fig.axes) == len(instants)
-    f = FullModel(rec.params).skate_positions
-    nodes = [[np.asarray(s, dtype=float).ravel() for s in f(qk)] for qk in rec.q]
+    traj = rec.trajectory
+    f = FullModel(traj.model.params).skate_positions
+    nodes = [[np.asarray(s, dtype=float).ravel() for s in f(qk)] for qk in traj.q]
     xlim, ylim = fig.axes[0].get_xlim(), fig.axes[0].get_ylim()
     for ax, tk in zip(fig.axes, instants, strict=True):
-        q = np.array([np.interp(tk, rec.t, rec.q[:, j]) for j in range(7)])  # linear in between
+        q = np.array([np.interp(tk, traj.t, traj.q[:, j]) for j in range(7)])  # linear between
         assert ax.get_title() == f"t = {tk:.3g} s"
         assert ax.get_xlim() == xlim and ax.get_ylim() == ylim and ax.get_aspect() == 1.0
         assert [len(_by_gid(ax.patches, gid)) for gid in ("platform", "heading")] == [1, 1]
         (centre,) = _by_gid(ax.lines, "centre")
         np.testing.assert_allclose(centre.get_xydata()[0], q[:2], rtol=0.0, atol=1e-12)
-        passed = rec.t <= tk + 1e-12
+        passed = traj.t <= tk + 1e-12
         for i, s_model in enumerate(f(q), start=1):
             s_model = np.asarray(s_model, dtype=float).ravel()
             (skate,) = _by_gid(ax.lines, f"skate{i}")
@@ -138,7 +144,7 @@ def test_motion_film_strip_matches_model(n):
             for s_node in (node[i - 1] for node, p in zip(nodes, passed, strict=True) if p):
                 assert np.min(np.linalg.norm(xy - s_node, axis=1)) < 1e-12
         (path,) = _by_gid(ax.lines, "centre_path")
-        np.testing.assert_allclose(path.get_xydata()[[0, -1]], [rec.q[0, :2], q[:2]], atol=1e-12)
+        np.testing.assert_allclose(path.get_xydata()[[0, -1]], [traj.q[0, :2], q[:2]], atol=1e-12)
         # The grey ghost is the robot at the first node.
         ghost = [a.get_xydata().mean(axis=0) for a in _by_gid(ax.lines, "ghost")]
         assert all(min(np.linalg.norm(g - s0) for g in ghost) < 1e-12 for s0 in nodes[0])
@@ -173,8 +179,8 @@ def test_shape_history_data(record):
         for name in names:
             (line,) = _by_gid(ax.lines, name)
             col = ("x", "y", "theta", "gamma1", "d1", "gamma2", "d2").index(name)
-            np.testing.assert_array_equal(line.get_xdata(), record.t)
-            np.testing.assert_array_equal(line.get_ydata(), record.q[:, col])
+            np.testing.assert_array_equal(line.get_xdata(), record.trajectory.t)
+            np.testing.assert_array_equal(line.get_ydata(), record.trajectory.q[:, col])
             assert line.get_marker() not in (None, "None", "")
 
 
@@ -206,12 +212,91 @@ def test_effort_of_failed_solve_with_nan_cost():
     assert "NOT VERIFIED / FAILED" in ax.get_title() and "nan" in ax.get_title()
 
 
-def test_default_note_and_shape_checks():
+def test_default_note_and_count_check():
     nonote = {k: v for k, v in BASELINE.items() if k != "note"}
     assert "does not start or stop at rest" in plot_effort(
         make_record(baseline=nonote)).axes[0].get_title()
-    rec = make_record()
-    with pytest.raises(ValueError, match="record.U"):
-        plot_motion(dataclasses.replace(rec, U=rec.U[:-1]))
-    with pytest.raises(ValueError, match="count"):
-        snapshot_instants(rec, count=1)
+    with pytest.raises(InputError, match="count"):
+        snapshot_instants(make_record(), count=1)
+
+
+def _failed(q_nan_from: int | None = None, u_inf: bool = False, cost: float = 1234.5,
+            n: int = 20) -> MotionRecord:
+    """A record as a failed solve leaves it: NaN in q (and qdot) from a node on, inf in u."""
+    rec = make_record(n=n, cost=cost, ok=False)
+    traj = rec.trajectory
+    q, qdot, u = traj.q.copy(), traj.qdot.copy(), traj.u.copy()
+    if q_nan_from is not None:
+        q[q_nan_from:], qdot[q_nan_from:] = np.nan, np.nan
+    if u_inf:
+        u[3, 0], u[5:9, 1], u[:, 3] = np.inf, -np.inf, np.inf  # f_d2 infinite throughout
+    return dataclasses.replace(rec, trajectory=Trajectory(traj.t, q, qdot, u, traj.model))
+
+
+def _write_quietly(record, outdir):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return write_solution_figures(record, outdir)
+
+
+@pytest.mark.parametrize("start", [0, 1, 9, 20])
+def test_figures_of_solve_with_nan_configurations(start, tmp_path):
+    rec = _failed(q_nan_from=start, cost=float("nan"))
+    paths = _write_quietly(rec, tmp_path)
+    assert [p.name for p in paths] == ["motion.png", "shape.png", "inputs.png", "effort.png",
+                                       "motion.gif"]
+    for p in paths[:4]:
+        data = p.read_bytes()
+        width, height = struct.unpack(">II", data[16:24])
+        assert 400 < width < 3000 and 200 < height < 3000
+    with Image.open(paths[4]) as im:
+        assert im.n_frames == 21
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = plot_motion(rec)
+    t = rec.trajectory.t
+    for ax, tk in zip(fig.axes, snapshot_instants(rec), strict=True):
+        assert np.isfinite([*ax.get_xlim(), *ax.get_ylim()]).all()
+        # The robot is drawn while the configuration at the instant is finite.
+        drawn = np.isfinite(rec.trajectory.sample([tk])).all()
+        assert drawn == (start > 0 and tk <= t[start - 1] + 1e-12)
+        assert len(_by_gid(ax.lines, "skate1")) == int(drawn)
+        assert len(_by_gid(ax.lines, "ghost")) == (5 if start > 0 else 0)
+        assert "NOT VERIFIED / FAILED" in fig.get_suptitle()
+    if start > 1:  # the finite part of the motion still sets the shared limits
+        traj = rec.trajectory
+        dense = np.linspace(0.0, 1.0, 8 * 20 + 1)  # the traces: 8 samples per interval
+        q = traj.sample(dense)
+        lo, hi = robot_extent(traj.geometry(q[np.isfinite(q).all(axis=1)]), traj.model.params.b)
+        (xlim, ylim), pad = (fig.axes[0].get_xlim(), fig.axes[0].get_ylim()), 0.04 * max(hi - lo)
+        np.testing.assert_allclose([xlim, ylim], [[lo[0] - pad, hi[0] + pad],
+                                                  [lo[1] - pad, hi[1] + pad]], rtol=1e-12)
+    ax_g, ax_d = plot_shape_history(rec).axes
+    assert np.isfinite([*ax_g.get_ylim(), *ax_d.get_ylim()]).all()
+
+
+def test_figures_of_solve_with_infinite_inputs(tmp_path):
+    rec = _failed(u_inf=True, cost=float("inf"))
+    paths = _write_quietly(rec, tmp_path)
+    assert [p.name for p in paths][:4] == ["motion.png", "shape.png", "inputs.png", "effort.png"]
+    assert all(p.is_file() and p.stat().st_size > 10_000 for p in paths)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ax_t, ax_f = plot_inputs(rec).axes
+        effort = plot_effort(rec).axes[0]
+    u = rec.trajectory.u
+    (tau1,) = _by_gid(ax_t.patches, "tau_gamma1")
+    values = tau1.get_data().values
+    assert np.isnan(values[3]) and np.array_equal(values[:3], u[:3, 0])
+    (f2,) = _by_gid(ax_f.patches, "f_d2")
+    assert np.isnan(f2.get_data().values).all()
+    # Limits come from the finite inputs only.
+    finite_f = u[:, [1, 3]][np.isfinite(u[:, [1, 3]])]
+    lo, hi = ax_f.get_ylim()
+    assert np.isfinite([lo, hi]).all() and lo <= finite_f.min() and finite_f.max() <= hi
+    assert hi - lo < 10.0 * np.ptp(finite_f)
+    assert np.isfinite(effort.get_xlim()).all()
+    assert effort.get_xlim()[1] == pytest.approx(1.18 * BASELINE["effort"], rel=1e-12)
+    assert "baseline / optimum = nan" in effort.get_title()
+    assert "NOT VERIFIED / FAILED" in effort.get_title()
+    assert sorted(t.get_text() for t in effort.texts) == ["100,544", "inf"]

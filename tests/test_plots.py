@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import math
 import struct
+import warnings
 
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.figure import GEOMETRY_KEYS, configuration, draw_robot, robot_extent
 from rollerblader_ocp.gait import Channel, Gait
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.parameters import Parameters
@@ -17,13 +20,13 @@ from rollerblader_ocp.plots import (
     FIGURE_NAMES,
     PAPER_FORWARD_TIMES,
     PAPER_ROTARY_TIMES,
-    draw_robot,
     interpolate_state,
     plot_snapshots,
     snapshot_times,
     write_simulation_figures,
 )
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.simulation import GaitProblem, SimulationResult, simulate_gait
+from rollerblader_ocp.trajectory import Trajectory, robot_geometry
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 D = Channel(0.125, 0.025, 1.0, 3.0 * math.pi / 2.0)
@@ -64,9 +67,14 @@ CONFIGS = [
 @pytest.mark.parametrize("q", CONFIGS)
 def test_draw_robot_matches_model_geometry(q):
     params = Parameters()
+    model = FullModel(params)
     ax = _axes()
-    artists = draw_robot(ax, q, params, alpha=0.5, color="C3")
-    s1, s2 = (np.asarray(s, dtype=float).ravel() for s in FullModel(params).skate_positions(q))
+    geo = robot_geometry(model, q)
+    assert set(geo) == set(GEOMETRY_KEYS) and all(v.shape == (1, 2) for v in geo.values())
+    artists = draw_robot(ax, geo, params.b, alpha=0.5, color="C3")
+    assert artists.all() == (artists.platform, artists.heading, artists.centre, *artists.legs,
+                             *artists.skates)
+    s1, s2 = (np.asarray(s, dtype=float).ravel() for s in model.skate_positions(q))
     drawn = {line.get_gid(): line for line in ax.lines}
     x, y, th = q[:3]
     for i, s_model in ((1, s1), (2, s2)):
@@ -95,13 +103,39 @@ def test_draw_robot_matches_model_geometry(q):
 
 
 def test_draw_robot_rejects_bad_input():
-    ax = _axes()
-    with pytest.raises(ValueError):
-        draw_robot(ax, [0.0] * 6, Parameters())
-    with pytest.raises(ValueError):
-        draw_robot(ax, [0.0, 0.0, 0.0, 0.0, math.nan, 0.0, 0.1], Parameters())
-    with pytest.raises(ValueError):
-        draw_robot(ax, CONFIGS[0], Parameters(), alpha=1.5)
+    ax, model = _axes(), FullModel()
+    b = model.params.b
+    good = robot_geometry(model, CONFIGS[0])
+    with pytest.raises(InputError, match="lacks tip2"):
+        draw_robot(ax, {k: v for k, v in good.items() if k != "tip2"}, b)
+    with pytest.raises(InputError, match="one configuration"):
+        draw_robot(ax, robot_geometry(model, CONFIGS[:2]), b)
+    with pytest.raises(InputError, match="not finite"):
+        draw_robot(ax, robot_geometry(model, [0.0, 0.0, 0.0, 0.0, math.nan, 0.0, 0.1]), b)
+    with pytest.raises(InputError, match="alpha"):
+        draw_robot(ax, good, b, alpha=1.5)
+    assert len(ax.lines) == 0 and len(ax.patches) == 0  # nothing drawn by a rejected call
+
+
+def test_robot_extent_uses_finite_rows_only():
+    model = FullModel()
+    b = model.params.b
+    q = np.array(CONFIGS[:2], dtype=float)
+    lo, hi = robot_extent(robot_geometry(model, q), b)
+    bad = np.vstack([q, np.full(7, np.nan), [np.inf, 0.0, 0.0, 0.0, 0.1, 0.0, 0.1]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        lo_bad, hi_bad = robot_extent(robot_geometry(model, bad), b)
+        none = robot_extent(robot_geometry(model, np.full((2, 7), np.nan)), b)
+    np.testing.assert_array_equal(lo_bad, lo)
+    np.testing.assert_array_equal(hi_bad, hi)
+    np.testing.assert_array_equal(none[0], [-2.0 * b, -2.0 * b])
+    np.testing.assert_array_equal(none[1], [2.0 * b, 2.0 * b])
+    # The box holds both platforms (half-diagonal hypot(0.8, 1) b) and the body x axes (2 b).
+    reach = np.hypot(0.8, 1.0) * b
+    assert np.all(lo <= q[:, :2].min(axis=0) - reach) and np.all(hi >= q[:, :2].max(axis=0) + reach)
+    tip = configuration(robot_geometry(model, q), 1)["centre"]
+    np.testing.assert_array_equal(tip, q[1, :2])
 
 
 def test_interpolate_state(forward):
@@ -109,9 +143,9 @@ def test_interpolate_state(forward):
     np.testing.assert_array_equal(q[:, :3], forward.g[[0, 7, -1]])
     np.testing.assert_array_equal(q[:, 3:], forward.r[[0, 7, -1]])
     np.testing.assert_allclose(q[0], (0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.1), atol=1e-15)
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         interpolate_state(forward, [1.5])
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         interpolate_state(forward, [-0.1])
 
 
@@ -215,3 +249,38 @@ def test_write_simulation_figures(which, request, tmp_path):
 def test_write_simulation_figures_needs_existing_dir(forward, tmp_path):
     with pytest.raises(FileNotFoundError):
         write_simulation_figures(forward, tmp_path / "missing")
+
+
+def _broken(result: SimulationResult, start: int) -> SimulationResult:
+    """``result`` as a failed run would leave it: NaN from node ``start`` on, one inf."""
+    traj = result.trajectory
+    q, qdot, xi, p = traj.q.copy(), traj.qdot.copy(), result.xi.copy(), result.p.copy()
+    for arr in (q, qdot, xi, p):
+        arr[start:] = np.nan
+    q[start // 2, 0] = np.inf
+    return SimulationResult(result.problem, Trajectory(traj.t, q, qdot, None, traj.model), p, xi)
+
+
+@pytest.mark.parametrize("start", [0, 37])
+def test_figures_of_non_finite_simulation(forward, start, tmp_path):
+    bad = _broken(forward, start)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paths = write_simulation_figures(bad, tmp_path)
+        fig = plot_snapshots(bad, (0.0, 0.1, 0.5))
+    assert [p.name for p in paths] == [f"{n}.png" for n in FIGURE_NAMES]
+    for p in paths:
+        width, height = _png_size(p.read_bytes())
+        assert 400 < width < 3000 and 300 < height < 3000
+    w, h = fig.get_size_inches()
+    assert np.isfinite([w, h]).all() and w > 0 and h > 0
+    for ax, t in zip(fig.axes, (0.0, 0.1, 0.5), strict=True):
+        assert np.isfinite([*ax.get_xlim(), *ax.get_ylim()]).all()
+        drawn = forward.t[start] > t + 1e-12 and np.isfinite(interpolate_state(bad, [t])).all()
+        assert len(_by_gid(ax, "skate1")) == int(drawn)
+        assert len(_by_gid(ax, "ghost")) == (7 if start > 0 else 0)
+    if start > 0:  # the finite start of the run still sets the limits
+        lo, hi = robot_extent(robot_geometry(forward.trajectory.model, forward.trajectory.q[:2]),
+                              forward.problem.params.b)
+        xlim = fig.axes[0].get_xlim()
+        assert xlim[0] < lo[0] and hi[0] < xlim[1]

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from rollerblader_ocp.errors import InputError
+
 Bracket = int | tuple
 
 
@@ -65,7 +67,7 @@ def hall_basis(generators: int, max_degree: int) -> list[Bracket]:
     ``(1/n) sum_{d | n} mu(d) m^(n/d)`` (checked in the tests).
     """
     if generators < 1 or max_degree < 1:
-        raise ValueError("need at least one generator and max_degree >= 1")
+        raise InputError("need at least one generator and max_degree >= 1")
     order: list[Bracket] = list(range(generators))
     rank = {b: k for k, b in enumerate(order)}
     by_degree: dict[int, list[Bracket]] = {1: list(order)}

@@ -12,6 +12,8 @@ from rollerblader_ocp.controllability.rollerblader import (
 )
 from rollerblader_ocp.controllability.stlc import check
 from rollerblader_ocp.controllability.system import BracketEvaluator
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.layout import FULL_STATE, REDUCED_STATE
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import R_NAMES, ReducedModel
 from rollerblader_ocp.parameters import Parameters
@@ -81,21 +83,21 @@ def rollerblader_report(
 
     Raises
     ------
-    ValueError
+    InputError
         Bad shape, degree or model; the reduced model on its singular set; not an
         equilibrium.
     """
     params = params or Parameters()
     if model not in ("full", "reduced"):
-        raise ValueError(f"model must be 'full' or 'reduced', got {model!r}")
+        raise InputError(f"model must be 'full' or 'reduced', got {model!r}")
     x0 = equilibrium(shape)
     if velocity is not None:
         velocity = [float(v) for v in velocity]
         if len(velocity) != 5:
-            raise ValueError(f"velocity needs 5 numbers, got {len(velocity)}")
-        x0[7:] = velocity
+            raise InputError(f"velocity needs 5 numbers, got {len(velocity)}")
+        x0[FULL_STATE.index("v")] = velocity
     if model == "reduced":
-        ReducedModel(FullModel(params)).check_regular(x0[3:7])
+        ReducedModel(FullModel(params)).check_regular(x0[REDUCED_STATE.index("shape")])
         system = reduced_system(params)
     else:
         system = full_system(params)

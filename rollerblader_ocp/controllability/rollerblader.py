@@ -6,12 +6,13 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.controllability.system import ControlAffineSystem
-from rollerblader_ocp.model.full import Q_NAMES, U_NAMES, V_NAMES, FullModel, _rot
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.layout import FULL_STATE, REDUCED_STATE, U
+from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.se2 import rotation
 
-REDUCED_STATE = (*Q_NAMES, "gamma1dot", "d1dot", "gamma2dot", "d2dot", "p")
-FULL_STATE = (*Q_NAMES, *V_NAMES)
 SHAPE_ACCEL = ("gamma1ddot", "d1ddot", "gamma2ddot", "d2ddot")
 
 
@@ -29,12 +30,13 @@ def reduced_system(params: Parameters | None = None) -> ControlAffineSystem:
     red = ReducedModel(FullModel(params))
     z = ca.SX.sym("z", 12)
     a = ca.SX.sym("a", 4)
-    sub, val = [red.r, red.rdot, red.p], [z[3:7], z[7:11], z[11]]
+    sub = [red.r, red.rdot, red.p]
+    val = [z[REDUCED_STATE.index(k)] for k in ("shape", "rdot", "p")]
     xi = ca.substitute([red.xi_expr], sub, val)[0]
     pdot = ca.substitute([red.G], sub, val)[0]
-    gdot = ca.vertcat(ca.mtimes(_rot(z[2]), xi[0:2]), xi[2])
-    xdot = ca.vertcat(gdot, z[7:11], a, pdot)
-    return ControlAffineSystem.from_dynamics(z, a, xdot, REDUCED_STATE, SHAPE_ACCEL)
+    gdot = ca.vertcat(ca.mtimes(rotation(z[2]), xi[0:2]), xi[2])
+    xdot = ca.vertcat(gdot, z[REDUCED_STATE.index("rdot")], a, pdot)
+    return ControlAffineSystem.from_dynamics(z, a, xdot, REDUCED_STATE.names, SHAPE_ACCEL)
 
 
 def full_system(params: Parameters | None = None) -> ControlAffineSystem:
@@ -49,12 +51,12 @@ def full_system(params: Parameters | None = None) -> ControlAffineSystem:
     full = FullModel(params)
     z = ca.SX.sym("z", 12)
     u = ca.SX.sym("u", 4)
-    return ControlAffineSystem.from_dynamics(z, u, full.ode(z, u), FULL_STATE, U_NAMES)
+    return ControlAffineSystem.from_dynamics(z, u, full.ode(z, u), FULL_STATE.names, U.names)
 
 
 def equilibrium(shape, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
     """State at rest (zero velocities, zero momentum) at ``shape``; the same layout for both."""
     shape = tuple(float(v) for v in shape)
     if len(shape) != 4:
-        raise ValueError(f"shape needs 4 numbers (gamma1, d1, gamma2, d2), got {len(shape)}")
+        raise InputError(f"shape needs 4 numbers (gamma1, d1, gamma2, d2), got {len(shape)}")
     return np.concatenate([pose, shape, np.zeros(5)])

@@ -216,7 +216,7 @@ def check(
     ------
     NotAnEquilibriumError
         If ``|f0(x0)| > 1e-9`` (relative to the fields' scale).
-    ValueError
+    InputError
         If ``max_degree < 1``.
 
     Notes
@@ -232,11 +232,11 @@ def check(
     ``[f1,[f0,f1]](x0) in span{ad_f0^k f1(x0)}`` (Sussmann 1983) decides "not STLC".
     """
     if isinstance(max_degree, bool) or not isinstance(max_degree, int) or max_degree < 1:
-        raise ValueError(f"degree must be an integer >= 1, got {max_degree!r}")
+        raise InputError(f"degree must be an integer >= 1, got {max_degree!r}")
     start = time.perf_counter()
     x0 = np.asarray(x0, dtype=float).ravel()
     if x0.shape != (system.n,) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be {system.n} finite numbers")
+        raise InputError(f"x0 must be {system.n} finite numbers")
     m, n = system.m, system.n
     ev = BracketEvaluator(system)
     scale = max(1.0, float(np.max(np.abs(ev.values(list(range(1, m + 1)), x0)))))

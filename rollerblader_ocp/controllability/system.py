@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.controllability.hall import Bracket
+from rollerblader_ocp.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -35,14 +36,14 @@ class ControlAffineSystem:
     def __post_init__(self) -> None:
         n = self.x.numel()
         if not self.x.is_column() or not self.x.is_valid_input():
-            raise ValueError("x must be a column of symbolic primitives")
+            raise InputError("x must be a column of symbolic primitives")
         if len(self.fields) < 2:
-            raise ValueError("need a drift and at least one input field")
+            raise InputError("need a drift and at least one input field")
         for k, f in enumerate(self.fields):
             if f.shape != (n, 1):
-                raise ValueError(f"field {k} has shape {f.shape}, expected ({n}, 1)")
+                raise InputError(f"field {k} has shape {f.shape}, expected ({n}, 1)")
         if len(self.state_names) != n:
-            raise ValueError(f"need {n} state names, got {len(self.state_names)}")
+            raise InputError(f"need {n} state names, got {len(self.state_names)}")
         if not self.field_names:
             object.__setattr__(self, "field_names",
                                tuple(f"f{k}" for k in range(len(self.fields))))
@@ -70,7 +71,7 @@ class ControlAffineSystem:
             If ``xdot`` is not affine in ``u``.
         """
         if ca.depends_on(ca.jacobian(xdot, u), u):
-            raise ValueError("xdot is not affine in u")
+            raise InputError("xdot is not affine in u")
         zero = ca.DM.zeros(u.shape)
         f0 = ca.substitute(xdot, u, zero)
         G = ca.substitute(ca.jacobian(xdot, u), u, zero)

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import XI, R
+from rollerblader_ocp.layout import REDUCED_STATE, XI, R
 from rollerblader_ocp.model.full import SHAPE_INDEX, FullModel
 from rollerblader_ocp.se2 import body_to_world, world_velocity
 
@@ -137,7 +137,6 @@ class ReducedModel:
             out = ca.substitute(expr, zero_g, ca.SX.zeros(3))
             return ca.substitute(out, rq, self.r)
 
-        self.H_e = on_e(H)
         self.M_tilde = on_e(ca.mtimes([H.T, f.M, H]))
         self.HMK = on_e(ca.mtimes([H.T, f.M, K]))
         self.N_total = on_e(ca.mtimes(H.T, resid))  # rdot^T C~ rdot + N~
@@ -148,12 +147,6 @@ class ReducedModel:
     # ------------------------------------------------------------------ Functions
     def _fn(self, name, inputs, outputs, in_names, out_names) -> ca.Function:
         return ca.Function(name, inputs, outputs, in_names, out_names)
-
-    @cached_property
-    def fiber_distribution(self) -> ca.Function:
-        """``(q) -> V``: 7x3 basis of V_q = span{d/dx, d/dy, d/dtheta}."""
-        V = ca.vertcat(ca.SX.eye(3), ca.SX.zeros(4, 3))
-        return self._fn("V", [self.full.q], [V], ["q"], ["V"])
 
     @cached_property
     def constrained_fiber(self) -> ca.Function:
@@ -308,7 +301,7 @@ class ReducedModel:
         """
         f = self.full
         z = ca.SX.sym("z", 12)
-        g, r, rd, p = z[0:3], z[3:7], z[7:11], z[11]
+        g, r, rd, p = (z[REDUCED_STATE.index(k)] for k in ("pose", "shape", "rdot", "p"))
         sub = [self.r, self.rdot, self.p]
         val = [r, rd, p]
         xi = ca.substitute([self.xi_expr], sub, val)[0]

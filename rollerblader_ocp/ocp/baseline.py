@@ -6,8 +6,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.quadrature import gauss_panels
 from rollerblader_ocp.simulation import GaitProblem, simulate_gait
 
 
@@ -52,7 +54,7 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
         rCr, Nt = (np.asarray(v, dtype=float) for v in red.shape_forces.map(n)(r.T, rdot.T, p))
         return (np.einsum("ijk,kj->ki", Mt, rddot) + rCr.T + Nt.T)
     if route != "full":
-        raise ValueError(f"route must be 'full' or 'reduced', got {route!r}")
+        raise InputError(f"route must be 'full' or 'reduced', got {route!r}")
     q = np.vstack([np.zeros((3, n)), r.T])
     qdot = np.vstack([xi, rdot.T])
     u = full.prescribed_shape_dynamics.map(n)(q, qdot, rddot.T)[2]
@@ -81,10 +83,6 @@ def gait_effort(
     float
         The effort.
     """
-    nodes, wq = np.polynomial.legendre.leggauss(order)
-    edges = np.linspace(0.0, duration, panels + 1)
-    half = 0.5 * np.diff(edges)
-    t = (edges[:-1, None] + half[:, None] * (nodes[None, :] + 1.0)).ravel()
-    w = (half[:, None] * wq[None, :]).ravel()
+    t, w = gauss_panels(0.0, duration, panels, order)
     u = gait_inputs(problem, t)
     return float(np.sum(w * (u**2 @ np.asarray(weights, dtype=float))))

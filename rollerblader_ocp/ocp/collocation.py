@@ -5,7 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.ocp.transcription import IpoptNlp, Ocp, _map
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.ocp.transcription import IpoptNlp, Ocp, mapped
+from rollerblader_ocp.quadrature import lagrange_polynomial
 
 
 def collocation_coefficients(degree: int, scheme: str = "legendre"):
@@ -21,8 +23,7 @@ def collocation_coefficients(degree: int, scheme: str = "legendre"):
     C = np.zeros((degree + 1, degree + 1))
     D = np.zeros(degree + 1)
     for r in range(degree + 1):
-        others = np.delete(tau, r)
-        lr = np.poly1d(np.poly(others) / np.prod(tau[r] - others))
+        lr = lagrange_polynomial(tau, r)
         D[r] = lr(1.0)
         C[r] = np.polyder(lr)(tau)
     return tau, C, D
@@ -50,11 +51,9 @@ class DirectCollocation:
     :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`.
     """
 
-    name = "collocation"
-
     def __init__(self, intervals: int, degree: int = 3, threads: int = 2) -> None:
         if intervals < 1 or degree < 1 or threads < 1:
-            raise ValueError("intervals, degree and threads must be >= 1")
+            raise InputError("intervals, degree and threads must be >= 1")
         self.intervals, self.degree, self.threads = intervals, degree, threads
 
     def grid(self, horizon: float) -> np.ndarray:
@@ -75,11 +74,9 @@ class DirectCollocation:
         X = ca.MX.sym("X", nx, N + 1)
         U = ca.MX.sym("U", nu, N)
         Xc = ca.MX.sym("Xc", nx * d, N)
-        coll, xend = _map(G, N, self.threads)(X[:, :N], Xc, U)
+        coll, xend = mapped(G, N, self.threads)(X[:, :N], Xc, U)
         g = ca.vertcat(ca.vec(coll), ca.vec(xend - X[:, 1:]))
         bounds = (np.tile(ocp.x_lb, d * N), np.tile(ocp.x_ub, d * N))
-        nlp = IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.vec(Xc), bounds, g,
-                       ipopt or {}, progress)
 
         def extra_guess(X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
             # collocation states interpolated linearly between the guessed nodes
@@ -87,5 +84,5 @@ class DirectCollocation:
             Xc0 = [(1 - sj) * X0[k] + sj * X0[k + 1] for k in range(N) for sj in s]
             return np.concatenate(Xc0)
 
-        nlp.extra_guess = extra_guess
-        return nlp
+        return IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.vec(Xc), bounds, g,
+                        ipopt or {}, progress, extra_guess=extra_guess)

@@ -5,8 +5,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
+from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.simulation import GaitProblem
 
 MODELS = ("full", "reduced")
 TRANSCRIPTIONS = ("multiple_shooting", "collocation")
@@ -14,9 +18,31 @@ SHAPE_NAMES = Q_NAMES[3:]
 
 
 def _finite(name: str, values) -> tuple[float, ...]:
-    out = tuple(float(v) for v in values)
-    if not all(math.isfinite(v) for v in out):
-        raise ValueError(f"{name} must be finite, got {out!r}")
+    """``values`` as floats, each finite and of magnitude at most :data:`MAX_MAGNITUDE`."""
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers, got {shown(values)}") from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_MAGNITUDE for v in out):
+        raise InputError(f"{name} must be finite numbers of magnitude <= {MAX_MAGNITUDE:g}, "
+                         f"got {shown(out)}")
+    return out
+
+
+def physical_shape_errors(shape) -> list[str]:
+    """Why a shape ``(gamma1, d1, gamma2, d2)`` is not physical: d <= 0 or |gamma| >= pi.
+
+    Returns
+    -------
+    list of str
+        One entry per offending channel; empty when the shape is physical.
+    """
+    out = []
+    for name, value in zip(SHAPE_NAMES, shape, strict=True):
+        if name.startswith("d") and not value > 0.0:
+            out.append(f"{name} = {value:g} must be > 0 (a leg extension)")
+        if name.startswith("gamma") and not abs(value) < math.pi:
+            out.append(f"{name} = {value:g} must lie in (-pi, pi)")
     return out
 
 
@@ -42,12 +68,79 @@ class BoundaryState:
         object.__setattr__(self, "q", _finite("q", self.q))
         object.__setattr__(self, "qdot", _finite("qdot", self.qdot))
         if len(self.q) != 7 or len(self.qdot) != 7:
-            raise ValueError("a boundary state needs 7 coordinates and 7 velocities")
+            raise InputError("a boundary state needs 7 coordinates and 7 velocities")
+        bad = physical_shape_errors(self.q[3:])
+        if bad:
+            raise InputError(f"boundary state ({shown(self.origin)}): {'; '.join(bad)}")
 
     @property
     def at_rest(self) -> bool:
         """Whether every velocity is zero."""
         return all(v == 0.0 for v in self.qdot)
+
+
+@dataclass(frozen=True)
+class GaitBoundary:
+    """A boundary state taken from a driven gait at a given time, not yet integrated.
+
+    Parameters
+    ----------
+    gait : GaitProblem
+        The gait, with its initial pose and momentum.
+    time : float
+        Time on the gait [s], finite and >= 0.
+    origin : str
+        How the state was specified, for reports (e.g. ``"gait paper_forward at t = 0 s"``).
+
+    Notes
+    -----
+    Reading a problem file runs no numerics; :func:`rollerblader_ocp.ocp.boundary.
+    resolve_boundaries` integrates the gait and replaces this by a :class:`BoundaryState`.
+    """
+
+    gait: GaitProblem
+    time: float
+    origin: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, GaitProblem):
+            raise InputError(f"a gait boundary needs a GaitProblem, got {shown(self.gait)}")
+        t = self.time
+        if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) \
+                or not 0.0 <= t <= MAX_MAGNITUDE:
+            raise InputError(f"gait time must be a finite number in [0, {MAX_MAGNITUDE:g}], "
+                             f"got {shown(t)}")
+        object.__setattr__(self, "time", float(t))
+        if not self.origin:
+            object.__setattr__(self, "origin", f"gait {self.gait.name} at t = {t:g} s")
+
+
+Boundary = BoundaryState | GaitBoundary
+"""A fixed boundary state, or one to be taken from a gait."""
+
+
+def bound_error(name: str, box) -> str | None:
+    """Why ``box = (lo, hi)`` is not a valid bound on channel ``name`` (None when it is).
+
+    Notes
+    -----
+    ``lo <= hi``, no NaN, finite ends of magnitude <= :data:`MAX_MAGNITUDE` (inputs may be
+    unbounded); a leg extension ``d`` needs ``lo > 0``, an angle ``gamma`` bounds inside
+    ``(-pi, pi)``.
+    """
+    try:
+        lo, hi = (float(v) for v in box)
+    except (TypeError, ValueError):
+        return f"need a pair (lo, hi) of numbers, got {shown(box)}"
+    if math.isnan(lo) or math.isnan(hi) or lo > hi:
+        return f"need lo <= hi, got [{lo:g}, {hi:g}]"
+    if any(math.isfinite(v) and abs(v) > MAX_MAGNITUDE for v in (lo, hi)):
+        return f"finite ends must have magnitude <= {MAX_MAGNITUDE:g}, got [{lo:g}, {hi:g}]"
+    if name.startswith("d") and not lo > 0.0:
+        return f"a leg extension needs lo > 0, got [{lo:g}, {hi:g}]"
+    if name.startswith("gamma") and not (-math.pi < lo and hi < math.pi):
+        return f"an angle needs bounds inside (-pi, pi), got [{lo:g}, {hi:g}]"
+    return None
 
 
 @dataclass(frozen=True)
@@ -60,10 +153,11 @@ class Bounds:
     def __post_init__(self) -> None:
         for names, boxes in ((SHAPE_NAMES, self.shape), (U_NAMES, self.inputs)):
             if len(boxes) != 4:
-                raise ValueError("bounds need one (lo, hi) pair per channel")
-            for name, (lo, hi) in zip(names, boxes, strict=True):
-                if math.isnan(lo) or math.isnan(hi) or lo > hi:
-                    raise ValueError(f"bounds on {name}: need lo <= hi, got [{lo}, {hi}]")
+                raise InputError("bounds need one (lo, hi) pair per channel")
+            for name, box in zip(names, boxes, strict=True):
+                problem = bound_error(name, box)
+                if problem:
+                    raise InputError(f"bounds on {name}: {problem}")
 
     def violations(self, state: BoundaryState) -> list[str]:
         """Shape channels of ``state`` outside the bounds, as readable strings."""
@@ -82,8 +176,10 @@ class OcpProblem:
     ----------
     name : str
         Problem name.
-    start, end : BoundaryState
-        Fixed initial and final states.
+    start, end : BoundaryState or GaitBoundary
+        Initial and final states: fixed, or taken from a gait (resolved by
+        :func:`rollerblader_ocp.ocp.boundary.resolve_boundaries` before solving; the shape
+        bounds are checked on construction for fixed states only).
     horizon : float
         Duration T [s].
     intervals : int
@@ -99,7 +195,8 @@ class OcpProblem:
     guesses : tuple of str
         Initial-guess candidates: ``"straight"`` or ``"gait:<name>"``.
     ipopt : tuple of (str, value)
-        Ipopt options passed through.
+        Ipopt options passed through; only those of
+        :data:`rollerblader_ocp.ocp.ipopt_options.ALLOWED` are accepted.
     params : Parameters
         Physical parameters.
     description : str
@@ -114,8 +211,8 @@ class OcpProblem:
     """
 
     name: str
-    start: BoundaryState
-    end: BoundaryState
+    start: BoundaryState | GaitBoundary
+    end: BoundaryState | GaitBoundary
     horizon: float = 1.0
     intervals: int = 50
     steps_per_interval: int = 2
@@ -132,26 +229,44 @@ class OcpProblem:
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
-            raise ValueError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
-        if not (math.isfinite(self.horizon) and self.horizon > 0):
-            raise ValueError(f"horizon must be finite and > 0, got {self.horizon!r}")
+            raise InputError(f"model must be one of {', '.join(MODELS)}, got {shown(self.model)}")
+        h = self.horizon
+        if isinstance(h, bool) or not isinstance(h, int | float) or not math.isfinite(h) \
+                or not 0 < h <= MAX_MAGNITUDE:
+            raise InputError(f"horizon must be a finite number in (0, {MAX_MAGNITUDE:g}], "
+                             f"got {shown(h)}")
         if self.transcription not in TRANSCRIPTIONS:
-            raise ValueError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
-                             f"got {self.transcription!r}")
+            raise InputError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
+                             f"got {shown(self.transcription)}")
         for key in ("intervals", "steps_per_interval", "collocation_degree"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+                raise InputError(f"{key} must be an integer >= 1, got {shown(value)}")
         w = _finite("weights", self.weights)
         if len(w) != 4 or min(w) < 0 or max(w) == 0:
-            raise ValueError(f"weights must be 4 numbers >= 0, not all zero, got {w!r}")
+            raise InputError(f"weights must be 4 numbers >= 0, not all zero, got {shown(w)}")
         object.__setattr__(self, "weights", w)
-        if not self.guesses:
-            raise ValueError("at least one initial guess is needed")
-        for g in self.guesses:
-            if g != "straight" and not g.startswith("gait:"):
-                raise ValueError(f"guess must be 'straight' or 'gait:<name>', got {g!r}")
+        self._check_guesses()
+        source = f"problem {shown(self.name)}"
+        object.__setattr__(self, "ipopt", check_ipopt_options(self.ipopt, source))
         for which, state in (("start", self.start), ("end", self.end)):
-            bad = self.bounds.violations(state)
-            if bad:
-                raise ValueError(f"{which} state violates the shape bounds: {'; '.join(bad)}")
+            if not isinstance(state, BoundaryState | GaitBoundary):
+                raise InputError(f"{which} must be a BoundaryState or a GaitBoundary, "
+                                 f"got {shown(state)}")
+            if isinstance(state, BoundaryState):
+                bad = self.bounds.violations(state)
+                if bad:
+                    raise InputError(f"{which} state violates the shape bounds: "
+                                     f"{'; '.join(bad)}")
+
+    def _check_guesses(self) -> None:
+        if not self.guesses:
+            raise InputError("at least one initial guess is needed")
+        for g in self.guesses:
+            if not isinstance(g, str) or (g != "straight" and not g.startswith("gait:")):
+                raise InputError(f"guess must be 'straight' or 'gait:<name>', got {shown(g)}")
+
+    @property
+    def resolved(self) -> bool:
+        """Whether both boundaries are fixed states (no :class:`GaitBoundary` left)."""
+        return isinstance(self.start, BoundaryState) and isinstance(self.end, BoundaryState)

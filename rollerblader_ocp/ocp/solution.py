@@ -1,20 +1,14 @@
-"""The result object of an optimal-control solve."""
+"""The result objects of an optimal-control solve, built on one :class:`Trajectory`."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from rollerblader_ocp.model.full import Q_NAMES, U_NAMES, FullModel
+from rollerblader_ocp.ocp.transcription import NlpResult
 from rollerblader_ocp.ocp.verify import Verification
-from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.trajectory import Trajectory
-
-TRAJECTORY_COLUMNS = (
-    "t", *Q_NAMES, *(f"{n}dot" for n in Q_NAMES), *U_NAMES,
-)
-"""Columns of ``trajectory.csv``."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,93 +36,123 @@ class MotionRecord:
     ok: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Attempt:
-    """One initial guess tried, and how Ipopt fared from it."""
+    """One initial guess tried: what Ipopt returned from it and how its re-simulation fared."""
 
     guess: str
-    status: str
-    success: bool
-    cost: float
-    iterations: int
-    wall_time_s: float
-    verified: bool
+    result: NlpResult
+    verification: Verification | None
+
+    @property
+    def verified(self) -> bool:
+        """The re-simulation of this attempt reaches the target."""
+        return self.verification is not None and self.verification.verified
 
     def as_dict(self) -> dict:
         """Plain dictionary for JSON."""
-        return dict(self.__dict__)
+        r = self.result
+        return {"guess": self.guess, "status": r.status, "success": r.success, "cost": r.cost,
+                "iterations": r.iterations, "wall_time_s": r.wall_time_s,
+                "verified": self.verified}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class OcpSolution:
     """An optimal motion: the winning attempt, its verification and the comparison baseline.
 
     Attributes
     ----------
-    t : (N+1,) array
-        Node times.
-    q, qdot : (N+1, 7) arrays
-        Full configuration and velocity at the nodes (whichever model was used).
-    U : (N, 4) array
-        Piecewise-constant inputs ``(tau_gamma1, f_d1, tau_gamma2, f_d2)``.
+    name, model : str
+        Problem and control-model names.
+    trajectory : Trajectory
+        The optimum at the nodes, in full coordinates ``(q, qdot)``, with its inputs.
     X : (N+1, nx) array
-        The states in the model's own coordinates.
-    cost : float
-        Effort ``int u^T W u dt``.
+        The node states in the model's own coordinates.
+    winner : Attempt
+        The attempt kept (solved and verified first, then lowest cost).
     verification : Verification
-        Re-simulation errors.
+        Re-simulation errors of the winner.
     attempts : tuple of Attempt
-        Every initial guess tried; ``guess`` names the winner.
+        Every initial guess tried.
+    build_time_s : float
+        Time to transcribe the problem and create the solver [s].
     baseline : dict or None
-        The effort of a reference gait (the paper's) with its description.
+        The effort of a reference gait (the paper's), with its description.
     """
 
     name: str
     model: str
-    t: np.ndarray
+    trajectory: Trajectory
     X: np.ndarray
-    q: np.ndarray
-    qdot: np.ndarray
-    U: np.ndarray
-    cost: float
-    status: str
-    success: bool
-    iterations: int
-    wall_time_s: float
-    build_time_s: float
-    stats: dict
-    guess: str
+    winner: Attempt
     verification: Verification
-    attempts: tuple[Attempt, ...] = ()
+    attempts: tuple[Attempt, ...]
+    build_time_s: float
     baseline: dict | None = None
-    params: Parameters = field(default_factory=Parameters)
-    extra: dict = field(default_factory=dict)
+
+    @property
+    def cost(self) -> float:
+        """Objective value of the winner."""
+        return self.winner.result.cost
+
+    @property
+    def status(self) -> str:
+        """Ipopt's return status for the winner."""
+        return self.winner.result.status
+
+    @property
+    def success(self) -> bool:
+        """Whether Ipopt converged for the winner."""
+        return self.winner.result.success
+
+    @property
+    def iterations(self) -> int:
+        """Ipopt iterations of the winner."""
+        return self.winner.result.iterations
+
+    @property
+    def guess(self) -> str:
+        """Name of the winning initial guess."""
+        return self.winner.guess
+
+    @property
+    def wall_time_s(self) -> float:
+        """Solver time summed over every attempt [s]."""
+        return sum(a.result.wall_time_s for a in self.attempts)
 
     @property
     def ok(self) -> bool:
         """Solved and verified."""
         return self.success and self.verification.verified
 
+    @property
+    def t(self) -> np.ndarray:
+        """Node times."""
+        return self.trajectory.t
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration at the nodes, (N+1, 7)."""
+        return self.trajectory.q
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """Velocity at the nodes, (N+1, 7)."""
+        return self.trajectory.qdot
+
+    @property
+    def U(self) -> np.ndarray:
+        """Piecewise-constant inputs, (N, 4)."""
+        return self.trajectory.u
+
     def record(self) -> MotionRecord:
         """The :class:`MotionRecord` of this solution."""
-        trajectory = Trajectory(self.t, self.q, self.qdot, self.U, FullModel(self.params))
-        return MotionRecord(self.name, trajectory, self.cost, self.baseline, self.ok)
-
-    def final(self) -> dict[str, float]:
-        """Final pose of the optimised trajectory."""
-        return {"x": float(self.q[-1, 0]), "y": float(self.q[-1, 1]),
-                "theta": float(self.q[-1, 2])}
-
-    def trajectory_rows(self) -> np.ndarray:
-        """Rows of ``trajectory.csv``: the state at ``t_k`` and the control on ``[t_k, t_k+1)``.
-
-        The last row repeats the last control.
-        """
-        U = np.vstack([self.U, self.U[-1:]])
-        return np.column_stack([self.t, self.q, self.qdot, U])
+        return MotionRecord(self.name, self.trajectory, self.cost, self.baseline, self.ok)
 
     def summary(self) -> dict:
         """JSON-ready summary (without the trajectory)."""
+        final = self.trajectory.final()
         return {
             "name": self.name,
             "model": self.model,
@@ -139,12 +163,16 @@ class OcpSolution:
             "iterations": self.iterations,
             "wall_time_s": self.wall_time_s,
             "build_time_s": self.build_time_s,
-            "final": self.final(),
+            "final": {k: final[k] for k in ("x", "y", "theta")},
             "guess": self.guess,
             "verification": self.verification.as_dict(),
             "attempts": [a.as_dict() for a in self.attempts],
             "baseline": self.baseline,
-            "parameters": self.params.as_dict(),
-            "solver_stats": self.stats,
-            **self.extra,
+            "parameters": self.trajectory.model.params.as_dict(),
+            "solver_stats": self.winner.result.stats,
+            "horizon_s": self.trajectory.duration,
+            "nodes": self.trajectory.n,
         }
+
+
+__all__ = ["Attempt", "MotionRecord", "OcpSolution"]

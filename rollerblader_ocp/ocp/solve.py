@@ -7,15 +7,22 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from rollerblader_ocp import interrupts
+from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.ocp.baseline import gait_effort
+from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.collocation import DirectCollocation
-from rollerblader_ocp.ocp.dynamics import ControlModel, control_model
+from rollerblader_ocp.ocp.control_model import ControlModel, control_model
 from rollerblader_ocp.ocp.guess import gait_guess, straight_guess
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.simulation import GaitProblem
+from rollerblader_ocp.trajectory import Trajectory
+
+BASELINE_NOTE = ("inputs that drive the gait's shape path exactly, over one cycle from its "
+                 "start; the gait does not start or stop at rest")
 
 
 def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
@@ -23,35 +30,63 @@ def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
 
     Raises
     ------
-    ValueError
+    InputError
         If a boundary state violates the constraints or (reduced model) lies on the
         singular set.
     """
     x0 = model.encode(problem.start, "start")
     xf = model.encode(problem.end, "end")
     x_lb, x_ub = np.full(model.nx, -np.inf), np.full(model.nx, np.inf)
-    x_lb[3:7] = [b[0] for b in problem.bounds.shape]
-    x_ub[3:7] = [b[1] for b in problem.bounds.shape]
+    shape = model.layout.index("shape")
+    x_lb[shape] = [b[0] for b in problem.bounds.shape]
+    x_ub[shape] = [b[1] for b in problem.bounds.shape]
     u_lb = np.array([b[0] for b in problem.bounds.inputs])
     u_ub = np.array([b[1] for b in problem.bounds.inputs])
     return Ocp(model.ode, problem.horizon, x0, xf, x_lb, x_ub, u_lb, u_ub,
                np.asarray(problem.weights))
 
 
-def _winner(attempts: list[Attempt]) -> int:
-    """Index of the best attempt: solved and verified first, then solved, then lowest cost.
+def _tier(a: Attempt) -> int:
+    return 0 if a.result.success and a.verified else (1 if a.result.success else 2)
+
+
+def _winner(attempts: list[Attempt]) -> Attempt:
+    """The best attempt: solved and verified first, then solved, then lowest cost.
 
     Costs equal to 1e-9 (relative) are ties, won by the guess listed first.
     """
-    def tier(a: Attempt) -> int:
-        return 0 if a.success and a.verified else (1 if a.success else 2)
-
-    top = min(tier(a) for a in attempts)
-    group = [k for k, a in enumerate(attempts) if tier(a) == top]
-    costs = [attempts[k].cost if np.isfinite(attempts[k].cost) else np.inf for k in group]
+    top = min(_tier(a) for a in attempts)
+    group = [a for a in attempts if _tier(a) == top]
+    costs = [a.result.cost if np.isfinite(a.result.cost) else np.inf for a in group]
     best = min(costs)
-    return next(k for k, c in zip(group, costs, strict=True)
+    return next(a for a, c in zip(group, costs, strict=True)
                 if c <= best + 1e-9 * abs(best) + 1e-12)
+
+
+def default_method(problem: OcpProblem):
+    """The transcription the problem asks for: multiple shooting (N, M) or collocation."""
+    if problem.transcription == "multiple_shooting":
+        return MultipleShooting(problem.intervals, problem.steps_per_interval)
+    return DirectCollocation(problem.intervals, problem.collocation_degree)
+
+
+def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem]):
+    if name == "straight":
+        return straight_guess(problem, model, t)
+    gait = name.removeprefix("gait:")
+    if gait not in gaits:
+        raise InputError(f"{problem.name}: guess {name!r}: gait {gait!r} was not loaded")
+    return gait_guess(problem, model, t, gaits[gait])
+
+
+def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem]) -> dict | None:
+    if problem.baseline is None:
+        return None
+    if problem.baseline not in gaits:
+        raise InputError(f"{problem.name}: baseline gait {problem.baseline!r} was not loaded")
+    effort = gait_effort(gaits[problem.baseline], problem.weights, problem.horizon)
+    return {"gait": problem.baseline, "effort": effort, "duration_s": problem.horizon,
+            "note": BASELINE_NOTE}
 
 
 def solve(
@@ -71,13 +106,19 @@ def solve(
     progress : callable, optional
         Receives short progress lines.
     method : transcription strategy, optional
-        Defaults to the problem's: :class:`MultipleShooting` (N, M) or
-        :class:`~rollerblader_ocp.ocp.collocation.DirectCollocation` (N, degree).
+        Defaults to :func:`default_method`.
 
     Returns
     -------
     OcpSolution
         The winning attempt (solved and verified before merely solved, then lowest cost).
+
+    Raises
+    ------
+    InputError
+        If the problem cannot be posed (boundary states, singular set, missing gait).
+    Interrupted
+        On SIGINT or SIGTERM (inside :func:`rollerblader_ocp.interrupts.trapped`).
 
     Notes
     -----
@@ -86,51 +127,34 @@ def solve(
     """
     gaits = dict(gaits or {})
     report = progress or (lambda _line: None)
+    problem = resolve_boundaries(problem)
     model = control_model(problem.model, problem.params)
     ocp = build_ocp(problem, model)
-    if method is None:
-        method = (MultipleShooting(problem.intervals, problem.steps_per_interval)
-                  if problem.transcription == "multiple_shooting"
-                  else DirectCollocation(problem.intervals, problem.collocation_degree))
+    method = method if method is not None else default_method(problem)
     start = time.perf_counter()
     nlp = method.build(ocp, dict(problem.ipopt), progress)
     build_time = time.perf_counter() - start
     t = method.grid(problem.horizon)
-    attempts, results = [], []
+    attempts = []
     for name in problem.guesses:
-        if name == "straight":
-            X0, U0 = straight_guess(problem, model, t)
-        else:
-            X0, U0 = gait_guess(problem, model, t, gaits[name.removeprefix("gait:")])
+        X0, U0 = _guess(problem, model, t, name, gaits)
         report(f"{problem.name}: solving from guess {name!r}")
         res = nlp.solve(X0, U0)
         finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
         ver = verify(problem, model, res.X, res.U) if finite else None
-        attempt = Attempt(name, res.status, res.success, res.cost, res.iterations,
-                          res.wall_time_s, bool(ver is not None and ver.verified))
+        attempts.append(Attempt(name, res, ver))
         report(f"{problem.name}: guess {name!r}: {res.status}, cost {res.cost:.6g}, "
                f"{res.iterations} iterations, {res.wall_time_s:.2f} s")
-        attempts.append(attempt)
-        results.append((res, ver))
+        interrupts.check()
     best = _winner(attempts)
-    res, ver = results[best]
+    res = best.result
+    ver = best.verification
     if ver is None:
         ver = verify(problem, model, np.nan_to_num(res.X), np.nan_to_num(res.U))
     q, qdot = model.to_full(res.X)
-    baseline = None
-    if problem.baseline is not None:
-        gait = gaits[problem.baseline]
-        baseline = {
-            "gait": problem.baseline,
-            "effort": gait_effort(gait, problem.weights, problem.horizon),
-            "duration_s": problem.horizon,
-            "note": "inputs that drive the gait's shape path exactly, over one cycle from "
-                    "its start; the gait does not start or stop at rest",
-        }
+    trajectory = Trajectory(res.t, q, qdot, res.U, model.full)
     return OcpSolution(
-        name=problem.name, model=problem.model, t=res.t, X=res.X, q=q, qdot=qdot, U=res.U,
-        cost=res.cost, status=res.status, success=res.success, iterations=res.iterations,
-        wall_time_s=sum(a.wall_time_s for a in attempts), build_time_s=build_time,
-        stats=res.stats, guess=attempts[best].guess, verification=ver,
-        attempts=tuple(attempts), baseline=baseline, params=problem.params,
+        name=problem.name, model=problem.model, trajectory=trajectory, X=res.X, winner=best,
+        verification=ver, attempts=tuple(attempts), build_time_s=build_time,
+        baseline=_baseline(problem, gaits),
     )

@@ -10,72 +10,105 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.model.full import U_NAMES
+from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.problem import (
     MODELS,
     SHAPE_NAMES,
     TRANSCRIPTIONS,
     BoundaryState,
     Bounds,
+    GaitBoundary,
     OcpProblem,
+    bound_error,
 )
 from rollerblader_ocp.schema import ProblemFileError, Table, read_parameters
-from rollerblader_ocp.simulation import GaitProblem, gait_state
+from rollerblader_ocp.se2 import compose
+from rollerblader_ocp.simulation import GaitProblem
 
 GaitLoader = Callable[[str], GaitProblem]
+Boundary = BoundaryState | GaitBoundary
 
 DEFAULT_SHAPE_BOUNDS = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
 FREE = (-math.inf, math.inf)
+POSE_NAMES = ("x", "y", "theta")
+DISPLACEMENT_NAMES = ("dx", "dy", "dtheta")
 
 
-def _gait_boundary(table: Table, load_gait: GaitLoader) -> BoundaryState:
+def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:
+    """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
     name = table.string("gait")
     time = table.number("time", lo=0.0)
-    gait = load_gait(name)
-    q, qdot = gait_state(gait, time)
-    return BoundaryState(tuple(q), tuple(qdot), f"gait {name} at t = {time:g} s")
+    return GaitBoundary(load_gait(name), time, f"gait {name} at t = {time:g} s")
 
 
-def _start(root: Table, load_gait: GaitLoader) -> BoundaryState:
+def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[float, ...]:
+    """The four shape keys of ``table``: ``d > 0`` and ``|gamma| < pi``."""
+    out = []
+    for i, key in enumerate(SHAPE_NAMES):
+        value = table.number(key, None if defaults is None else defaults[i])
+        if key.startswith("d") and not value > 0.0:
+            raise table.fail(key, "a leg extension > 0", value)
+        if key.startswith("gamma") and not abs(value) < math.pi:
+            raise table.fail(key, "a leg angle in (-pi, pi)", value)
+        out.append(value)
+    return tuple(out)
+
+
+def _start(root: Table, load_gait: GaitLoader) -> Boundary:
     table = root.table("start")
     kind = table.string("kind", "rest", choices=("rest", "gait"))
     if kind == "gait":
-        state = _gait_boundary(table, load_gait)
+        state: Boundary = _gait_boundary(table, load_gait)
     else:
-        pose = [table.number(k, 0.0) for k in ("x", "y", "theta")]
-        shape = [table.number(k) for k in SHAPE_NAMES]
-        state = BoundaryState((*pose, *shape), origin="rest")
+        pose = [table.number(k, 0.0) for k in POSE_NAMES]
+        state = BoundaryState((*pose, *_shape(table)), origin="rest")
     table.finish()
     return state
 
 
-def _end(root: Table, start: BoundaryState, load_gait: GaitLoader) -> BoundaryState:
+def _end(root: Table, start: Boundary, load_gait: GaitLoader) -> Boundary:
     table = root.table("end")
     kind = table.string("kind", "rest", choices=("rest", "gait"))
     if kind == "gait":
         state = _gait_boundary(table, load_gait)
         table.finish()
         return state
-    absolute = any(table.has(k) for k in ("x", "y", "theta"))
-    relative = any(table.has(k) for k in ("dx", "dy", "dtheta"))
+    absolute = any(table.has(k) for k in POSE_NAMES)
+    relative = any(table.has(k) for k in DISPLACEMENT_NAMES)
     if absolute and relative:
         raise ProblemFileError(
             f"{table.source}: [end] gives both a pose (x, y, theta) and a displacement "
             "(dx, dy, dtheta); use one"
         )
-    x0, y0, th0 = start.q[:3]
+    if isinstance(start, GaitBoundary):
+        _need_absolute_end(table, relative)
+    q0 = start.q if isinstance(start, BoundaryState) else None
     if relative:
-        dx, dy, dth = (table.number(k, 0.0) for k in ("dx", "dy", "dtheta"))
-        pose = (x0 + math.cos(th0) * dx - math.sin(th0) * dy,
-                y0 + math.sin(th0) * dx + math.cos(th0) * dy, th0 + dth)
-        origin = f"rest, displaced by ({dx:g}, {dy:g}, {dth:g}) in the start's body frame"
+        dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+        pose = compose(q0[:3], dg)
+        origin = f"rest, displaced by ({dg[0]:g}, {dg[1]:g}, {dg[2]:g}) in the start's body frame"
     else:
-        pose = tuple(table.number(k, v) for k, v in zip(("x", "y", "theta"), (x0, y0, th0),
-                                                       strict=True))
+        pose = tuple(table.number(k, None if q0 is None else q0[i])
+                     for i, k in enumerate(POSE_NAMES))
         origin = "rest"
-    shape = tuple(table.number(k, v) for k, v in zip(SHAPE_NAMES, start.q[3:], strict=True))
+    shape = _shape(table, None if q0 is None else q0[3:])
     table.finish()
     return BoundaryState((*pose, *shape), origin=origin)
+
+
+def _need_absolute_end(table: Table, relative: bool) -> None:
+    """After a gait start, ``[end]`` at rest must give its pose and shape in full."""
+    why = ("the start state comes from a gait and is known only after integration; "
+           "give x, y, theta, gamma1, d1, gamma2 and d2")
+    if relative:
+        key = next(k for k in DISPLACEMENT_NAMES if table.has(k))
+        raise ProblemFileError(f"{table.source}: key 'end.{key}': a displacement needs "
+                               f"[start] kind = \"rest\"; {why}")
+    for key in (*POSE_NAMES, *SHAPE_NAMES):
+        if not table.has(key):
+            raise table.fail(key, f"a number (missing: {why})")
 
 
 def _bounds(root: Table) -> Bounds:
@@ -86,13 +119,43 @@ def _bounds(root: Table) -> Bounds:
     def channel(name: str, family: str, default):
         if table.has(name) and table.has(family):
             raise ProblemFileError(f"{table.source}: [bounds] sets both '{family}' and '{name}'")
-        return table.interval(name, table.interval(family, default))
+        key = name if table.has(name) else family
+        box = table.interval(name, table.interval(family, default))
+        problem = bound_error(name, box)
+        if problem:
+            raise ProblemFileError(f"{table.source}: key 'bounds.{key}': {problem}")
+        return box
 
     shape = tuple(channel(n, n.rstrip("12"), d)
                   for n, d in zip(SHAPE_NAMES, DEFAULT_SHAPE_BOUNDS, strict=True))
     inputs = tuple(channel(n, n.rstrip("12"), FREE) for n in U_NAMES)
     table.finish()
     return Bounds(shape, inputs)
+
+
+def _weights(root: Table) -> tuple[float, ...]:
+    """``[cost] weights``: 4 numbers >= 0, not all zero."""
+    cost = root.table("cost", required=False)
+    weights = (1.0, 1.0, 1.0, 1.0)
+    if cost is not None:
+        weights = cost.numbers("weights", 4, weights)
+        if min(weights) < 0 or max(weights) == 0:
+            raise cost.fail("weights", "4 numbers >= 0, not all zero", list(weights))
+        cost.finish()
+    return weights
+
+
+def _guesses(root: Table) -> tuple[str, ...]:
+    """``[guess] candidates``: ``"straight"`` or ``"gait:<name>"`` entries."""
+    guess = root.table("guess", required=False)
+    guesses = ("straight",)
+    if guess is not None:
+        guesses = guess.strings("candidates", guesses)
+        for g in guesses:
+            if g != "straight" and not g.startswith("gait:"):
+                raise guess.fail("candidates", "entries 'straight' or 'gait:<name>'", g)
+        guess.finish()
+    return guesses
 
 
 def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> OcpProblem:
@@ -129,26 +192,22 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     degree = ocp.integer("collocation_degree", 3)
     ocp.finish()
     params = read_parameters(root)
-    start = _start(root, load_gait)
-    end = _end(root, start, load_gait)
+    try:
+        start = _start(root, load_gait)
+        end = _end(root, start, load_gait)
+    except ProblemFileError:
+        raise
+    except ValueError as exc:  # InputError from BoundaryState's own checks
+        raise ProblemFileError(f"{path}: {exc}") from None
     bounds = _bounds(root)
-    cost = root.table("cost", required=False)
-    weights = (1.0, 1.0, 1.0, 1.0)
-    if cost is not None:
-        weights = cost.numbers("weights", 4, weights)
-        if min(weights) < 0 or max(weights) == 0:
-            raise cost.fail("weights", "4 numbers >= 0, not all zero", list(weights))
-        cost.finish()
-    guess = root.table("guess", required=False)
-    guesses = ("straight",)
-    if guess is not None:
-        guesses = guess.strings("candidates", guesses)
-        for g in guesses:
-            if g != "straight" and not g.startswith("gait:"):
-                raise guess.fail("candidates", "entries 'straight' or 'gait:<name>'", g)
-        guess.finish()
+    weights = _weights(root)
+    guesses = _guesses(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
+    try:
+        ipopt = check_ipopt_options(ipopt, str(path), "ipopt.")
+    except InputError as exc:
+        raise ProblemFileError(str(exc)) from None
     root.finish()
     for g in guesses:
         if g.startswith("gait:"):
@@ -162,5 +221,5 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
             guesses=guesses, ipopt=ipopt, params=params, description=description,
             baseline=baseline, transcription=transcription, collocation_degree=degree,
         )
-    except ValueError as exc:
+    except ValueError as exc:  # InputError from the dataclasses' own checks
         raise ProblemFileError(f"{path}: {exc}") from None

@@ -1,8 +1,9 @@
 """Transcriptions of a continuous-time OCP into an NLP, solved by Ipopt.
 
-The model-agnostic :class:`Ocp` says what to solve; a transcription strategy
-(:class:`MultipleShooting`) says how.  Another strategy (collocation, say) only
-needs a ``build(ocp) -> object with solve(X, U, options, progress)``.
+The model-agnostic :class:`Ocp` says what to solve; a transcription strategy says how:
+:class:`MultipleShooting` here, :class:`~rollerblader_ocp.ocp.collocation.DirectCollocation`
+beside it.  A strategy has ``grid(T)`` and ``build(ocp, ipopt, progress)``, which returns an
+:class:`IpoptNlp`; ``IpoptNlp.solve(X0, U0)`` returns an :class:`NlpResult`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rollerblader_ocp import interrupts
+from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.integrators import rk4
 
 DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
@@ -73,10 +76,13 @@ class NlpResult:
     stats: dict
 
 
-class _Progress(ca.Callback):
-    """Ipopt iteration callback printing a line every ``every`` iterations."""
+class IterationMonitor(ca.Callback):
+    """Ipopt iteration callback: a progress line every ``every`` iterations (if ``report``),
+    and a stop request once SIGINT or SIGTERM has arrived (:mod:`rollerblader_ocp.interrupts`).
+    """
 
-    def __init__(self, nw: int, ng: int, lbg, ubg, report: Callable[[str], None], every: int):
+    def __init__(self, nw: int, ng: int, lbg, ubg, report: Callable[[str], None] | None,
+                 every: int):
         ca.Callback.__init__(self)
         self.nw, self.ng, self.report, self.every = nw, ng, report, every
         self.lbg, self.ubg = np.asarray(lbg).ravel(), np.asarray(ubg).ravel()
@@ -106,7 +112,9 @@ class _Progress(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        if self.iteration % self.every == 0:
+        if interrupts.requested():
+            return [1]  # a non-zero return asks Ipopt to stop (User_Requested_Stop)
+        if self.report is not None and self.iteration % self.every == 0:
             g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
             inf = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
             f = float(arg[ca.nlpsol_out().index("f")])
@@ -141,11 +149,9 @@ class MultipleShooting:
     about 35 s to build (see ``benchmarks/README.md``).
     """
 
-    name = "multiple_shooting"
-
     def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2) -> None:
         if intervals < 1 or steps_per_interval < 1 or threads < 1:
-            raise ValueError("intervals, steps_per_interval and threads must be >= 1")
+            raise InputError("intervals, steps_per_interval and threads must be >= 1")
         self.intervals = intervals
         self.steps_per_interval = steps_per_interval
         self.threads = threads
@@ -170,7 +176,7 @@ class MultipleShooting:
         F = rk4(ocp.ode, ocp.horizon / N, self.steps_per_interval)
         X = ca.MX.sym("X", ocp.nx, N + 1)
         U = ca.MX.sym("U", ocp.nu, N)
-        g = ca.vec(_map(F, N, self.threads)(X[:, :N], U) - X[:, 1:])
+        g = ca.vec(mapped(F, N, self.threads)(X[:, :N], U) - X[:, 1:])
         empty = (np.zeros(0), np.zeros(0))
         return IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.MX(0, 1), empty, g,
                         ipopt or {}, progress)
@@ -201,9 +207,13 @@ class IpoptNlp:
         Ipopt options over :data:`DEFAULT_IPOPT`.
     progress : callable or None
         Progress reporter.
+    extra_guess : callable, optional
+        ``(X0, U0) -> initial values of the extra variables`` (default: none).
     """
 
-    def __init__(self, ocp: Ocp, t, X, U, extra, extra_bounds, g, ipopt: dict, progress) -> None:
+    def __init__(self, ocp: Ocp, t, X, U, extra, extra_bounds, g, ipopt: dict, progress,
+                 extra_guess: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                 ) -> None:
         N = U.shape[1]
         self.t, self.N, self.nx, self.nu = t, N, ocp.nx, ocp.nu
         h = ocp.horizon / N
@@ -218,26 +228,21 @@ class IpoptNlp:
         self.ng = int(g.numel())
         opts = {"print_time": False, "show_eval_warnings": False,
                 "ipopt": {**DEFAULT_IPOPT, **ipopt}}
-        self._callback = None
-        if progress is not None:
-            self._callback = _Progress(w.numel(), self.ng, np.zeros(self.ng), np.zeros(self.ng),
-                                       progress, every=20)
-            opts["iteration_callback"] = self._callback
+        self.monitor = IterationMonitor(w.numel(), self.ng, np.zeros(self.ng),
+                                        np.zeros(self.ng), progress, every=20)
+        opts["iteration_callback"] = self.monitor
+        self.extra_guess = extra_guess or (lambda X0, U0: np.zeros(0))
         self.solver = ca.nlpsol("rollerblader", "ipopt", {"x": w, "f": f, "g": g}, opts)
-
-    def extra_guess(self, X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
-        """Initial values of the extra variables (none by default)."""
-        return np.zeros(0)
 
     def solve(self, X0: np.ndarray, U0: np.ndarray) -> NlpResult:
         """Solve from the guess ``X0`` (N+1, nx) and ``U0`` (N, nu)."""
         X0, U0 = np.asarray(X0, dtype=float), np.asarray(U0, dtype=float)
         w0 = np.concatenate([X0.ravel(), U0.ravel(), self.extra_guess(X0, U0)])
         w0 = np.clip(w0, self.lbw, self.ubw)
-        if self._callback is not None:
-            self._callback.iteration = 0
+        self.monitor.iteration = 0
         start = time.perf_counter()
-        sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
+        with interrupts.native():  # a signal stops Ipopt through the monitor, raises after
+            sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
         wall = time.perf_counter() - start
         stats = self.solver.stats()
         w = np.asarray(sol["x"], dtype=float).ravel()
@@ -258,5 +263,6 @@ class IpoptNlp:
         )
 
 
-def _map(F: ca.Function, N: int, threads: int) -> ca.Function:
+def mapped(F: ca.Function, N: int, threads: int) -> ca.Function:
+    """``F`` mapped over ``N`` columns, evaluated by ``threads`` threads when more than one."""
     return F.map(N, "thread", threads) if threads > 1 else F.map(N)

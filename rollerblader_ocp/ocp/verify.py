@@ -6,9 +6,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rollerblader_ocp.ocp.dynamics import ControlModel
+from rollerblader_ocp.layout import Q
+from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.simulation import simulate_ode
+from rollerblader_ocp.trajectory import Trajectory
 
 POSE_TOL = 1e-4
 STATE_TOL = 1e-3
@@ -36,6 +38,8 @@ class Verification:
         Largest ``|W(q) qdot|`` along the re-simulation (0 up to round-off, by construction).
     bounds_hold_between_nodes : bool
         ``max_bound_violation <= 1e-4``.
+    final_pose : tuple of float
+        Where the re-simulation ends, ``(x, y, theta)`` at ``t = T``.
     verified : bool
         The re-simulation reaches the target: ``final_pose_error <= 1e-4`` and
         ``final_state_error <= 1e-3``.
@@ -48,6 +52,7 @@ class Verification:
     max_constraint_residual: float
     bounds_hold_between_nodes: bool
     verified: bool
+    final_pose: tuple[float, float, float] = (float("nan"),) * 3
 
     def as_dict(self) -> dict:
         """Plain dictionary for JSON."""
@@ -80,17 +85,18 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         return Verification(inf, inf, inf, inf, inf, False, False)
     nodes = Z[::refine]
     q, qdot = model.to_full(Z)
+    fine = np.linspace(0.0, problem.horizon, len(Z))
     target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)
-    pose_err = float(np.max(np.abs(q[-1, :3] - target_q[:3])))
+    pose_err = float(np.max(np.abs(Q.take(q[-1] - target_q, "pose"))))
     state_err = float(max(np.max(np.abs(q[-1] - target_q)),
                           np.max(np.abs(qdot[-1] - target_qdot))))
     lo = np.array([b[0] for b in problem.bounds.shape])
     hi = np.array([b[1] for b in problem.bounds.shape])
-    shape = q[:, 3:7]
+    finite = bool(np.isfinite(Z).all())
+    resim = Trajectory(fine, q, qdot, U_fine, model.full) if finite else None
+    shape = Q.take(q, "shape")
     violation = float(np.max(np.maximum(np.maximum(lo - shape, shape - hi), 0.0)))
-    W = model.full.constraint_forms.map(len(q))(q.T)
-    W = np.asarray(W, dtype=float).reshape(2, 7, len(q), order="F")
-    resid = float(np.max(np.abs(np.einsum("ijk,kj->ki", W, qdot))))
+    resid = float(np.max(resim.constraint_residual())) if resim is not None else float("inf")
     verified = pose_err <= POSE_TOL and state_err <= STATE_TOL
     return Verification(
         max_node_state_error=float(np.max(np.abs(nodes - X))),
@@ -99,5 +105,6 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         max_bound_violation=violation,
         max_constraint_residual=resid,
         bounds_hold_between_nodes=bool(violation <= BOUND_TOL),
-        verified=bool(verified and np.isfinite(Z).all()),
+        verified=bool(verified and finite),
+        final_pose=tuple(float(v) for v in Q.take(q[-1], "pose")),
     )

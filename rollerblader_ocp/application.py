@@ -1,0 +1,315 @@
+"""The application layer: one function per command, assembling everything a run produces.
+
+Each function takes what a user names (a problem, an output directory, options), checks
+the input and the output location before any computation, runs the library, writes the
+result through :mod:`rollerblader_ocp.results`, and returns a report: the summary, its
+provenance (problem file, SHA-256, software versions), the failure reason and the
+baseline comparison.  The CLI, a Python user, a test and a sweep call these functions in
+the same way.  SIGINT and SIGTERM stop a run at once
+(:class:`~rollerblader_ocp.errors.Interrupted`); nothing is then written.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from rollerblader_ocp import interrupts, io, results
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.gait import closed_form_pose
+from rollerblader_ocp.limits import (
+    Limits,
+    check_brackets,
+    check_ocp,
+    check_simulation,
+)
+from rollerblader_ocp.ocp.solution import OcpSolution
+from rollerblader_ocp.simulation import SimulationResult, simulate_gait
+
+STEPS_PER_SECOND = 1000
+"""Fixed Gauss-Legendre steps per simulated second of :func:`simulate_problem`."""
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    """What :func:`simulate_problem` produced: the simulation, its summary, where it went."""
+
+    result: SimulationResult
+    summary: dict
+    result_dir: Path
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """What :func:`solve_problem` produced.
+
+    Attributes
+    ----------
+    solution : OcpSolution
+        The winning attempt, its verification and every attempt.
+    summary : dict
+        The contents of ``solution.json`` (also printed by ``--json``).
+    result_dir : Path
+        Where the result was written.
+    """
+
+    solution: OcpSolution
+    summary: dict
+    result_dir: Path
+
+    @property
+    def ok(self) -> bool:
+        """Solved and verified."""
+        return self.solution.ok
+
+    @property
+    def reason(self) -> str:
+        """``"solved and verified"`` or why not."""
+        return self.summary["reason"]
+
+
+@dataclass(frozen=True)
+class ControllabilityReport:
+    """The controllability reports (one per shape) and their Markdown rendering."""
+
+    reports: list[dict]
+    markdown: str
+    out: Path | None
+
+
+def list_problems() -> list[tuple[str, str]]:
+    """``(name, description)`` of every named problem (see :func:`io.problems_dir`)."""
+    return [(name, io.describe(path)) for name, path in io.named_problems().items()]
+
+
+def _output(out: Path | None, name: str, force: bool) -> Path:
+    target = Path(out) if out is not None else Path("results") / name
+    return results.check_output(target, force=force, flag="--out" if out else "result directory")
+
+
+def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> dict:
+    """JSON-ready summary of a simulation, with the closed-form check when one exists."""
+    prob = result.problem
+    summary = {
+        "name": prob.name,
+        "kind": "simulation",
+        "problem_file": io.display_path(source.path),
+        "problem_sha256": source.sha256,
+        **result.final(),
+        "gait_symmetry": prob.gait.symmetry(),
+        "xi_initial": [float(v) for v in result.xi[0]],
+        "max_abs_p": float(np.max(np.abs(result.p))),
+        "steps": len(result.t) - 1,
+        "parameters": prob.params.as_dict(),
+        "casadi_version": results.software_versions()["casadi"],
+    }
+    if prob.gait.symmetry() is not None:
+        ref = closed_form_pose(prob.gait, prob.duration, prob.params.b, prob.g0)
+        summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
+        summary["closed_form_error"] = float(np.max(np.abs(np.asarray(ref) - result.g[-1])))
+    return summary
+
+
+def simulate_problem(
+    problem: str, *, duration: float | None = None, out: Path | None = None,
+    force: bool = False, steps_per_second: int = STEPS_PER_SECOND,
+    limits: Limits | None = None,
+) -> SimulationReport:
+    """Simulate a gait file (shape driven by eq. 23) and write its result directory.
+
+    Parameters
+    ----------
+    problem : str
+        A problem name or a path to a ``.toml`` simulation file.
+    duration : float, optional
+        Overrides ``[simulation] duration`` [s].
+    out : Path, optional
+        Result directory (default ``results/<name>``).
+    force : bool
+        Replace ``out`` even if it is not a result of this tool.
+    steps_per_second : int
+        Fixed integration steps per second.
+    limits : Limits, optional
+        Size limits checked before anything is built (default :class:`Limits`()).
+
+    Raises
+    ------
+    InputError
+        Bad problem, bad override, a size beyond the limits, an unusable output location.
+    SimulationError
+        The integration failed (the path meets the singular set with ``p != 0``).
+    """
+    limits = limits or Limits()
+    with interrupts.trapped():
+        source = io.resolve(problem)
+        if io.problem_kind(source) != "simulation":
+            raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
+        gait_problem = io.load_gait_problem(source)
+        if duration is not None:
+            gait_problem = _with_duration(gait_problem, duration)
+        if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
+                or steps_per_second < 1:
+            raise InputError(f"--steps-per-second: expected an integer >= 1, "
+                             f"got {steps_per_second!r}")
+        check_simulation(gait_problem, steps_per_second, limits, source.path)
+        target = _output(out, gait_problem.name, force)
+        result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+        summary = simulation_summary(result, source)
+        summary["result_dir"] = str(target)
+        results.write_simulation(target, result, summary, _simulation_figures(result))
+        return SimulationReport(result, summary, target)
+
+
+def _with_duration(problem, duration: float):
+    try:
+        return replace(problem, duration=duration)
+    except (InputError, ValueError) as exc:
+        raise InputError(f"--duration: expected a finite number > 0, got {duration!r} "
+                         f"({exc})") from None
+
+
+def _simulation_figures(result: SimulationResult) -> Callable[[Path], list[Path]]:
+    def write(directory: Path) -> list[Path]:
+        from rollerblader_ocp.plots import write_simulation_figures
+
+        return write_simulation_figures(result, directory)
+
+    return write
+
+
+def _solution_figures(solution: OcpSolution, animation: bool) -> Callable[[Path], list[Path]]:
+    def write(directory: Path) -> list[Path]:
+        from rollerblader_ocp.ocp_plots import write_solution_figures
+
+        return write_solution_figures(solution.record(), directory, animation=animation)
+
+    return write
+
+
+def failure_reason(solution: OcpSolution) -> str:
+    """Why a solution is not ok: Ipopt did not converge, or the re-simulation misses."""
+    if not solution.success:
+        return f"Ipopt did not converge ({solution.status})"
+    v = solution.verification
+    return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
+            f"state error {v.final_state_error:.3g})")
+
+
+def solve_problem(
+    problem: str, *, out: Path | None = None, force: bool = False,
+    progress: Callable[[str], None] | None = None, animation: bool = True,
+    limits: Limits | None = None,
+) -> SolveReport:
+    """Solve an optimal-control file, verify the optimum and write its result directory.
+
+    Parameters
+    ----------
+    problem : str
+        A problem name or a path to a ``.toml`` OCP file.
+    out : Path, optional
+        Result directory (default ``results/<name>``).
+    force : bool
+        Replace ``out`` even if it is not a result of this tool.
+    progress : callable, optional
+        Receives progress lines.
+    animation : bool
+        Also write ``motion.gif``.
+    limits : Limits, optional
+        Size limits checked before anything is built (default :class:`Limits`()).
+
+    Returns
+    -------
+    SolveReport
+        Also for a failed or unverified solve, whose result is written and marked
+        ``FAILED``; check :attr:`SolveReport.ok`.
+
+    Raises
+    ------
+    InputError
+        Bad problem, a size beyond the limits, a problem the model cannot pose, an
+        unusable output location.
+    """
+    limits = limits or Limits()
+    with interrupts.trapped():
+        source = io.resolve(problem)
+        if io.problem_kind(source) != "ocp":
+            raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
+        ocp_problem, gaits = io.load_ocp_problem(source)
+        check_ocp(ocp_problem, limits, source.path)
+        target = _output(out, ocp_problem.name, force)
+        from rollerblader_ocp.ocp.solve import solve
+
+        try:
+            solution = solve(ocp_problem, gaits, progress=progress)
+        except InputError as exc:
+            raise InputError(f"{source.path}: {exc}") from None
+        reason = "solved and verified" if solution.ok else failure_reason(solution)
+        summary = {
+            **solution.summary(),
+            "problem_file": io.display_path(source.path),
+            "problem_sha256": source.sha256,
+            "versions": results.software_versions(),
+            "result_dir": str(target),
+            "reason": reason,
+        }
+        results.write_solution(target, solution.trajectory, summary,
+                               _solution_figures(solution, animation),
+                               None if solution.ok else reason)
+        return SolveReport(solution, summary, target)
+
+
+def plot_result(result_dir: Path, animation: bool = True) -> tuple[str, list[Path]]:
+    """Redraw the figures of a saved solve in place; returns its name and the files written.
+
+    Raises
+    ------
+    InputError
+        If the directory is not a complete, consistent result of this tool.
+    """
+    from rollerblader_ocp.ocp_plots import write_solution_figures
+
+    with interrupts.trapped():
+        record = results.read_solution(result_dir)
+        return record.name, write_solution_figures(record, Path(result_dir), animation=animation)
+
+
+def controllability_report(
+    shapes: Sequence[Sequence[float]], model: str = "full", degree: int = 5,
+    velocity: Sequence[float] | None = None, out: Path | None = None, force: bool = False,
+    limits: Limits | None = None,
+) -> ControllabilityReport:
+    """LARC and Sussmann's condition at rest at each shape; Markdown written to ``out``.
+
+    Raises
+    ------
+    InputError
+        Bad model, degree beyond the bracket limit, a shape on the reduced model's
+        singular set, a non-equilibrium velocity, an unusable ``out``.
+    """
+    from rollerblader_ocp.controllability.report import rollerblader_report, to_markdown
+
+    limits = limits or Limits()
+    with interrupts.trapped():
+        if model not in ("full", "reduced"):
+            raise InputError(f"--model: expected full or reduced, got {model!r}")
+        if isinstance(degree, bool) or not isinstance(degree, int) or degree < 1:
+            raise InputError(f"--degree: expected an integer >= 1, got {degree!r}")
+        generators = 5  # the drift and four inputs, in both models
+        check_brackets(generators, degree, limits)
+        if out is not None:
+            results.check_output(Path(out), force=force, directory=False)
+        reports = [rollerblader_report(s, model, degree, velocity) for s in shapes]
+        text = to_markdown(reports)
+        if out is not None:
+            results.write_text_atomic(Path(out), text)
+        return ControllabilityReport(reports, text, Path(out) if out is not None else None)
+
+
+__all__ = [
+    "ControllabilityReport", "SimulationReport", "SolveReport", "controllability_report",
+    "failure_reason", "list_problems", "plot_result", "simulate_problem",
+    "simulation_summary", "solve_problem",
+]

@@ -1,0 +1,329 @@
+"""Resource limits: every size a user's input can ask for is checked before anything is built.
+
+A problem file (or a flag) can ask for a million shooting intervals, a degree-20 Lie-bracket
+basis or a ten-hour simulation at a thousand steps per second.  None of that is wrong in
+itself, but each would run for hours or exhaust memory, so the application layer checks the
+request against a :class:`Limits` first and refuses it with a one-line
+:class:`~rollerblader_ocp.errors.InputError` that names the file (or flag), the key, the
+value, the limit and how to raise it.  The CLI exposes the overrides as a repeatable
+``--limit NAME=VALUE`` flag (:meth:`Limits.with_overrides`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING
+
+from rollerblader_ocp.errors import InputError, shown
+
+if TYPE_CHECKING:
+    from rollerblader_ocp.ocp.problem import OcpProblem
+    from rollerblader_ocp.simulation import GaitProblem
+
+STATE_SIZE = 12
+"""State size ``nx`` of both control models (full: q, 5 free rates; reduced: q, rdot, p)."""
+INPUT_SIZE = 4
+"""Number of inputs ``nu``."""
+GAIT_GUESS_MIN_STEPS_PER_SECOND = 400
+"""The gait-guess simulation runs at ``max(400, 4 * (intervals + 1) / horizon)`` steps/s."""
+GAIT_STATE_STEPS_PER_SECOND = 2000
+"""Steps per second of :func:`~rollerblader_ocp.simulation.gait_state` for gait boundaries."""
+MIN_STEPS_PER_PERIOD = 20
+"""A gait period must span at least this many integration steps to be resolved."""
+FLAG = "--limit"
+MAX_MAGNITUDE = 1e6
+"""Largest magnitude of any finite number in a problem (bounds may also be +-inf)."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Upper bounds on what a problem may ask for.
+
+    Parameters
+    ----------
+    intervals : int
+        Shooting (or collocation) intervals N, key ``ocp.intervals``.
+    steps_per_interval : int
+        RK4 steps per shooting interval M, key ``ocp.steps_per_interval``.
+    collocation_degree : int
+        Collocation points per interval, key ``ocp.collocation_degree``.
+    integration_steps : int
+        Total fixed integration steps of one run: ``intervals * steps_per_interval`` for
+        multiple shooting, ``duration * steps_per_second`` for a simulation,
+        ``horizon * steps_per_second`` for the gait-guess simulation and ``time * 2000`` for a
+        gait boundary state.
+    nlp_variables : int
+        Decision variables of the transcribed NLP.
+    horizon_s : float
+        Longest OCP horizon or simulation duration [s].
+    brackets : int
+        Size of the Hall basis of the controllability check (all degrees up to K).  The
+        default admits degree 6 with 5 generators (3409 brackets), not degree 7 (14569).
+    file_bytes : int
+        Largest problem (or solution) file read, in bytes (1 MiB).
+    nesting : int
+        Deepest nesting of ``[`` / ``{`` (and of tables) in a file read.
+    """
+
+    intervals: int = 2000
+    steps_per_interval: int = 100
+    collocation_degree: int = 9
+    integration_steps: int = 200_000
+    nlp_variables: int = 200_000
+    horizon_s: float = 1000.0
+    brackets: int = 4000
+    file_bytes: int = 1 << 20
+    nesting: int = 32
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "horizon_s":
+                ok = (isinstance(value, int | float) and not isinstance(value, bool)
+                      and math.isfinite(value) and value > 0)
+                if ok:
+                    object.__setattr__(self, f.name, float(value))
+                expected = "a finite number > 0"
+            else:
+                ok = isinstance(value, int) and not isinstance(value, bool) and value >= 1
+                expected = "an integer >= 1"
+            if not ok:
+                raise InputError(f"{FLAG} {f.name}: expected {expected}, got {shown(value)}")
+
+    def with_overrides(self, items: Sequence[str]) -> Limits:
+        """A copy with ``NAME=VALUE`` overrides applied (the CLI's ``--limit`` flags).
+
+        Parameters
+        ----------
+        items : sequence of str
+            Strings such as ``"intervals=5000"`` or ``"horizon_s=2e3"``.
+
+        Returns
+        -------
+        Limits
+            The new limits.
+
+        Raises
+        ------
+        InputError
+            An item without ``=``, an unknown name or a value of the wrong type.
+        """
+        names = [f.name for f in fields(self)]
+        changes: dict[str, int | float] = {}
+        for item in items:
+            name, sep, text = str(item).partition("=")
+            name, text = name.strip(), text.strip()
+            if not sep:
+                raise InputError(f"{FLAG} {shown(item)}: expected NAME=VALUE")
+            if name not in names:
+                raise InputError(f"{FLAG} {shown(item)}: unknown limit {shown(name)} "
+                                 f"(known: {', '.join(names)})")
+            changes[name] = _parse_value(name, text)
+        return replace(self, **changes)
+
+
+def _parse_value(name: str, text: str) -> int | float:
+    """The value of one ``--limit`` override."""
+    try:
+        if name == "horizon_s":
+            value: int | float = float(text)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(text)
+        else:
+            value = int(text)
+            if value < 1:
+                raise ValueError(text)
+    except ValueError:
+        expected = "a finite number > 0" if name == "horizon_s" else "an integer >= 1"
+        raise InputError(f"{FLAG} {name}={shown(text)}: expected {expected}") from None
+    return value
+
+
+def _refuse(source: object, key: str, value: object, limit: object, name: str,
+            what: str = "") -> InputError:
+    """The one-line refusal of ``key = value`` beyond the limit ``name``."""
+    detail = f" ({what})" if what else ""
+    return InputError(f"{source}: key '{key}': {shown(value)}{detail} exceeds the limit of "
+                      f"{limit} (raise it with {FLAG} {name}=N)")
+
+
+def _source(source: str | os.PathLike) -> str:
+    return os.fspath(source) if isinstance(source, os.PathLike) else str(source)
+
+
+def nlp_variables(problem: OcpProblem) -> int:
+    """Decision variables of the transcribed NLP of ``problem``.
+
+    Notes
+    -----
+    Node states and controls, ``nx (N + 1) + nu N``, plus ``nx d N`` collocation states
+    for direct collocation.
+    """
+    n = problem.intervals
+    total = STATE_SIZE * (n + 1) + INPUT_SIZE * n
+    if problem.transcription == "collocation":
+        total += STATE_SIZE * problem.collocation_degree * n
+    return total
+
+
+def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) -> None:
+    """Refuse an OCP whose transcription or simulations would exceed ``limits``.
+
+    Parameters
+    ----------
+    problem : OcpProblem
+        The problem, as read (gait boundaries need not be resolved yet).
+    limits : Limits
+        The limits.
+    source : str or path
+        The problem file (or another name for the input), for the message.
+
+    Raises
+    ------
+    InputError
+        On the first size beyond its limit.
+    """
+    src = _source(source)
+    n = problem.intervals
+    if n > limits.intervals:
+        raise _refuse(src, "ocp.intervals", n, limits.intervals, "intervals")
+    if problem.horizon > limits.horizon_s:
+        raise _refuse(src, "ocp.horizon", problem.horizon, limits.horizon_s, "horizon_s",
+                      "seconds")
+    if problem.transcription == "collocation":
+        if problem.collocation_degree > limits.collocation_degree:
+            raise _refuse(src, "ocp.collocation_degree", problem.collocation_degree,
+                          limits.collocation_degree, "collocation_degree")
+    else:
+        m = problem.steps_per_interval
+        if m > limits.steps_per_interval:
+            raise _refuse(src, "ocp.steps_per_interval", m, limits.steps_per_interval,
+                          "steps_per_interval")
+        if n * m > limits.integration_steps:
+            raise _refuse(src, "ocp.steps_per_interval", m, limits.integration_steps,
+                          "integration_steps", f"{n} intervals x {m} = {n * m} RK4 steps")
+    variables = nlp_variables(problem)
+    if variables > limits.nlp_variables:
+        raise _refuse(src, "ocp.intervals", n, limits.nlp_variables, "nlp_variables",
+                      f"{variables} NLP variables")
+    _check_simulated_parts(problem, limits, src)
+
+
+def _check_simulated_parts(problem: OcpProblem, limits: Limits, src: str) -> None:
+    """The gait-guess simulation and the gait boundary states of ``problem``."""
+    if any(g.startswith("gait:") for g in problem.guesses):
+        rate = max(GAIT_GUESS_MIN_STEPS_PER_SECOND, 4 * (problem.intervals + 1))
+        steps = math.ceil(problem.horizon * rate)
+        if steps > limits.integration_steps:
+            raise _refuse(src, "guess.candidates", "gait:...", limits.integration_steps,
+                          "integration_steps",
+                          f"the gait guess takes {steps} steps over {problem.horizon:g} s")
+    for which in ("start", "end"):
+        boundary = getattr(problem, which)
+        time = getattr(boundary, "time", None)
+        if time is None:
+            continue
+        steps = math.ceil(time * GAIT_STATE_STEPS_PER_SECOND)
+        if steps > limits.integration_steps:
+            raise _refuse(src, f"{which}.time", time, limits.integration_steps,
+                          "integration_steps",
+                          f"{steps} steps at {GAIT_STATE_STEPS_PER_SECOND} steps/s")
+
+
+def check_simulation(problem: GaitProblem, steps_per_second: int, limits: Limits,
+                     source: str | os.PathLike) -> None:
+    """Refuse a gait simulation that is too long or cannot resolve its gait.
+
+    Parameters
+    ----------
+    problem : GaitProblem
+        The simulation.
+    steps_per_second : int
+        Integration steps per second it will run at.
+    limits : Limits
+        The limits.
+    source : str or path
+        The problem file, for the message.
+
+    Raises
+    ------
+    InputError
+        Too long a duration, too many steps, or a period shorter than
+        :data:`MIN_STEPS_PER_PERIOD` steps.
+    """
+    src = _source(source)
+    if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
+            or steps_per_second < 1:
+        raise InputError(f"{src}: steps per second: expected an integer >= 1, got "
+                         f"{shown(steps_per_second)}")
+    if problem.duration > limits.horizon_s:
+        raise _refuse(src, "simulation.duration", problem.duration, limits.horizon_s,
+                      "horizon_s", "seconds")
+    steps = math.ceil(problem.duration * steps_per_second)
+    if steps > limits.integration_steps:
+        raise _refuse(src, "simulation.duration", problem.duration, limits.integration_steps,
+                      "integration_steps", f"{steps} steps at {steps_per_second} steps/s")
+    names = ("gamma1", "d1", "gamma2", "d2")
+    for name, channel in zip(names, problem.gait.channels, strict=True):
+        if channel.period * steps_per_second < MIN_STEPS_PER_PERIOD:
+            raise InputError(
+                f"{src}: key 'gait.{name}.period': {shown(channel.period)} s is shorter than "
+                f"{MIN_STEPS_PER_PERIOD} integration steps at {steps_per_second} steps/s")
+
+
+def hall_basis_size(generators: int, degree: int, stop: int | None = None) -> int:
+    """Brackets of degree 1 to ``degree`` in the Hall basis on ``generators`` letters.
+
+    Parameters
+    ----------
+    generators, degree : int
+        Number of vector fields and largest bracket degree K.
+    stop : int, optional
+        Stop counting once the total exceeds ``stop`` (the result is then > ``stop``).
+
+    Returns
+    -------
+    int
+        ``sum(witt_dimension(generators, k) for k in 1..degree)``.
+    """
+    from rollerblader_ocp.controllability.hall import witt_dimension
+
+    if generators <= 1:
+        return max(generators, 0) if degree >= 1 else 0
+    total = 0
+    for k in range(1, degree + 1):
+        total += witt_dimension(generators, k)
+        if stop is not None and total > stop:
+            break
+    return total
+
+
+def check_brackets(generators: int, degree: int, limits: Limits) -> None:
+    """Refuse a controllability check whose Hall basis exceeds ``limits.brackets``.
+
+    Parameters
+    ----------
+    generators : int
+        Number of vector fields (drift and inputs).
+    degree : int
+        Largest bracket degree K (the ``--degree`` flag).
+    limits : Limits
+        The limits.
+
+    Raises
+    ------
+    InputError
+        When the basis up to ``degree`` has more than ``limits.brackets`` elements.
+    """
+    size = hall_basis_size(generators, degree, stop=limits.brackets)
+    if size > limits.brackets:
+        raise InputError(
+            f"--degree {degree}: the Hall basis on {generators} generators has more than "
+            f"{limits.brackets} brackets, the limit (raise it with {FLAG} brackets=N)")
+
+
+__all__ = ["MAX_MAGNITUDE", "Limits", "check_brackets", "check_ocp", "check_simulation",
+           "hall_basis_size", "nlp_variables"]

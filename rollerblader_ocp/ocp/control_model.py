@@ -1,0 +1,176 @@
+"""The control models an OCP can use: ``zdot = ode(z, u)``, with maps to and from ``(q, qdot)``.
+
+:class:`ControlModel` is the common interface; :class:`FullControlModel` (minimal
+velocities, regular everywhere) and :class:`ReducedControlModel` (eq. 15-17, singular
+on ``sin(gamma1) = sin(gamma2) = 0``) implement it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.layout import FULL_STATE, QDOT, REDUCED_STATE, Layout, Q
+from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.ocp.problem import BoundaryState
+from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.se2 import world_velocity
+
+CONSTRAINT_TOL = 1e-8
+"""Largest ``|W(q) qdot|`` accepted for a boundary state (eq. 6-7)."""
+
+
+class ControlModel(ABC):
+    """A control-affine model ``zdot = ode(z, u)`` in its own state coordinates ``z``.
+
+    Parameters
+    ----------
+    full : FullModel
+        The full model (parameters, constraints, kinematics).
+    """
+
+    name: str
+    layout: Layout
+
+    def __init__(self, full: FullModel) -> None:
+        self.full = full
+
+    @property
+    @abstractmethod
+    def ode(self) -> ca.Function:
+        """``(z, u) -> zdot``."""
+
+    @property
+    def nx(self) -> int:
+        """State dimension."""
+        return len(self.layout)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the entries of z."""
+        return self.layout.names
+
+    def encode(self, state: BoundaryState, which: str = "state") -> np.ndarray:
+        """The model state z of a boundary state ``(q, qdot)``.
+
+        Raises
+        ------
+        InputError
+            If ``qdot`` violates the skate constraints, or the model cannot represent
+            the state (the reduced model on its singular set).
+        """
+        q, qdot = np.asarray(state.q, dtype=float), np.asarray(state.qdot, dtype=float)
+        W = np.asarray(self.full.constraint_forms(q), dtype=float)
+        resid = float(np.max(np.abs(W @ qdot)))
+        if resid > CONSTRAINT_TOL:
+            raise InputError(
+                f"{which} velocity violates the skate constraints (eq. 6-7 residual {resid:.3g})"
+            )
+        self.check_representable(q, which)
+        return self.encode_loose(q, qdot)
+
+    def check_representable(self, q: np.ndarray, which: str) -> None:
+        """Raise :class:`InputError` if the model cannot represent configuration ``q``.
+
+        The base model represents every configuration.
+        """
+        return None
+
+    @abstractmethod
+    def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """The model state of ``(q, qdot)`` without checks (for initial guesses)."""
+
+    @abstractmethod
+    def to_full(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qdot)`` for each row of ``z`` (n, nx): two (n, 7) arrays."""
+
+
+class FullControlModel(ControlModel):
+    """Torque-driven full model, ``z = (q, v)`` with ``v = (xdot, ydot, thetadot, gamma1dot,
+    gamma2dot)`` and ``qdot = B(q) v`` (:attr:`FullModel.ode`); regular everywhere."""
+
+    name = "full"
+    layout = FULL_STATE
+
+    @property
+    def ode(self) -> ca.Function:
+        """``(z, u) -> zdot``: :attr:`FullModel.ode`."""
+        return self.full.ode
+
+    def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """``z = (q, qdot[free])``."""
+        return np.concatenate([q, QDOT.take(qdot, "free")])
+
+    def to_full(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q`` and ``qdot = B(q) v`` row by row."""
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        n = z.shape[0]
+        q = self.layout.take(z, "q")
+        Bs = np.asarray(self.full.distribution_basis.map(n)(q.T), dtype=float)
+        qdot = np.einsum("ijk,kj->ki", Bs.reshape(7, 5, n, order="F"), self.layout.take(z, "v"))
+        return q, qdot
+
+
+class ReducedControlModel(ControlModel):
+    """Torque-driven reduced model, ``z = (g, r, rdot, p)`` (:attr:`ReducedModel.ode`,
+    eq. 15-17); singular where ``sin(gamma1) = sin(gamma2) = 0``."""
+
+    name = "reduced"
+    layout = REDUCED_STATE
+
+    @cached_property
+    def reduced(self) -> ReducedModel:
+        """The reduced model."""
+        return ReducedModel(self.full)
+
+    @property
+    def ode(self) -> ca.Function:
+        """``(z, u) -> zdot``: :attr:`ReducedModel.ode`."""
+        return self.reduced.ode
+
+    def check_representable(self, q: np.ndarray, which: str) -> None:
+        """Refuse a shape on the singular set (InputError naming ``which``)."""
+        try:
+            self.reduced.check_regular(Q.take(q, "shape"))
+        except InputError as exc:
+            raise InputError(f"{which} state: model 'reduced' cannot pose it: {exc}") from None
+
+    def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """``z = (q, rdot, p)``; p is taken as 0 near the singular set, where it is undefined."""
+        measure = float(self.reduced.singularity_measure(Q.take(q, "shape")))
+        p = float(self.reduced.momentum(q, qdot)) if measure > 1e-6 else 0.0
+        return np.concatenate([q, QDOT.take(qdot, "shape"), [p]])
+
+    def to_full(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q`` and ``qdot = (gdot, rdot)`` with ``gdot`` from eq. (15) and (5)."""
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        n = z.shape[0]
+        q, rdot = self.layout.take(z, "q"), self.layout.take(z, "rdot")
+        xi = self.reduced.body_velocity.map(n)(Q.take(q, "shape").T, rdot.T,
+                                               self.layout.take(z, "p").T)
+        gdot = world_velocity(Q.take(q, "pose"), np.asarray(xi, dtype=float).T)
+        return q, np.column_stack([gdot, rdot])
+
+
+MODELS = {"full": FullControlModel, "reduced": ReducedControlModel}
+
+
+def control_model(name: str, params: Parameters) -> ControlModel:
+    """Build the ``"full"`` or ``"reduced"`` control model for ``params``.
+
+    Raises
+    ------
+    InputError
+        For any other name.
+    """
+    if name not in MODELS:
+        raise InputError(f"unknown model {name!r} (expected full or reduced)")
+    return MODELS[name](FullModel(params))
+
+
+__all__ = ["ControlModel", "FullControlModel", "ReducedControlModel", "control_model"]

@@ -1,0 +1,163 @@
+"""Resource limits: defaults, --limit overrides and the checks run before building anything."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import pytest
+
+from rollerblader_ocp import io as rio
+from rollerblader_ocp.controllability.hall import hall_basis
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.limits import (
+    Limits,
+    check_brackets,
+    check_ocp,
+    check_simulation,
+    hall_basis_size,
+    nlp_variables,
+)
+from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem
+
+ROOT = Path(__file__).resolve().parent.parent
+SRC = "problems/x.toml"
+OCP_PROBLEMS = ("forward_gait", "rotary_gait", "sideways", "point_to_point",
+                "forward_paper_cycle")
+
+
+def small(**changes) -> OcpProblem:
+    shape = (0.0, 0.1, 0.0, 0.1)
+    return OcpProblem("x", BoundaryState((0, 0, 0, *shape)), BoundaryState((0.1, 0, 0, *shape)),
+                      **changes)
+
+
+def message(call, *args) -> str:
+    with pytest.raises(InputError) as info:
+        call(*args)
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+def test_defaults_are_documented_values():
+    limits = Limits()
+    assert limits.intervals == 2000 and limits.steps_per_interval == 100
+    assert limits.collocation_degree == 9
+    assert (limits.integration_steps, limits.nlp_variables) == (200_000, 200_000)
+    assert (limits.horizon_s, limits.brackets) == (1000.0, 4000)
+    assert (limits.file_bytes, limits.nesting) == (1 << 20, 32)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        limits.intervals = 5  # type: ignore[misc]
+
+
+def test_shipped_problems_pass_the_default_limits():
+    limits = Limits()
+    for name in OCP_PROBLEMS:
+        source = rio.resolve(name)
+        problem, gaits = rio.load_ocp_problem(source)
+        check_ocp(problem, limits, source.path)
+        for gait in gaits.values():
+            check_simulation(gait, 1000, limits, source.path)
+    for name in ("paper_forward", "paper_rotary"):
+        source = rio.resolve(name)
+        check_simulation(rio.load_gait_problem(source), 1000, limits, source.path)
+
+
+def test_too_many_intervals_names_file_key_value_limit_and_flag():
+    text = message(check_ocp, small(intervals=1_000_000), Limits(), SRC)
+    assert text == ("problems/x.toml: key 'ocp.intervals': 1000000 exceeds the limit of 2000 "
+                    "(raise it with --limit intervals=N)")
+
+
+def test_override_raises_a_limit():
+    problem = small(intervals=3000)
+    with pytest.raises(InputError):
+        check_ocp(problem, Limits(), SRC)
+    limits = Limits().with_overrides(["intervals=5000", "horizon_s=2e3"])
+    assert limits.intervals == 5000 and limits.horizon_s == 2000.0
+    check_ocp(problem, limits, SRC)
+    assert Limits().with_overrides([]) == Limits()
+
+
+@pytest.mark.parametrize(("item", "expected"), [
+    ("intervals", "--limit 'intervals': expected NAME=VALUE"),
+    ("bogus=3", "unknown limit 'bogus' (known: intervals,"),
+    ("intervals=1.5", "--limit intervals='1.5': expected an integer >= 1"),
+    ("intervals=0", "expected an integer >= 1"),
+    ("intervals=" + "9" * 5000, "expected an integer >= 1"),
+    ("horizon_s=nan", "expected a finite number > 0"),
+    ("horizon_s=-1", "expected a finite number > 0"),
+])
+def test_bad_overrides_name_the_flag(item, expected):
+    text = message(Limits().with_overrides, [item])
+    assert text.startswith("--limit") and expected in text and len(text) < 300
+
+
+@pytest.mark.parametrize(("changes", "key", "limit"), [
+    ({"steps_per_interval": 101}, "ocp.steps_per_interval", "steps_per_interval=N"),
+    ({"intervals": 2000, "steps_per_interval": 101}, "ocp.steps_per_interval",
+     "steps_per_interval=N"),
+    ({"intervals": 2000, "steps_per_interval": 100}, None, None),
+    ({"horizon": 1001.0}, "ocp.horizon", "horizon_s=N"),
+    ({"transcription": "collocation", "collocation_degree": 10}, "ocp.collocation_degree",
+     "collocation_degree=N"),
+    ({"transcription": "collocation", "collocation_degree": 9, "intervals": 2000},
+     "ocp.intervals", "nlp_variables=N"),
+    ({"horizon": 100.0, "intervals": 600, "guesses": ("gait:paper_forward",)},
+     "guess.candidates", "integration_steps=N"),
+])
+def test_each_ocp_size_is_limited(changes, key, limit):
+    if key is None:  # exactly at the limits: accepted; one step less allowed: refused
+        check_ocp(small(**changes), Limits(), SRC)
+        key, limit = "ocp.steps_per_interval", "integration_steps=N"
+        text = message(check_ocp, small(**changes), Limits(integration_steps=199_999), SRC)
+        assert "(2000 intervals x 100 = 200000 RK4 steps)" in text
+    else:
+        text = message(check_ocp, small(**changes), Limits(), SRC)
+    assert text.startswith(f"{SRC}: key '{key}': ") and f"--limit {limit}" in text
+
+
+def test_gait_boundary_time_is_limited():
+    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    shape = (0.0, 0.1, 0.0, 0.1)
+    problem = OcpProblem("x", GaitBoundary(gait, 101.0), BoundaryState((0.1, 0, 0, *shape)))
+    text = message(check_ocp, problem, Limits(), SRC)
+    assert "key 'start.time': 101.0" in text and "integration_steps=N" in text
+
+
+def test_nlp_variable_count():
+    assert nlp_variables(small(intervals=50)) == 12 * 51 + 4 * 50
+    assert nlp_variables(small(intervals=50, transcription="collocation",
+                               collocation_degree=3)) == 12 * 51 + 4 * 50 + 12 * 3 * 50
+
+
+def test_simulation_limits():
+    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    long = dataclasses.replace(gait, duration=300.0)
+    text = message(check_simulation, long, 1000, Limits(), SRC)
+    assert "key 'simulation.duration': 300.0" in text and "integration_steps=N" in text
+    check_simulation(long, 1000, Limits(integration_steps=400_000), SRC)
+    assert "horizon_s=N" in message(check_simulation, dataclasses.replace(gait, duration=2e3),
+                                    10, Limits(), SRC)
+    text = message(check_simulation, gait, 10, Limits(), SRC)
+    assert "key 'gait.gamma1.period'" in text and "20 integration steps at 10 steps/s" in text
+    assert "steps per second" in message(check_simulation, gait, 0, Limits(), SRC)
+
+
+def test_bracket_limit_admits_degree_6_and_refuses_degree_7():
+    check_brackets(5, 6, Limits())  # as `make results` runs it
+    text = message(check_brackets, 5, 7, Limits())
+    assert text.startswith("--degree 7: ") and "--limit brackets=N" in text
+    check_brackets(5, 7, Limits(brackets=20_000))
+    start = time.monotonic()
+    with pytest.raises(InputError):
+        check_brackets(5, 10**9, Limits())
+    check_brackets(1, 10**9, Limits())
+    assert time.monotonic() - start < 1.0
+
+
+def test_hall_basis_size_matches_the_basis():
+    assert hall_basis_size(5, 6) == 3409 and hall_basis_size(5, 7) == 14569
+    assert hall_basis_size(3, 4) == len(hall_basis(3, 4))

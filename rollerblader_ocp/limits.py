@@ -33,6 +33,9 @@ GAIT_STATE_STEPS_PER_SECOND = 2000
 """Steps per second of :func:`~rollerblader_ocp.simulation.gait_state` for gait boundaries."""
 MIN_STEPS_PER_PERIOD = 20
 """A gait period must span at least this many integration steps to be resolved."""
+MIN_DURATION_S = 1e-3
+"""Shortest OCP horizon or simulation duration [s] (one step at 1000 steps/s; shorter
+ones leave the integrators steps so small that their Jacobians overflow)."""
 FLAG = "--limit"
 MAX_MAGNITUDE = 1e6
 """Largest magnitude of any finite number in a problem (bounds may also be +-inf)."""
@@ -188,6 +191,9 @@ def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) ->
     """
     src = _source(source)
     n = problem.intervals
+    if problem.horizon < MIN_DURATION_S:
+        raise InputError(f"{src}: key 'ocp.horizon': {shown(problem.horizon)} s is shorter than "
+                         f"{MIN_DURATION_S:g} s")
     if n > limits.intervals:
         raise _refuse(src, "ocp.intervals", n, limits.intervals, "intervals")
     if problem.horizon > limits.horizon_s:
@@ -251,7 +257,8 @@ def check_simulation(problem: GaitProblem, steps_per_second: int, limits: Limits
     Raises
     ------
     InputError
-        Too long a duration, too many steps, or a period shorter than
+        Too long or too short a duration (less than one step or :data:`MIN_DURATION_S`),
+        too many steps, or a period shorter than
         :data:`MIN_STEPS_PER_PERIOD` steps.
     """
     src = _source(source)
@@ -259,6 +266,10 @@ def check_simulation(problem: GaitProblem, steps_per_second: int, limits: Limits
             or steps_per_second < 1:
         raise InputError(f"{src}: steps per second: expected an integer >= 1, got "
                          f"{shown(steps_per_second)}")
+    if problem.duration * steps_per_second < 1.0 or problem.duration < MIN_DURATION_S:
+        raise InputError(f"{src}: key 'simulation.duration': {shown(problem.duration)} s is "
+                         f"shorter than one integration step at {steps_per_second} steps/s "
+                         f"or than {MIN_DURATION_S:g} s")
     if problem.duration > limits.horizon_s:
         raise _refuse(src, "simulation.duration", problem.duration, limits.horizon_s,
                       "horizon_s", "seconds")
@@ -325,5 +336,5 @@ def check_brackets(generators: int, degree: int, limits: Limits) -> None:
             f"{limits.brackets} brackets, the limit (raise it with {FLAG} brackets=N)")
 
 
-__all__ = ["MAX_MAGNITUDE", "Limits", "check_brackets", "check_ocp", "check_simulation",
-           "hall_basis_size", "nlp_variables"]
+__all__ = ["MAX_MAGNITUDE", "MIN_DURATION_S", "Limits", "check_brackets", "check_ocp",
+           "check_simulation", "hall_basis_size", "nlp_variables"]

@@ -197,18 +197,36 @@ def atomic_directory(target: Path) -> Iterator[Path]:
         yield tmp
         (tmp / MARKER).write_text("rollerblader-ocp result directory\n", encoding="utf-8")
         with interrupts.deferred():
-            old = None
-            if target.is_symlink() or target.is_file():
-                target.unlink()
-            elif target.exists():
-                old = target.with_name(f".tmp-old-{target.name}-{os.getpid()}-x")
-                target.rename(old)
-            tmp.rename(target)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+            _commit(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _commit(tmp: Path, target: Path, attempts: int = 5) -> None:
+    """Rename ``tmp`` onto ``target``, moving a previous ``target`` aside first.
+
+    A concurrent run may commit between the two renames; then its result is moved aside in
+    turn and the rename retried, so one complete result always ends up at ``target``.
+    """
+    for k in range(attempts):
+        old = None
+        if target.is_symlink() or target.is_file():
+            target.unlink()
+        elif target.exists():
+            old = target.with_name(f".tmp-old-{target.name}-{os.getpid()}-{k}")
+            with contextlib.suppress(FileNotFoundError):
+                target.rename(old)
+        try:
+            tmp.rename(target)
+        except OSError:
+            if k == attempts - 1:
+                raise
+            continue
+        finally:
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        return
 
 
 def write_text_atomic(path: Path, text: str) -> None:

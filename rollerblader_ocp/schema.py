@@ -8,7 +8,7 @@ from typing import Any
 
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.gait import Channel, Gait
-from rollerblader_ocp.limits import MAX_MAGNITUDE, MIN_STEPS_PER_PERIOD
+from rollerblader_ocp.limits import MAX_MAGNITUDE, MIN_DURATION_S, MIN_STEPS_PER_PERIOD
 from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import GaitProblem
@@ -248,6 +248,9 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     root.string("description", "")
     sim = root.table("simulation")
     duration = sim.number("duration", positive=True)
+    if duration < MIN_DURATION_S:
+        raise sim.fail("duration", f"a duration >= {MIN_DURATION_S:g} s (one integration step "
+                       f"at the default {DEFAULT_STEPS_PER_SECOND} steps/s)", duration)
     sim.finish()
     init = root.table("initial")
     g0 = (init.number("x"), init.number("y"), init.number("theta"))

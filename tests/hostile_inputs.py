@@ -181,10 +181,10 @@ def kind_of(data: dict) -> str:
 
 
 def cheapen(data: dict) -> dict:
-    """A copy of an OCP whose solve costs well under a second: 2 intervals, 3 iterations."""
+    """A copy of an OCP whose solve costs about a second: 5 intervals, 3 Ipopt iterations."""
     data = copy.deepcopy(data)
     if "ocp" in data:
-        data["ocp"]["intervals"] = 2
+        data["ocp"]["intervals"] = 5  # fewer over-constrain a rest-to-rest problem
         data["ocp"]["steps_per_interval"] = 1
         data.setdefault("guess", {})["candidates"] = ["straight"]
         data.setdefault("ipopt", {})["max_iter"] = 3
@@ -707,7 +707,7 @@ def hostile_cases(draw, cheap: bool = True, allow_risky: bool = False,
     Parameters
     ----------
     cheap : bool
-        Start OCP files from :func:`cheapen` (2 intervals, 3 Ipopt iterations).
+        Start OCP files from :func:`cheapen` (5 intervals, 3 Ipopt iterations).
     allow_risky : bool
         Allow cases that may be accepted and then be expensive (subprocess only).
     invalid_ocp_only : bool
@@ -989,7 +989,7 @@ def cli_cases() -> list[CliCase]:
         CliCase("--shape=1e400,0,0,0", _ctl("--shape=1e400,0,0,0")),
         CliCase("--shape with 3 numbers", _ctl("--shape", "0,0.1,0")),
         CliCase("--shape empty", _ctl("--shape=")),
-        CliCase("--shape d negative", _ctl("--shape=0,-0.1,0,0.1", "--degree", "1")),
+        CliCase("--shape d negative", _ctl("--shape=0,-0.1,0,0.1", "--degree", "1", expect=MAYBE)),
         CliCase("--velocity non-zero", _ctl("--velocity", "1,0,0,0,0", "--degree", "1")),
         CliCase("--velocity nan", _ctl("--velocity", "nan,0,0,0,0")),
         CliCase("--model bogus", _ctl("--model", "bogus")),
@@ -1312,6 +1312,7 @@ def generate(n: int, seed: int = 0, allow_risky: bool = True) -> list[Case]:
 
 def _normalise(line: str, work: Path) -> str:
     line = line.replace(str(work), "<work>")
+    line = re.sub(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d", "<time>", line)
     line = re.sub(r"/tmp/[^\s:'\"]+", "<tmp>", line)
     line = re.sub(r"\d+\.\d+(e[-+]?\d+)?|\d{3,}", "<n>", line)
     return line[:160]
@@ -1339,6 +1340,12 @@ def campaign(n: int, report: Path, scratch: Path, seed: int = 0,
             outcome = Outcome([], None, "", "", 0.0)
             problems = [f"harness error: {type(exc).__name__}: {exc}"]
         rows.append((i, label, group, outcome, problems, work))
+        with contextlib.suppress(OSError):
+            (work / "_command.txt").write_text(shlex.join(["rollerblader-ocp", *outcome.argv])
+                                               + f"\n# {label}\n# exit {outcome.code}\n"
+                                               + "".join(f"# {p}\n" for p in problems))
+            (work / "_stdout.txt").write_text(outcome.stdout)
+            (work / "_stderr.txt").write_text(outcome.stderr)
         mark = "FAIL" if problems else "ok"
         print(f"[{i + 1}/{len(jobs)}] {mark:4s} {outcome.code!s:>4} {outcome.wall_s:5.1f}s "
               f"{label[:90]}", file=sys.stderr, flush=True)

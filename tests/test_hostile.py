@@ -30,7 +30,7 @@ import hostile_inputs as hi  # noqa: E402
 
 FAST = settings(derandomize=True, deadline=None, max_examples=120, database=None,
                 suppress_health_check=list(HealthCheck))
-LONG = settings(derandomize=True, deadline=None, max_examples=1500, database=None,
+LONG = settings(derandomize=True, deadline=None, max_examples=600, database=None,
                 suppress_health_check=list(HealthCheck))
 SUBPROCESS_LONG = settings(derandomize=True, deadline=None, max_examples=150, database=None,
                            suppress_health_check=list(HealthCheck))

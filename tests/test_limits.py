@@ -161,3 +161,12 @@ def test_bracket_limit_admits_degree_6_and_refuses_degree_7():
 def test_hall_basis_size_matches_the_basis():
     assert hall_basis_size(5, 6) == 3409 and hall_basis_size(5, 7) == 14569
     assert hall_basis_size(3, 4) == len(hall_basis(3, 4))
+
+
+def test_too_short_durations_are_refused():
+    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    text = message(check_simulation, dataclasses.replace(gait, duration=1e-300), 1000, Limits(),
+                   SRC)
+    assert "key 'simulation.duration': 1e-300 s is shorter than one integration step" in text
+    text = message(check_ocp, small(horizon=1e-300), Limits(), SRC)
+    assert text.startswith(f"{SRC}: key 'ocp.horizon': 1e-300 s is shorter than")

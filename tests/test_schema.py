@@ -175,3 +175,10 @@ def test_gait_boundary_skips_the_shape_check_until_resolved():
     with pytest.raises(InputError, match="end state"):
         resolve_boundaries(problem)
     np.testing.assert_equal(problem.bounds.shape[0], (-0.1, 0.1))
+
+
+def test_too_short_horizon_and_duration_in_files(tmp_path):
+    path = edited(tmp_path, "paper_forward", "duration = 1.0", "duration = 1e-300")
+    assert "key 'simulation.duration': expected a duration >= 0.001 s" in refusal(path)
+    path = edited(tmp_path, "forward_gait", "horizon = 1.0 ", "horizon = 1e-300 ")
+    assert "key 'ocp.horizon': expected a horizon >= 0.001 s" in refusal(path)

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.problem import (
@@ -133,6 +134,25 @@ def _bounds(root: Table) -> Bounds:
     return Bounds(shape, inputs)
 
 
+def _ocp_settings(root: Table) -> dict:
+    """The ``[ocp]`` table as :class:`OcpProblem` keyword arguments."""
+    ocp = root.table("ocp")
+    out = {
+        "model": ocp.string("model", "full", choices=MODELS),
+        "horizon": ocp.number("horizon", positive=True),
+        "intervals": ocp.integer("intervals", 50),
+        "steps_per_interval": ocp.integer("steps_per_interval", 2),
+        "baseline": ocp.string("baseline", "") or None,
+        "transcription": ocp.string("transcription", "multiple_shooting",
+                                    choices=TRANSCRIPTIONS),
+        "collocation_degree": ocp.integer("collocation_degree", 3),
+    }
+    if out["horizon"] < MIN_DURATION_S:
+        raise ocp.fail("horizon", f"a horizon >= {MIN_DURATION_S:g} s", out["horizon"])
+    ocp.finish()
+    return out
+
+
 def _weights(root: Table) -> tuple[float, ...]:
     """``[cost] weights``: 4 numbers >= 0, not all zero."""
     cost = root.table("cost", required=False)
@@ -182,15 +202,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     if "ocp" not in data:
         raise ProblemFileError(f"{path}: not an optimal-control problem (no [ocp] table)")
     description = root.string("description", "")
-    ocp = root.table("ocp")
-    model = ocp.string("model", "full", choices=MODELS)
-    horizon = ocp.number("horizon", positive=True)
-    intervals = ocp.integer("intervals", 50)
-    steps = ocp.integer("steps_per_interval", 2)
-    baseline = ocp.string("baseline", "") or None
-    transcription = ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS)
-    degree = ocp.integer("collocation_degree", 3)
-    ocp.finish()
+    settings = _ocp_settings(root)
+    baseline = settings["baseline"]
     params = read_parameters(root)
     try:
         start = _start(root, load_gait)
@@ -216,10 +229,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
         load_gait(baseline)
     try:
         return OcpProblem(
-            name=name, start=start, end=end, horizon=horizon, intervals=intervals,
-            steps_per_interval=steps, model=model, bounds=bounds, weights=weights,
-            guesses=guesses, ipopt=ipopt, params=params, description=description,
-            baseline=baseline, transcription=transcription, collocation_degree=degree,
+            name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
+            ipopt=ipopt, params=params, description=description, **settings,
         )
     except ValueError as exc:  # InputError from the dataclasses' own checks
         raise ProblemFileError(f"{path}: {exc}") from None

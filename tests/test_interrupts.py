@@ -1,0 +1,74 @@
+"""SIGINT and SIGTERM: in-process semantics and a real interrupted solve."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rollerblader_ocp import interrupts
+from rollerblader_ocp.errors import Interrupted
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_raises_interrupted_with_its_exit_code(signum, code):
+    with pytest.raises(Interrupted) as info, interrupts.trapped():
+        os.kill(os.getpid(), signum)
+        time.sleep(1.0)  # the handler runs at the next bytecode
+    assert info.value.exit_code == code
+    assert signal.getsignal(signal.SIGTERM) is not interrupts._handler  # noqa: SLF001
+
+
+def test_deferred_and_native_sections_raise_only_at_their_end():
+    order = []
+    with pytest.raises(Interrupted), interrupts.trapped():
+        with interrupts.deferred():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.2)
+            order.append("commit finished")
+        order.append("not reached")
+    assert order == ["commit finished"]
+    with pytest.raises(Interrupted), interrupts.trapped():
+        with interrupts.native():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+            assert interrupts.requested()
+            order.append("native call returned")
+    assert order[-1] == "native call returned"
+
+
+def _solve(out: Path, tmp_path: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "rollerblader_ocp.cli", "solve",
+         str(ROOT / "problems" / "forward_gait.toml"), "--out", str(out), "--no-animation"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_ipopt_stops_the_solve_and_keeps_the_previous_result(
+        tmp_path, signum, code):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "solution.json").write_text('{"previous": true}')
+    (out / "trajectory.csv").write_text("t\n")
+    proc = _solve(out, tmp_path)
+    for line in proc.stderr:  # wait until Ipopt runs
+        if "solving from guess" in line:
+            break
+    time.sleep(0.5)
+    start = time.perf_counter()
+    proc.send_signal(signum)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=30) == code
+    assert time.perf_counter() - start < 10.0
+    assert rest.strip().splitlines()[-1] == "rollerblader-ocp: interrupted; nothing written"
+    assert "Traceback" not in rest
+    assert (out / "solution.json").read_text() == '{"previous": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary left

@@ -1,0 +1,145 @@
+"""Result directories: marker, --out safety, atomic replacement, validated reading."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rollerblader_ocp import results
+from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.trajectory import Trajectory
+
+
+def write_result(target, text="first"):
+    with results.atomic_directory(target) as tmp:
+        (tmp / "solution.json").write_text(text)
+    return target
+
+
+def test_marker_and_permissions_follow_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        target = write_result(tmp_path / "r")
+    finally:
+        os.umask(old)
+    assert (target / results.MARKER).is_file()
+    assert stat.S_IMODE(target.stat().st_mode) == 0o750
+    assert results.is_result_directory(target)
+
+
+def test_replacement_is_atomic_and_leaves_no_temporaries(tmp_path):
+    target = write_result(tmp_path / "r")
+    with pytest.raises(RuntimeError), results.atomic_directory(target) as tmp:
+        (tmp / "solution.json").write_text("second")
+        raise RuntimeError("writer failed")
+    assert (target / "solution.json").read_text() == "first"
+    write_result(target, "third")
+    assert (target / "solution.json").read_text() == "third"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_stale_temporaries_of_killed_runs_are_removed(tmp_path):
+    dead = 2**22 + 12345  # above the default pid_max of 4194304: no such process
+    stale = tmp_path / f".tmp-r-{dead}-abcd"
+    stale.mkdir()
+    (stale / "trajectory.csv").write_text("half")
+    alive = tmp_path / f".tmp-r-{os.getpid()}-efgh"  # a concurrent run: left alone
+    alive.mkdir()
+    other = tmp_path / f".tmp-other-{dead}-ijkl"  # another target's: left alone
+    other.mkdir()
+    write_result(tmp_path / "r")
+    assert not stale.exists() and alive.exists() and other.exists()
+
+
+@pytest.mark.parametrize("kind", ["foreign_dir", "file", "symlink"])
+def test_check_output_refuses_what_the_tool_did_not_write(tmp_path, kind):
+    target = tmp_path / "out"
+    if kind == "foreign_dir":
+        target.mkdir()
+        (target / "thesis.tex").write_text("precious")
+    elif kind == "file":
+        target.write_text("precious")
+    else:
+        (tmp_path / "elsewhere").mkdir()
+        target.symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(InputError, match="did not write; refusing"):
+        results.check_output(target)
+    assert results.check_output(target, force=True) == target
+
+
+def test_check_output_accepts_own_and_legacy_results(tmp_path):
+    assert results.check_output(write_result(tmp_path / "mine"))
+    legacy = tmp_path / "legacy"
+    legacy.mkdir()
+    for name in ("solution.json", "trajectory.csv", "motion.png"):
+        (legacy / name).write_text("x")
+    assert results.is_result_directory(legacy)
+    assert results.check_output(tmp_path / "new" / "deeper")  # nothing there yet
+
+
+@pytest.mark.parametrize("where", ["below_file", "proc"])
+def test_check_output_refuses_unwritable_locations(tmp_path, where):
+    if where == "below_file":
+        (tmp_path / "plain").write_text("x")
+        target = tmp_path / "plain" / "out"
+    else:
+        target = Path("/proc/rollerblader-test/out")
+    with pytest.raises(InputError, match="not a directory|cannot write"):
+        results.check_output(target)
+
+
+def saved_solution(tmp_path, nodes=5, **changes):
+    t = np.linspace(0.0, 1.0, nodes)
+    q = np.tile([0.0, 0.0, 0.0, 0.4, 0.12, -0.4, 0.12], (nodes, 1))
+    traj = Trajectory(t, q, np.zeros_like(q), np.zeros((nodes - 1, 4)), FullModel())
+    summary = {"name": "s", "cost": 1.0, "success": True, "verified": True, "nodes": nodes,
+               "baseline": None, "parameters": traj.model.params.as_dict(), **changes}
+    return results.write_solution(tmp_path / "res", traj, summary, lambda d: [], None)
+
+
+def test_read_solution_round_trip(tmp_path):
+    record = results.read_solution(saved_solution(tmp_path))
+    assert record.name == "s" and record.ok and record.trajectory.n == 5
+    np.testing.assert_array_equal(record.trajectory.q[:, 3], 0.4)
+
+
+@pytest.mark.parametrize(
+    ("damage", "fragment"),
+    [
+        ("truncate", "rows, but solution.json says 5 nodes"),
+        ("columns", "expected the columns"),
+        ("nan", "must be finite"),
+        ("baseline", "key 'baseline'"),
+        ("nested", "nest"),
+        ("fifo", "not a regular file"),
+        ("nodes", "key 'nodes'"),
+    ],
+)
+def test_read_solution_refuses_damaged_results(tmp_path, damage, fragment):
+    res = saved_solution(tmp_path)
+    csv, js = res / "trajectory.csv", res / "solution.json"
+    lines = csv.read_text().splitlines()
+    summary = json.loads(js.read_text())
+    if damage == "truncate":
+        csv.write_text("\n".join(lines[:3]) + "\n")
+    elif damage == "columns":
+        csv.write_text("\n".join(["t,x"] + lines[1:]) + "\n")
+    elif damage == "nan":
+        csv.write_text("\n".join(lines[:2] + [lines[2].replace("0.4", "nan", 1)] + lines[3:]))
+    elif damage == "baseline":
+        js.write_text(json.dumps({**summary, "baseline": "string"}))
+    elif damage == "nested":
+        js.write_text('{"a": ' + "[" * 900 + "]" * 900 + "}")
+    elif damage == "fifo":
+        csv.unlink()
+        os.mkfifo(csv)
+    else:
+        js.write_text(json.dumps({**summary, "nodes": "5"}))
+    with pytest.raises(InputError, match=fragment):
+        results.read_solution(res)

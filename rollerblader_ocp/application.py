@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rollerblader_ocp import interrupts, io, results
+from rollerblader_ocp import console, interrupts, io, results
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.gait import closed_form_pose
 from rollerblader_ocp.limits import (
+    MAX_MAGNITUDE,
     Limits,
     check_brackets,
     check_ocp,
@@ -90,6 +91,26 @@ def _output(out: Path | None, name: str, force: bool) -> Path:
     return results.check_output(target, force=force, flag="--out" if out else "result directory")
 
 
+def check_shape(shape: Sequence[float], flag: str) -> None:
+    """Refuse an unphysical shape: leg extensions must be > 0 and ``|gamma| < pi``.
+
+    Raises
+    ------
+    InputError
+        Naming ``flag`` and the offending value.
+    """
+    values = [float(v) for v in shape]
+    if len(values) != 4 or not all(np.isfinite(values)):
+        raise InputError(f"{flag}: expected 4 finite numbers (gamma1, d1, gamma2, d2)")
+    gamma1, d1, gamma2, d2 = values
+    for name, d in (("d1", d1), ("d2", d2)):
+        if not 0.0 < d <= MAX_MAGNITUDE:
+            raise InputError(f"{flag}: {name} = {d:g}: a leg extension must be > 0 [m]")
+    for name, g in (("gamma1", gamma1), ("gamma2", gamma2)):
+        if not abs(g) < np.pi:
+            raise InputError(f"{flag}: {name} = {g:g}: expected |gamma| < pi [rad]")
+
+
 def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> dict:
     """JSON-ready summary of a simulation, with the closed-form check when one exists."""
     prob = result.problem
@@ -144,7 +165,7 @@ def simulate_problem(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem)
+        source = io.resolve(problem, limits)
         if io.problem_kind(source) != "simulation":
             raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
         gait_problem = io.load_gait_problem(source)
@@ -156,10 +177,13 @@ def simulate_problem(
                              f"got {steps_per_second!r}")
         check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = _output(out, gait_problem.name, force)
-        result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+        with console.captured() as messages:
+            result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
         summary = simulation_summary(result, source)
         summary["result_dir"] = str(target)
-        results.write_simulation(target, result, summary, _simulation_figures(result))
+        summary["solver_messages"] = list(messages)
+        with console.captured():
+            results.write_simulation(target, result, summary, _simulation_figures(result))
         return SimulationReport(result, summary, target)
 
 
@@ -234,16 +258,17 @@ def solve_problem(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem)
+        source = io.resolve(problem, limits)
         if io.problem_kind(source) != "ocp":
             raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
-        ocp_problem, gaits = io.load_ocp_problem(source)
+        ocp_problem, gaits = io.load_ocp_problem(source, limits)
         check_ocp(ocp_problem, limits, source.path)
         target = _output(out, ocp_problem.name, force)
         from rollerblader_ocp.ocp.solve import solve
 
         try:
-            solution = solve(ocp_problem, gaits, progress=progress)
+            with console.captured() as messages:
+                solution = solve(ocp_problem, gaits, progress=progress)
         except InputError as exc:
             raise InputError(f"{source.path}: {exc}") from None
         reason = "solved and verified" if solution.ok else failure_reason(solution)
@@ -254,10 +279,12 @@ def solve_problem(
             "versions": results.software_versions(),
             "result_dir": str(target),
             "reason": reason,
+            "solver_messages": list(messages),
         }
-        results.write_solution(target, solution.trajectory, summary,
-                               _solution_figures(solution, animation),
-                               None if solution.ok else reason)
+        with console.captured():
+            results.write_solution(target, solution.trajectory, summary,
+                                   _solution_figures(solution, animation),
+                                   None if solution.ok else reason)
         return SolveReport(solution, summary, target)
 
 
@@ -273,7 +300,9 @@ def plot_result(result_dir: Path, animation: bool = True) -> tuple[str, list[Pat
 
     with interrupts.trapped():
         record = results.read_solution(result_dir)
-        return record.name, write_solution_figures(record, Path(result_dir), animation=animation)
+        with console.captured():
+            paths = write_solution_figures(record, Path(result_dir), animation=animation)
+        return record.name, paths
 
 
 def controllability_report(
@@ -301,7 +330,10 @@ def controllability_report(
         check_brackets(generators, degree, limits)
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
-        reports = [rollerblader_report(s, model, degree, velocity) for s in shapes]
+        for shape in shapes:
+            check_shape(shape, "--shape")
+        with console.captured():
+            reports = [rollerblader_report(s, model, degree, velocity) for s in shapes]
         text = to_markdown(reports)
         if out is not None:
             results.write_text_atomic(Path(out), text)

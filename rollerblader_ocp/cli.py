@@ -80,7 +80,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _progress(quiet: bool):
-    return None if quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    stream = sys.stderr  # bound now: the application captures the solver's own output later
+    return None if quiet else (lambda line: print(line, file=stream, flush=True))
 
 
 def _cmd_list(args, limits: Limits) -> int:
@@ -113,6 +114,9 @@ def _cmd_solve(args, limits: Limits) -> int:
         animation=not args.no_animation, limits=limits)
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
+    if not report.ok:
+        print(f"{PROG}: failed: {args.problem}: {report.reason} (result kept in "
+              f"{report.result_dir}/, marked FAILED)", file=sys.stderr)
     if args.json:
         print(json.dumps(s))
         return code

@@ -57,6 +57,8 @@ MAX_RESULT_BYTES = 64 * 2**20
 """Largest ``solution.json`` or ``trajectory.csv`` that :func:`read_solution` reads."""
 
 MAX_JSON_NESTING = 16
+MAX_NAME_BYTES = 200
+"""Longest result-directory name (file systems allow 255 bytes, less the temporary prefix)."""
 REPORT_TITLE = "# ROLLERBLADER controllability report"
 """First line of a controllability report: ``--out`` replaces only such a file."""
 _TMP = re.compile(r"^\.tmp-(?:old-)?(?P<name>.+)-(?P<pid>\d+)-[^-]+$")
@@ -121,6 +123,9 @@ def check_output(target: Path, *, force: bool = False, flag: str = "--out",
         its location cannot be written (below a regular file, in ``/proc``, read-only).
     """
     target = Path(target)
+    if len(os.fsencode(target.name)) > MAX_NAME_BYTES:
+        raise InputError(f"{flag} {shown(str(target))}: the name {shown(target.name)} is longer "
+                         f"than {MAX_NAME_BYTES} bytes")
     if target.is_symlink() or target.exists():
         ours = is_result_directory(target) if directory else _is_our_report(target)
         if not ours and not force:

@@ -422,6 +422,8 @@ def _mutated(name: str, cheap: bool, label: str, data: dict, expect: str, risky:
 def op_delete(draw, name: str, cheap: bool) -> Case:
     data = base_data(name, cheap)
     candidates = [p for p in leaves(data) + tables(data) if p]
+    if cheap:  # without its iteration cap a valid cheapened OCP may solve for minutes
+        candidates = [p for p in candidates if p not in {("ipopt",), ("ipopt", "max_iter")}]
     path = draw(st.sampled_from(sorted(candidates, key=_fmt)))
     expect = INVALID if required(data, path) else MAYBE
     delete(data, path)
@@ -1343,15 +1345,17 @@ def campaign(n: int, report: Path, scratch: Path, seed: int = 0,
         with contextlib.suppress(OSError):
             (work / "_command.txt").write_text(shlex.join(["rollerblader-ocp", *outcome.argv])
                                                + f"\n# {label}\n# exit {outcome.code}\n"
-                                               + "".join(f"# {p}\n" for p in problems))
-            (work / "_stdout.txt").write_text(outcome.stdout)
-            (work / "_stderr.txt").write_text(outcome.stderr)
+                                               + "".join(f"# {p}\n" for p in problems),
+                                               errors="backslashreplace")
+            (work / "_stdout.txt").write_text(outcome.stdout, errors="backslashreplace")
+            (work / "_stderr.txt").write_text(outcome.stderr, errors="backslashreplace")
         mark = "FAIL" if problems else "ok"
         print(f"[{i + 1}/{len(jobs)}] {mark:4s} {outcome.code!s:>4} {outcome.wall_s:5.1f}s "
               f"{label[:90]}", file=sys.stderr, flush=True)
     total = time.monotonic() - t_start
     report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text(_markdown(rows, total, scratch, n, seed, timeout), encoding="utf-8")
+    report.write_text(_markdown(rows, total, scratch, n, seed, timeout), encoding="utf-8",
+                      errors="backslashreplace")
     return 1 if any(r[4] for r in rows) else 0
 
 

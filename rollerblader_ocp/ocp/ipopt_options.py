@@ -12,6 +12,7 @@ checked with a one-variable ``nlpsol``, ``mumps`` and ``spral`` solve, while ``m
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -186,8 +187,10 @@ def check_option(name: str, value: object, source: str = "ipopt options",
         raise InputError(f"{where}: refused: {REFUSED[name]}")
     spec = ALLOWED.get(name)
     if spec is None:
-        raise InputError(f"{where}: refused: not an allowed Ipopt option (allowed: "
-                         f"{', '.join(sorted(ALLOWED))})")
+        close = difflib.get_close_matches(name, ALLOWED, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise InputError(f"{where}: refused: not an allowed Ipopt option{hint} "
+                         "(the allowed options are listed in docs/ipopt.md)")
     checked = _checked_value(spec, value)
     if checked is None:
         raise InputError(f"{where}: expected {spec.describe()}, got {shown(value)}")

@@ -178,7 +178,7 @@ def closed_form_pose(
     """
     kind = gait.symmetry()
     if kind is None:
-        raise ValueError("closed form exists only for symmetric or anti-symmetric gaits")
+        raise InputError("closed form exists only for symmetric or anti-symmetric gaits")
 
     def rate(t: np.ndarray) -> np.ndarray:
         gamma1 = gait.gamma1.expressions(t)[0]

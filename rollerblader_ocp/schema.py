@@ -261,5 +261,5 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     root.finish()
     try:
         return GaitProblem(name, gait, duration, g0, p0, params)
-    except ValueError as exc:
+    except InputError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None

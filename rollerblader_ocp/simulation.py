@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import ComputationError
+from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.gait import Gait
 from rollerblader_ocp.integrators import collocation_derivative, gauss_legendre_step
 from rollerblader_ocp.model.full import GROUP_INDEX, SHAPE_INDEX, FullModel
@@ -51,11 +51,11 @@ class GaitProblem:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration) and self.duration > 0.0):
-            raise ValueError(f"duration must be finite and > 0, got {self.duration!r}")
+            raise InputError(f"duration must be finite and > 0, got {self.duration!r}")
         if len(self.g0) != 3 or not all(math.isfinite(v) for v in self.g0):
-            raise ValueError(f"g0 must be three finite numbers, got {self.g0!r}")
+            raise InputError(f"g0 must be three finite numbers, got {self.g0!r}")
         if not math.isfinite(self.p0):
-            raise ValueError(f"p0 must be finite, got {self.p0!r}")
+            raise InputError(f"p0 must be finite, got {self.p0!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -303,7 +303,7 @@ def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
         the limit value (see :func:`simulate_gait`).
     """
     if not (math.isfinite(t) and t >= 0.0):
-        raise ValueError(f"gait time must be finite and >= 0, got {t!r}")
+        raise InputError(f"gait time must be finite and >= 0, got {t!r}")
     duration = t if t > 0 else 1.0 / steps_per_second
     res = simulate_gait(
         GaitProblem(problem.name, problem.gait, duration, problem.g0, problem.p0, problem.params),

@@ -210,7 +210,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
         end = _end(root, start, load_gait)
     except ProblemFileError:
         raise
-    except ValueError as exc:  # InputError from BoundaryState's own checks
+    except InputError as exc:  # from BoundaryState's own checks
         raise ProblemFileError(f"{path}: {exc}") from None
     bounds = _bounds(root)
     weights = _weights(root)
@@ -232,5 +232,5 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
             ipopt=ipopt, params=params, description=description, **settings,
         )
-    except ValueError as exc:  # InputError from the dataclasses' own checks
+    except InputError as exc:  # from the dataclasses' own checks
         raise ProblemFileError(f"{path}: {exc}") from None

@@ -50,12 +50,16 @@ class Limits:
     intervals : int
         Shooting (or collocation) intervals N, key ``ocp.intervals``.
     steps_per_interval : int
-        RK4 steps per shooting interval M, key ``ocp.steps_per_interval``.
+        RK4 steps per shooting interval M, key ``ocp.steps_per_interval``.  The exact
+        Hessian of one interval grows with M: about 45 MB per step (M = 20 peaks near
+        1 GB, M = 100 at 4.5 GB).
+    shooting_steps : int
+        RK4 steps of the whole horizon, ``intervals * steps_per_interval`` (N = 2000 with
+        M = 10 builds, solves one iteration and verifies in about 2 minutes).
     collocation_degree : int
         Collocation points per interval, key ``ocp.collocation_degree``.
     integration_steps : int
-        Total fixed integration steps of one run: ``intervals * steps_per_interval`` for
-        multiple shooting, ``duration * steps_per_second`` for a simulation,
+        Total fixed integration steps of one simulation: ``duration * steps_per_second``,
         ``horizon * steps_per_second`` for the gait-guess simulation and ``time * 2000`` for a
         gait boundary state.
     nlp_variables : int
@@ -72,7 +76,8 @@ class Limits:
     """
 
     intervals: int = 2000
-    steps_per_interval: int = 100
+    steps_per_interval: int = 20
+    shooting_steps: int = 20_000
     collocation_degree: int = 9
     integration_steps: int = 200_000
     nlp_variables: int = 200_000
@@ -208,9 +213,9 @@ def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) ->
         if m > limits.steps_per_interval:
             raise _refuse(src, "ocp.steps_per_interval", m, limits.steps_per_interval,
                           "steps_per_interval")
-        if n * m > limits.integration_steps:
-            raise _refuse(src, "ocp.steps_per_interval", m, limits.integration_steps,
-                          "integration_steps", f"{n} intervals x {m} = {n * m} RK4 steps")
+        if n * m > limits.shooting_steps:
+            raise _refuse(src, "ocp.steps_per_interval", m, limits.shooting_steps,
+                          "shooting_steps", f"{n} intervals x {m} = {n * m} RK4 steps")
     variables = nlp_variables(problem)
     if variables > limits.nlp_variables:
         raise _refuse(src, "ocp.intervals", n, limits.nlp_variables, "nlp_variables",

@@ -43,7 +43,8 @@ def message(call, *args) -> str:
 
 def test_defaults_are_documented_values():
     limits = Limits()
-    assert limits.intervals == 2000 and limits.steps_per_interval == 100
+    assert limits.intervals == 2000 and limits.steps_per_interval == 20
+    assert limits.shooting_steps == 20_000
     assert limits.collocation_degree == 9
     assert (limits.integration_steps, limits.nlp_variables) == (200_000, 200_000)
     assert (limits.horizon_s, limits.brackets) == (1000.0, 4000)
@@ -97,9 +98,9 @@ def test_bad_overrides_name_the_flag(item, expected):
 
 @pytest.mark.parametrize(("changes", "key", "limit"), [
     ({"steps_per_interval": 101}, "ocp.steps_per_interval", "steps_per_interval=N"),
-    ({"intervals": 2000, "steps_per_interval": 101}, "ocp.steps_per_interval",
+    ({"intervals": 1000, "steps_per_interval": 21}, "ocp.steps_per_interval",
      "steps_per_interval=N"),
-    ({"intervals": 2000, "steps_per_interval": 100}, None, None),
+    ({"intervals": 1000, "steps_per_interval": 20}, None, None),
     ({"horizon": 1001.0}, "ocp.horizon", "horizon_s=N"),
     ({"transcription": "collocation", "collocation_degree": 10}, "ocp.collocation_degree",
      "collocation_degree=N"),
@@ -111,9 +112,9 @@ def test_bad_overrides_name_the_flag(item, expected):
 def test_each_ocp_size_is_limited(changes, key, limit):
     if key is None:  # exactly at the limits: accepted; one step less allowed: refused
         check_ocp(small(**changes), Limits(), SRC)
-        key, limit = "ocp.steps_per_interval", "integration_steps=N"
-        text = message(check_ocp, small(**changes), Limits(integration_steps=199_999), SRC)
-        assert "(2000 intervals x 100 = 200000 RK4 steps)" in text
+        key, limit = "ocp.steps_per_interval", "shooting_steps=N"
+        text = message(check_ocp, small(**changes), Limits(shooting_steps=19_999), SRC)
+        assert "(1000 intervals x 20 = 20000 RK4 steps)" in text
     else:
         text = message(check_ocp, small(**changes), Limits(), SRC)
     assert text.startswith(f"{SRC}: key '{key}': ") and f"--limit {limit}" in text

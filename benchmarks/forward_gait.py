@@ -21,7 +21,9 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp import io as rio
-from rollerblader_ocp.ocp.dynamics import control_model
+from rollerblader_ocp.layout import FULL_STATE
+from rollerblader_ocp.ocp.boundary import resolve_boundaries
+from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.guess import gait_guess
 from rollerblader_ocp.ocp.solve import build_ocp
 from rollerblader_ocp.ocp.transcription import DEFAULT_IPOPT, MultipleShooting
@@ -29,6 +31,7 @@ from rollerblader_ocp.ocp.transcription import DEFAULT_IPOPT, MultipleShooting
 
 def load():
     problem, gaits = rio.load_ocp_problem(rio.resolve("forward_gait"))
+    problem = resolve_boundaries(problem)
     model = control_model(problem.model, problem.params)
     ocp = build_ocp(problem, model)
     t = np.linspace(0.0, problem.horizon, problem.intervals + 1)
@@ -56,7 +59,7 @@ def run_rockit(problem, ocp, X0, U0, ipopt, expand):
     roc.add_objective(roc.integral(ca.mtimes([u.T, ca.diag(ocp.weights), u])))
     roc.subject_to(roc.at_t0(z) == ocp.x0)
     roc.subject_to(roc.at_tf(z) == ocp.xf)
-    for i in range(3, 7):
+    for i in FULL_STATE.index("shape"):
         roc.subject_to(ocp.x_lb[i] <= (z[i] <= ocp.x_ub[i]))
     roc.set_initial(z, X0.T)
     roc.set_initial(u, np.vstack([U0, U0[-1:]]).T[:, :-1])

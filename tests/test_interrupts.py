@@ -19,11 +19,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_raises_interrupted_with_its_exit_code(signum, code):
+    before = signal.getsignal(signum)
     with pytest.raises(Interrupted) as info, interrupts.trapped():
         os.kill(os.getpid(), signum)
         time.sleep(1.0)  # the handler runs at the next bytecode
     assert info.value.exit_code == code
-    assert signal.getsignal(signal.SIGTERM) is not interrupts._handler  # noqa: SLF001
+    assert signal.getsignal(signum) is before  # the previous handler is restored
 
 
 def test_deferred_and_native_sections_raise_only_at_their_end():

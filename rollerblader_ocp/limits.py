@@ -63,7 +63,8 @@ class Limits:
         ``horizon * steps_per_second`` for the gait-guess simulation and ``time * 2000`` for a
         gait boundary state.
     nlp_variables : int
-        Decision variables of the transcribed NLP.
+        Decision variables of the transcribed NLP (collocation needs 10 to 18 kB of memory
+        per variable: 104000 variables peaked at 1.0 GB, 124000 at 2.3 GB).
     horizon_s : float
         Longest OCP horizon or simulation duration [s].
     brackets : int
@@ -80,7 +81,7 @@ class Limits:
     shooting_steps: int = 20_000
     collocation_degree: int = 9
     integration_steps: int = 200_000
-    nlp_variables: int = 200_000
+    nlp_variables: int = 60_000
     horizon_s: float = 1000.0
     brackets: int = 4000
     file_bytes: int = 1 << 20

@@ -11,6 +11,7 @@ import numpy as np
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.reduced import R_NAMES
+from rollerblader_ocp.quadrature import gauss_panels
 
 MIN_CHANNEL_PERIOD = 1e-6
 """Shortest period a :class:`Channel` accepts [s] (files need one a simulation resolves)."""
@@ -131,16 +132,6 @@ class Gait:
         return None
 
 
-def _gauss_panels(fun, t0: float, t1: float, panels: int, order: int = 20) -> float:
-    nodes, weights = np.polynomial.legendre.leggauss(order)
-    edges = np.linspace(t0, t1, panels + 1)
-    total = 0.0
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        t = 0.5 * (b - a) * nodes + 0.5 * (a + b)
-        total += 0.5 * (b - a) * float(np.dot(weights, fun(t)))
-    return total
-
-
 def closed_form_pose(
     gait: Gait, duration: float, b: float, g0: tuple[float, float, float] = (0.0, 0.0, 0.0)
 ) -> tuple[float, float, float]:
@@ -186,7 +177,8 @@ def closed_form_pose(
         return -d1dot / np.sin(gamma1)
 
     panels = max(64, int(math.ceil(64 * duration)))
-    integral = _gauss_panels(rate, 0.0, duration, panels)
+    t, w = gauss_panels(0.0, duration, panels, order=20)
+    integral = float(np.sum(w * rate(t)))
     x0, y0, th0 = g0
     if kind == "symmetric":
         return (x0 + integral * math.cos(th0), y0 + integral * math.sin(th0), th0)

@@ -56,8 +56,15 @@ class Layout:
         return tuple(self.names[i] for i in self.index(group))
 
     def take(self, values, group: str) -> np.ndarray:
-        """The entries of ``group`` along the last axis of ``values``."""
-        return np.asarray(values)[..., self.index(group)]
+        """The entries of ``group`` along the last axis of ``values``.
+
+        A group of consecutive entries is taken as a slice (a view, as ``z[:, 7:12]``
+        would be), any other as a copy.
+        """
+        idx = self.index(group)
+        if idx == list(range(idx[0], idx[-1] + 1)):
+            return np.asarray(values)[..., idx[0]:idx[-1] + 1]
+        return np.asarray(values)[..., idx]
 
     def renamed(self, suffix: str) -> Layout:
         """The same layout with ``suffix`` appended to every name (``"dot"`` for rates)."""

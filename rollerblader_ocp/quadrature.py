@@ -48,13 +48,15 @@ def gauss_panels(t0: float, t1: float, panels: int, order: int) -> tuple[np.ndar
     -----
     Every node lies strictly inside its panel, so integrands with removable
     singularities at the panel ends (the paper's gaits at ``gamma = 0``) are never
-    evaluated there.
+    evaluated there.  A node is placed as ``t_k + h/2 (x + 1)`` from its panel's left
+    end ``t_k``: the inputs that drive the paper's rotary gait are sensitive to the last
+    bit of t (a change of one ulp moves them by up to 5e-5 relative), and this placement
+    keeps its committed baseline effort bit for bit.
     """
     x, wq = np.polynomial.legendre.leggauss(order)
     edges = np.linspace(t0, t1, panels + 1)
     half = 0.5 * np.diff(edges)
-    mid = 0.5 * (edges[:-1] + edges[1:])
-    t = (mid[:, None] + half[:, None] * x[None, :]).ravel()
+    t = (edges[:-1, None] + half[:, None] * (x[None, :] + 1.0)).ravel()
     w = (half[:, None] * wq[None, :]).ravel()
     return t, w
 

@@ -12,6 +12,7 @@ from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.quadrature import gauss_panels
+from rollerblader_ocp.se2 import compose
 
 MIN_CHANNEL_PERIOD = 1e-6
 """Shortest period a :class:`Channel` accepts [s] (files need one a simulation resolves)."""
@@ -181,7 +182,7 @@ def closed_form_pose(
     integral = float(np.sum(w * rate(t)))
     x0, y0, th0 = g0
     if kind == "symmetric":
-        return (x0 + integral * math.cos(th0), y0 + integral * math.sin(th0), th0)
+        return compose(g0, (integral, 0.0, 0.0))
     return (x0, y0, th0 + integral / b)
 
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from rollerblader_ocp import interrupts, io
 from rollerblader_ocp.errors import InputError, shown
-from rollerblader_ocp.layout import QDOT, XI, Q, R, U
+from rollerblader_ocp.layout import QDOT, XI, Layout, Q, R, U
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.parameters import Parameters
@@ -42,6 +42,11 @@ SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
 SOLUTION_COLUMNS = ("t", *Q.names, *QDOT.names, *U.names)
 """Columns of a solve's ``trajectory.csv``: row k holds the state at ``t_k`` and the input
 applied on ``[t_k, t_k+1)``; the last row repeats the last input."""
+
+SOLUTION_LAYOUT = Layout(SOLUTION_COLUMNS, {"t": (0,), "q": tuple(range(1, 8)),
+                                            "qdot": tuple(range(8, 15)),
+                                            "u": tuple(range(15, 19))})
+"""Index groups of :data:`SOLUTION_COLUMNS`."""
 
 MARKER = ".rollerblader-result"
 """File that marks a directory written by this tool."""
@@ -374,11 +379,11 @@ def read_solution(result_dir: Path) -> MotionRecord:
     params = _parameters(summary, jpath)
     cpath = result_dir / "trajectory.csv"
     data = _read_rows(cpath, nodes)
-    state = data[:, :15]
-    if not np.isfinite(state).all() or np.any(np.diff(data[:, 0]) <= 0.0):
+    t, q, qdot, u = (SOLUTION_LAYOUT.take(data, k) for k in ("t", "q", "qdot", "u"))
+    t = t.ravel()
+    if not (np.isfinite(q).all() and np.isfinite(qdot).all() and np.all(np.diff(t) > 0.0)):
         raise InputError(f"{cpath}: t, q and qdot must be finite, with t increasing")
-    trajectory = Trajectory(data[:, 0], data[:, 1:8], data[:, 8:15], data[:-1, 15:19],
-                            FullModel(params))
+    trajectory = Trajectory(t, q, qdot, u[:-1], FullModel(params))
     return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
                         ok=bool(flags[0] and flags[1]))
 
@@ -406,7 +411,8 @@ def _parameters(summary: dict, path: Path) -> Parameters:
 
 
 __all__ = [
-    "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS", "SOLUTION_COLUMNS", "atomic_directory",
+    "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS", "SOLUTION_COLUMNS", "SOLUTION_LAYOUT",
+    "atomic_directory",
     "check_output", "is_result_directory", "read_solution", "read_summary", "remove_stale",
     "software_versions", "write_csv", "write_json", "write_simulation", "write_solution",
     "write_text_atomic",

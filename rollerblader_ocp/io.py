@@ -3,8 +3,8 @@
 Every file is read through :func:`read_bounded_text` (regular files only, at most a
 limit of bytes, never blocking on a FIFO) and checked by :func:`check_nesting` before it
 is parsed, so a hostile file cannot hang the program, exhaust its memory or overflow the
-parser's recursion.  This is the only module besides :mod:`rollerblader_ocp.cli` and
-:mod:`rollerblader_ocp.results` that touches files.
+parser's recursion.  With :mod:`rollerblader_ocp.results` (result directories) this is
+the only module that opens files.
 """
 
 from __future__ import annotations

@@ -241,3 +241,29 @@ def test_controllability_bad_input(tmp_path, capsys, argv, fragment):
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_bug_exits_3_with_one_line_and_the_traceback_on_request(monkeypatch, capsys):
+    from rollerblader_ocp import application
+
+    def broken():
+        raise KeyError("oops")  # not an InputError or ComputationError: a bug
+
+    monkeypatch.setattr(application, "list_problems", broken)
+    assert main(["list"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error" in err and "KeyError" in err
+    assert "Traceback" not in err
+    assert main(["--debug", "list"]) == 3
+    assert "Traceback (most recent call last)" in capsys.readouterr().err
+
+
+def test_a_value_error_from_a_bug_is_not_reported_as_bad_input(monkeypatch, capsys):
+    from rollerblader_ocp import application
+
+    def broken():
+        raise ValueError("math domain error")  # a plain ValueError is a bug, not exit 2
+
+    monkeypatch.setattr(application, "list_problems", broken)
+    assert main(["list"]) == 3
+    assert "internal error" in capsys.readouterr().err

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp import console, interrupts, io, results
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.gait import closed_form_pose
 from rollerblader_ocp.limits import (
     MAX_MAGNITUDE,
@@ -177,8 +177,11 @@ def simulate_problem(
                              f"got {steps_per_second!r}")
         check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = _output(out, gait_problem.name, force)
-        with console.captured() as messages:
-            result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+        try:
+            with console.captured() as messages:
+                result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+        except ComputationError as exc:
+            raise ComputationError(f"{source.path}: {exc}") from None
         summary = simulation_summary(result, source)
         summary["result_dir"] = str(target)
         summary["solver_messages"] = list(messages)
@@ -271,6 +274,8 @@ def solve_problem(
                 solution = solve(ocp_problem, gaits, progress=progress)
         except InputError as exc:
             raise InputError(f"{source.path}: {exc}") from None
+        except ComputationError as exc:
+            raise ComputationError(f"{source.path}: {exc}") from None
         reason = "solved and verified" if solution.ok else failure_reason(solution)
         summary = {
             **solution.summary(),
@@ -319,6 +324,7 @@ def controllability_report(
         singular set, a non-equilibrium velocity, an unusable ``out``.
     """
     from rollerblader_ocp.controllability.report import rollerblader_report, to_markdown
+    from rollerblader_ocp.controllability.stlc import NotAnEquilibriumError
 
     limits = limits or Limits()
     with interrupts.trapped():
@@ -332,8 +338,11 @@ def controllability_report(
             results.check_output(Path(out), force=force, directory=False)
         for shape in shapes:
             check_shape(shape, "--shape")
-        with console.captured():
-            reports = [rollerblader_report(s, model, degree, velocity) for s in shapes]
+        try:
+            with console.captured():
+                reports = [rollerblader_report(s, model, degree, velocity) for s in shapes]
+        except NotAnEquilibriumError as exc:
+            raise InputError(f"--velocity: {exc}") from None
         text = to_markdown(reports)
         if out is not None:
             results.write_text_atomic(Path(out), text)

@@ -18,7 +18,7 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from rollerblader_ocp import __version__, application
+from rollerblader_ocp import __version__, interrupts
 from rollerblader_ocp.errors import (
     EXIT_BAD_INPUT,
     EXIT_BUG,
@@ -58,8 +58,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("problem", metavar="NAME_OR_FILE")
     sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
     _common(sim, "result directory (default results/<name>)")
-    sim.add_argument("--steps-per-second", type=int, default=application.STEPS_PER_SECOND,
-                     help=argparse.SUPPRESS)
+    sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
     sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
     sol.add_argument("problem", metavar="NAME_OR_FILE")
     _common(sol, "result directory (default results/<name>)")
@@ -85,12 +84,16 @@ def _progress(quiet: bool):
 
 
 def _cmd_list(args, limits: Limits) -> int:
+    from rollerblader_ocp import application  # numerics load here, with signals trapped
+
     for name, description in application.list_problems():
         print(f"{name:22s} {description}")
     return EXIT_OK
 
 
 def _cmd_simulate(args, limits: Limits) -> int:
+    from rollerblader_ocp import application
+
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration: expected a finite number > 0, got {args.duration!r}")
     report = application.simulate_problem(
@@ -109,6 +112,8 @@ def _cmd_simulate(args, limits: Limits) -> int:
 
 
 def _cmd_solve(args, limits: Limits) -> int:
+    from rollerblader_ocp import application
+
     report = application.solve_problem(
         args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
         animation=not args.no_animation, limits=limits)
@@ -140,7 +145,10 @@ def _cmd_solve(args, limits: Limits) -> int:
 
 
 def _cmd_plot(args, limits: Limits) -> int:
+    from rollerblader_ocp import application
+
     name, paths = application.plot_result(args.result_dir, animation=not args.no_animation)
+    name = "".join(c if c.isprintable() else "?" for c in name)[:100]  # read from a file
     print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK
 
@@ -156,6 +164,8 @@ def _numbers(text: str, count: int, flag: str) -> list[float]:
 
 
 def _cmd_controllability(args, limits: Limits) -> int:
+    from rollerblader_ocp import application
+
     shapes = [_numbers(s, 4, "--shape") for s in (args.shape or ["0,0.1,0,0.1"])]
     velocity = _numbers(args.velocity, 5, "--velocity") if args.velocity else None
     report = application.controllability_report(
@@ -188,9 +198,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
-        args = _build_parser().parse_args(argv)
-        limits = Limits().with_overrides(args.limit)
-        return COMMANDS[args.command](args, limits)
+        with interrupts.trapped():  # also while the numerical libraries load
+            args = _build_parser().parse_args(argv)
+            limits = Limits().with_overrides(args.limit)
+            return COMMANDS[args.command](args, limits)
     except InputError as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT

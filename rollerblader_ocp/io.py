@@ -132,7 +132,8 @@ def read_bounded_text(path: str | os.PathLike, max_bytes: int, what: str = "file
         raise InputError(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
 
 
-def check_nesting(text: str, max_depth: int, source: str | os.PathLike) -> None:
+def check_nesting(text: str, max_depth: int, source: str | os.PathLike,
+                  hint: str = f" (raise it with {FLAG} nesting=N)") -> None:
     """Refuse ``[`` / ``{`` nested deeper than ``max_depth``, before any parser recurses.
 
     Parameters
@@ -145,6 +146,8 @@ def check_nesting(text: str, max_depth: int, source: str | os.PathLike) -> None:
         Deepest nesting accepted.
     source : str or path
         The file, for the message.
+    hint : str
+        How to raise the limit, appended to the message.
 
     Raises
     ------
@@ -159,8 +162,7 @@ def check_nesting(text: str, max_depth: int, source: str | os.PathLike) -> None:
             if depth > max_depth:
                 line = text.count("\n", 0, match.start()) + 1
                 raise InputError(f"{source}: line {line}: [ and {{ nested deeper than "
-                                 f"{max_depth} levels, the limit (raise it with {FLAG} "
-                                 "nesting=N)")
+                                 f"{max_depth} levels, the limit{hint}")
         elif token in "]}":
             depth = max(0, depth - 1)
 
@@ -333,8 +335,8 @@ def load_ocp_problem(
                 if problem_kind(ref) != "simulation":
                     raise ProblemFileError(f"{ref.path} is not a gait (simulation) file")
                 gaits[name] = load_gait_problem(ref)
-            except ProblemFileError as exc:
-                raise ProblemFileError(f"{source.path}: gait {name!r}: {exc}") from None
+            except InputError as exc:  # the parser adds the file and the key
+                raise ProblemFileError(str(exc)) from None
         return gaits[name]
 
     return ocp_problem(source.name, source.path, source.data, load_gait), gaits

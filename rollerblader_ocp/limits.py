@@ -81,7 +81,7 @@ class Limits:
     shooting_steps: int = 20_000
     collocation_degree: int = 9
     integration_steps: int = 200_000
-    nlp_variables: int = 60_000
+    nlp_variables: int = 50_000
     horizon_s: float = 1000.0
     brackets: int = 4000
     file_bytes: int = 1 << 20

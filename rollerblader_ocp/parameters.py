@@ -8,6 +8,10 @@ from dataclasses import asdict, dataclass, fields
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MAX_MAGNITUDE
 
+MIN_PARAMETER = 1e-12
+"""Smallest physical parameter accepted [kg, kg m^2, m] (1e-300 is refused: the mass
+matrix would be singular to working precision)."""
+
 
 @dataclass(frozen=True)
 class Parameters:
@@ -29,8 +33,8 @@ class Parameters:
     Raises
     ------
     InputError
-        If any value is not a finite, strictly positive number of magnitude at most
-        :data:`~rollerblader_ocp.limits.MAX_MAGNITUDE` (a ``ValueError``).
+        If any value is not a finite number in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` =
+        ``[1e-12, 1e6]`` (SI units; a ``ValueError``).
     """
 
     m: float = 2.0
@@ -48,9 +52,10 @@ class Parameters:
                 value = float(value)
             except OverflowError:
                 value = math.inf
-            if not (math.isfinite(value) and 0.0 < value <= MAX_MAGNITUDE):
-                raise InputError(f"parameter {f.name!r} must be finite, > 0 and <= "
-                                 f"{MAX_MAGNITUDE:g}, got {shown(value)}")
+            if not (math.isfinite(value) and MIN_PARAMETER <= value <= MAX_MAGNITUDE):
+                raise InputError(f"parameter {f.name!r} must be finite and in "
+                                 f"[{MIN_PARAMETER:g}, {MAX_MAGNITUDE:g}] (SI units), "
+                                 f"got {shown(value)}")
             object.__setattr__(self, f.name, value)
 
     def as_dict(self) -> dict[str, float]:

@@ -84,14 +84,13 @@ def is_result_directory(path: Path) -> bool:
     path = Path(path)
     if path.is_symlink() or not path.is_dir():
         return False
-    if (path / MARKER).is_file():
-        return True
     try:
         names = {p.name for p in path.iterdir()}
     except OSError:
         return False
-    return bool(names) and names <= KNOWN_FILES and bool(names & {"simulation.json",
-                                                                   "solution.json"})
+    if not names <= KNOWN_FILES:  # a file of the user's inside: not ours to delete
+        return False
+    return MARKER in names or bool(names & {"simulation.json", "solution.json"})
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -135,7 +134,7 @@ def check_output(target: Path, *, force: bool = False, flag: str = "--out",
         ours = is_result_directory(target) if directory else _is_our_report(target)
         if not ours and not force:
             kind = ("a symlink" if target.is_symlink() else "a directory" if target.is_dir()
-                    else "a file")
+                    else "a regular file" if target.is_file() else "a special file")
             raise InputError(f"{flag} {target}: exists and is {kind} this tool did not write; "
                              "refusing to replace it (use --force to replace it)")
     base = _nearest_existing(target.parent)
@@ -314,7 +313,7 @@ def read_summary(result_dir: Path) -> dict:
     if not path.exists():
         raise InputError(f"{result_dir}: not a solve result (no solution.json)")
     text = _read(path)
-    io.check_nesting(text, MAX_JSON_NESTING, str(path))
+    io.check_nesting(text, MAX_JSON_NESTING, str(path), hint=" of a result file")
     try:
         data = json.loads(text)
     except (json.JSONDecodeError, RecursionError) as exc:

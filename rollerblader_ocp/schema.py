@@ -10,7 +10,7 @@ from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.gait import Channel, Gait
 from rollerblader_ocp.limits import MAX_MAGNITUDE, MIN_DURATION_S, MIN_STEPS_PER_PERIOD
 from rollerblader_ocp.model.reduced import R_NAMES
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.parameters import MIN_PARAMETER, Parameters
 from rollerblader_ocp.simulation import GaitProblem
 
 MAX_INTEGER = 10**9
@@ -100,7 +100,9 @@ class Table:
         if positive and value <= 0.0:
             raise self.fail(key, "a number > 0", value)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise self.fail(key, f"a number in [{lo}, {hi}]", value)
+            expected = (f"a number >= {lo:g}" if hi is None else f"a number <= {hi:g}"
+                        if lo is None else f"a number in [{lo:g}, {hi:g}]")
+            raise self.fail(key, expected, value)
         return value
 
     def integer(self, key: str, default: int | None = None, *, minimum: int = 1) -> int:
@@ -188,8 +190,8 @@ def read_parameters(root: Table) -> Parameters:
     if table is None:
         return Parameters()
     defaults = Parameters()
-    values = {k: table.number(k, getattr(defaults, k), positive=True) for k in ("m", "M", "Ic",
-                                                                                "Ip", "b")}
+    values = {k: table.number(k, getattr(defaults, k), lo=MIN_PARAMETER)
+              for k in ("m", "M", "Ic", "Ip", "b")}
     table.finish()
     return Parameters(**values)
 

@@ -60,7 +60,7 @@ def test_singular_start_with_momentum_fails_with_exit_1(tmp_path, capsys):
     path.write_text(text)
     assert main(["simulate", str(path), "--out", str(tmp_path / "res")]) == 1
     err = capsys.readouterr().err
-    assert "singular set" in err and err.count("\n") == 1
+    assert "singular set" in err and err.count("\n") == 1 and str(path) in err
     assert not (tmp_path / "res").exists()
 
 
@@ -170,7 +170,8 @@ def test_failed_solve_is_kept_and_marked(tmp_path, capsys):
         (("gamma1 = 0.4", "gamma1 = 0.9"), "start state violates the shape bounds"),
         (("dx = 0.02", "dx = 0.02\nx = 1.0"), "gives both a pose"),
         (("[ipopt]\n", "[ipopt]\nno_such_option = 3\n"), "key 'ipopt.no_such_option': refused"),
-        (('candidates = ["straight"]', 'candidates = ["gait:nope"]'), "gait 'nope'"),
+        (('candidates = ["straight"]', 'candidates = ["gait:nope"]'),
+         "key 'guess.candidates': expected a gait (simulation) problem; gait 'nope'"),
         (("horizon = 1.0", "horizon = 1.0\nfoo = 2"), "unknown key 'ocp.foo'"),
         (("intervals = 10", "intervals = 0"), "key 'ocp.intervals': expected an integer in [1, "),
         (("horizon = 1.0", 'horizon = 1.0\ntranscription = "pseudospectral"'),
@@ -232,7 +233,8 @@ def test_controllability_json_and_markdown(tmp_path, capsys):
         (["--degree", "0"], "--degree: expected an integer >= 1"),
         (["--model", "lagrangian"], "--model: expected full or reduced"),
         (["--model", "reduced"], "singular set"),
-        (["--velocity", "0,0,0,1,0"], "not an equilibrium"),
+        (["--velocity", "0,0,0,1,0"], "--velocity: "),
+        (["--shape", "0,-0.1,0,0.1"], "--shape: d1 = -0.1: a leg extension must be > 0"),
     ],
 )
 def test_controllability_bad_input(tmp_path, capsys, argv, fragment):

@@ -52,7 +52,7 @@ def test_named_paper_problems_have_the_paper_values():
         ("b = 0.05", "b = 0.05\nc = 1.0", "unknown key 'parameters.c'"),
         ("[gait.d2]", "[gait.d3]", "key 'gait.d2': expected a table"),
         ("theta = 0.0", "theta = true", "key 'initial.theta': expected a number, got True"),
-        ("M = 25.0", "M = 0", "key 'parameters.M': expected a number > 0"),
+        ("M = 25.0", "M = 0", "key 'parameters.M': expected a number >= 1e-12"),
         ("x = 0.0", "x = [0.0]", "key 'initial.x': expected a number"),
     ],
 )

@@ -213,3 +213,12 @@ def test_verification_of_unusable_controls_fails_cleanly(small_full):
     U[3, 1] = np.nan  # CVODES cannot integrate this: reported as unverified, not raised
     v = verify(problem, model, small_full.X, U)
     assert not v.verified and v.final_pose_error == np.inf
+
+
+def test_native_failures_are_named():
+    from rollerblader_ocp.ocp.transcription import native_reason
+
+    exc = RuntimeError("Error in Function::call for 'rollerblader' [IpoptInterface]\n"
+                       "  std::bad_alloc")
+    assert "out of memory" in native_reason(exc)
+    assert native_reason(RuntimeError("a\n  last line  ")) == "last line"

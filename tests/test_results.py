@@ -73,6 +73,14 @@ def test_check_output_refuses_what_the_tool_did_not_write(tmp_path, kind):
     assert results.check_output(target, force=True) == target
 
 
+def test_a_result_holding_a_file_of_the_users_is_not_replaced(tmp_path):
+    target = write_result(tmp_path / "r")
+    (target / "notes.txt").write_text("my observations")
+    assert not results.is_result_directory(target)
+    with pytest.raises(InputError, match="refusing"):
+        results.check_output(target)
+
+
 def test_check_output_accepts_own_and_legacy_results(tmp_path):
     assert results.check_output(write_result(tmp_path / "mine"))
     legacy = tmp_path / "legacy"

@@ -8,7 +8,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.ocp.baseline import gait_effort
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.collocation import DirectCollocation
@@ -76,7 +76,10 @@ def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem]):
     gait = name.removeprefix("gait:")
     if gait not in gaits:
         raise InputError(f"{problem.name}: guess {name!r}: gait {gait!r} was not loaded")
-    return gait_guess(problem, model, t, gaits[gait])
+    try:
+        return gait_guess(problem, model, t, gaits[gait])
+    except ComputationError as exc:
+        raise ComputationError(f"key 'guess.candidates': guess {name!r}: {exc}") from None
 
 
 def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem]) -> dict | None:

@@ -10,7 +10,7 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
@@ -41,7 +41,17 @@ def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:
     """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
     name = table.string("gait")
     time = table.number("time", lo=0.0)
-    return GaitBoundary(load_gait(name), time, f"gait {name} at t = {time:g} s")
+    return GaitBoundary(_gait(table, "gait", name, load_gait), time,
+                        f"gait {name} at t = {time:g} s")
+
+
+def _gait(table: Table, key: str, name: str, load_gait: GaitLoader) -> GaitProblem:
+    """The gait ``name`` that ``key`` refers to; a failure names the file and the key."""
+    try:
+        return load_gait(name)
+    except InputError as exc:
+        raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
+            from None
 
 
 def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[float, ...]:
@@ -222,11 +232,12 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     except InputError as exc:
         raise ProblemFileError(str(exc)) from None
     root.finish()
+    guess_table = Table(path, data.get("guess", {}), "guess.")
     for g in guesses:
-        if g.startswith("gait:"):
-            load_gait(g.removeprefix("gait:"))  # fail early on an unknown gait
+        if g.startswith("gait:"):  # fail early on an unknown gait
+            _gait(guess_table, "candidates", g.removeprefix("gait:"), load_gait)
     if baseline is not None:
-        load_gait(baseline)
+        _gait(Table(path, data["ocp"], "ocp."), "baseline", baseline, load_gait)
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,

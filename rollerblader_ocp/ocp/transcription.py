@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.integrators import rk4
 
 DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
@@ -242,7 +242,11 @@ class IpoptNlp:
         self.monitor.iteration = 0
         start = time.perf_counter()
         with interrupts.native():  # a signal stops Ipopt through the monitor, raises after
-            sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
+            try:
+                sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
+            except RuntimeError as exc:  # raised inside CasADi/Ipopt (std::bad_alloc, ...)
+                raise ComputationError(f"Ipopt failed inside CasADi: {native_reason(exc)}") \
+                    from None
         wall = time.perf_counter() - start
         stats = self.solver.stats()
         w = np.asarray(sol["x"], dtype=float).ravel()
@@ -261,6 +265,15 @@ class IpoptNlp:
             success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
             wall_time_s=wall, stats=clean,
         )
+
+
+def native_reason(exc: BaseException) -> str:
+    """The informative last line of an error raised inside CasADi's compiled code."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    text = lines[-1] if lines else type(exc).__name__
+    if "bad_alloc" in str(exc):
+        text = "out of memory (std::bad_alloc); lower the problem size or the --limit values"
+    return text[:200]
 
 
 def mapped(F: ca.Function, N: int, threads: int) -> ca.Function:

@@ -63,8 +63,9 @@ class Limits:
         ``horizon * steps_per_second`` for the gait-guess simulation and ``time * 2000`` for a
         gait boundary state.
     nlp_variables : int
-        Decision variables of the transcribed NLP (collocation needs 10 to 18 kB of memory
-        per variable: 104000 variables peaked at 1.0 GB, 124000 at 2.3 GB).
+        Decision variables of the transcribed NLP (collocation needs 10 to 21 kB of memory
+        per variable, the most at degree 9: 49600 variables peaked at 1.05 GB, 124000 at
+        2.3 GB; multiple shooting with N = 2000, 32000 variables, at 0.37 GB).
     horizon_s : float
         Longest OCP horizon or simulation duration [s].
     brackets : int
@@ -81,7 +82,7 @@ class Limits:
     shooting_steps: int = 20_000
     collocation_degree: int = 9
     integration_steps: int = 200_000
-    nlp_variables: int = 50_000
+    nlp_variables: int = 40_000
     horizon_s: float = 1000.0
     brackets: int = 4000
     file_bytes: int = 1 << 20

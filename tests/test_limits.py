@@ -46,7 +46,7 @@ def test_defaults_are_documented_values():
     assert limits.intervals == 2000 and limits.steps_per_interval == 20
     assert limits.shooting_steps == 20_000
     assert limits.collocation_degree == 9
-    assert (limits.integration_steps, limits.nlp_variables) == (200_000, 50_000)
+    assert (limits.integration_steps, limits.nlp_variables) == (200_000, 40_000)
     assert (limits.horizon_s, limits.brackets) == (1000.0, 4000)
     assert (limits.file_bytes, limits.nesting) == (1 << 20, 32)
     with pytest.raises(dataclasses.FrozenInstanceError):

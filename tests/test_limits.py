@@ -76,7 +76,7 @@ def test_override_raises_a_limit():
     problem = small(intervals=3000)
     with pytest.raises(InputError):
         check_ocp(problem, Limits(), SRC)
-    limits = Limits().with_overrides(["intervals=5000", "horizon_s=2e3"])
+    limits = Limits().with_overrides(["intervals=5000", "horizon_s=2e3", "nlp_variables=60000"])
     assert limits.intervals == 5000 and limits.horizon_s == 2000.0
     check_ocp(problem, limits, SRC)
     assert Limits().with_overrides([]) == Limits()

@@ -415,7 +415,8 @@ def _strip_legend(t0: float, colour: str = "C0") -> list[Line2D]:
 
 
 # --------------------------------------------------------------------------- shape
-def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool) -> tuple[Figure, Axes, Axes]:
+def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool,
+                 nodes: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[Figure, Axes, Axes]:
     """Shape variables against time: ``gamma1, gamma2`` [rad] above ``d1, d2`` [m].
 
     Parameters
@@ -426,6 +427,9 @@ def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool) -> tuple[Figure, A
         Shape, in the order of :data:`rollerblader_ocp.layout.R`.
     markers : bool
         Mark the samples (circles for leg 1, squares for leg 2).
+    nodes : tuple of arrays, optional
+        ``(t_nodes, r_nodes)``: draw ``(t, r)`` as plain curves (a fine motion) and mark
+        these points instead (gids ``"gamma1_nodes"`` ...); ``markers`` is then ignored.
 
     Returns
     -------
@@ -437,13 +441,23 @@ def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool) -> tuple[Figure, A
     fig, (ax_g, ax_d) = new_figure((6.4, 5.0), nrows=2)
     r = finite(r)
     for ax, group, sym, unit in ((ax_g, "gamma", r"\gamma", "rad"), (ax_d, "d", "d", "m")):
-        (i1, i2), (n1, n2) = R.index(group), R.group_names(group)
-        style1, style2 = ("o-", "s--") if markers else ("-", "--")
-        ax.plot(t, r[:, i1], style1, color="C0", markersize=3, gid=n1, label=rf"${sym}_1$")
-        ax.plot(t, r[:, i2], style2, color="C1", markersize=3, gid=n2, label=rf"${sym}_2$")
+        handles = []
+        for i, name, colour, style, mark in zip(R.index(group), R.group_names(group),
+                                                ("C0", "C1"), ("-", "--"), ("o", "s"),
+                                                strict=True):
+            label = rf"${sym}_{name[-1]}$"
+            with_marks = markers and nodes is None
+            ax.plot(t, r[:, i], style, marker=mark if with_marks else None, color=colour,
+                    markersize=3, gid=name)
+            if nodes is not None:
+                ax.plot(nodes[0], finite(nodes[1])[:, i], linestyle="none", marker=mark,
+                        color=colour, markersize=3, gid=f"{name}_nodes")
+            handles.append(Line2D([], [], linestyle=style, color=colour, markersize=3,
+                                  marker=mark if (markers or nodes is not None) else None,
+                                  label=label))
         ax.set_ylabel(rf"${sym}_1, {sym}_2$ [{unit}]")
         ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(fontsize="small", loc="best")
+        ax.legend(handles=handles, fontsize="small", loc="best")
     return fig, ax_g, ax_d
 
 

@@ -119,7 +119,12 @@ def rk4(ode: ca.Function, h: float, steps: int) -> ca.Function:
     """
     x = ca.SX.sym("x", ode.size1_in(0))
     u = ca.SX.sym("u", ode.size1_in(1))
-    dt = h / steps
+    return ca.Function("rk4", [x, u], [rk4_steps(ode, x, u, h / steps, steps)], ["x", "u"],
+                       ["x_next"])
+
+
+def rk4_steps(ode: ca.Function, x, u, dt, steps: int):
+    """``steps`` classical RK4 steps of length ``dt`` from ``x`` with ``u`` held constant."""
     xk = x
     for _ in range(steps):
         k1 = ode(xk, u)
@@ -127,4 +132,26 @@ def rk4(ode: ca.Function, h: float, steps: int) -> ca.Function:
         k3 = ode(xk + 0.5 * dt * k2, u)
         k4 = ode(xk + dt * k3, u)
         xk = xk + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4", [x, u], [xk], ["x", "u"], ["x_next"])
+    return xk
+
+
+def rk4_scaled(ode: ca.Function, steps: int) -> ca.Function:
+    """Explicit RK4 over one interval whose length ``h`` is an input (a free final time).
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``(x, u) -> xdot``.
+    steps : int
+        Number of RK4 steps per interval.
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, u, h) -> x_next`` as an SX Function, with ``u`` held constant.
+    """
+    h = ca.SX.sym("h")
+    x = ca.SX.sym("x", ode.size1_in(0))
+    u = ca.SX.sym("u", ode.size1_in(1))
+    return ca.Function("rk4_scaled", [x, u, h], [rk4_steps(ode, x, u, h / steps, steps)],
+                       ["x", "u", "h"], ["x_next"])

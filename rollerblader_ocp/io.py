@@ -5,16 +5,25 @@ limit of bytes, never blocking on a FIFO) and checked by :func:`check_nesting` b
 is parsed, so a hostile file cannot hang the program, exhaust its memory or overflow the
 parser's recursion.  With :mod:`rollerblader_ocp.results` (result directories) this is
 the only module that opens files.
+
+Command-line overrides (``--set KEY=VALUE``, ``--guess SPEC``) are applied to the parsed
+tables here, before any validation (:func:`apply_overrides`, :func:`append_guesses`), and
+the problem hash covers them (:func:`problem_sha256`).
 """
 
 from __future__ import annotations
 
+import datetime
 import hashlib
+import json
+import math
 import os
 import re
 import stat
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rollerblader_ocp import schema
@@ -30,6 +39,21 @@ MAX_NAME_CHARS = 100
 """Longest problem name (a file stem; it also names the result directory)."""
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_.+-]+")
 """Characters a problem name may use."""
+SET_FLAG = "--set"
+GUESS_FLAG = "--guess"
+MAX_OVERRIDES = 100
+"""Most ``--set`` (and, separately, ``--guess``) items of one run."""
+MAX_OVERRIDE_KEY_CHARS = 200
+"""Longest ``KEY`` of ``--set KEY=VALUE``."""
+MAX_OVERRIDE_VALUE_CHARS = 10_000
+"""Longest ``VALUE`` of ``--set KEY=VALUE`` (and ``SPEC`` of ``--guess SPEC``)."""
+DEFAULT_GUESSES = ("straight",)
+"""``[guess] candidates`` when a file has none (as in :mod:`rollerblader_ocp.ocp.spec`)."""
+_KEY_PART = re.compile(r"[A-Za-z0-9_-]+")
+"""A TOML bare key: one part of a dotted ``--set`` key."""
+_BARE_WORD = re.compile(r"[A-Za-z][^\s\"'\[\]{},=#]*")
+"""A ``--set`` value that is not TOML but is taken as a string (``reduced``, ``gait:x``)."""
+_MESSAGE_KEY = re.compile(r"key '([^']*)'")
 
 _TOKENS = re.compile(
     r'"""(?:[^"\\]|\\.|"(?!""))*"""'    # multi-line basic string (TOML)
@@ -49,12 +73,39 @@ def _cut(text: str, limit: int = 80) -> str:
 
 @dataclass(frozen=True)
 class ProblemSource:
-    """Where a problem came from: its name, its path and the SHA-256 of its bytes."""
+    """Where a problem came from: its name, its path, its tables and their hashes.
+
+    Attributes
+    ----------
+    name : str
+        The problem name (the file stem).
+    path : Path
+        The file.
+    sha256 : str
+        The problem hash: the file's SHA-256 without overrides, else
+        :func:`problem_sha256` of its bytes and :attr:`overrides`.
+    data : dict
+        The parsed tables, overrides applied.
+    overrides : dict
+        ``KEY -> value`` of every ``--set`` in the order given, then
+        ``guess.candidates`` (the whole list) when ``--guess`` was given.
+    guesses : tuple of str
+        The ``--guess`` candidates appended.
+    file_sha256 : str
+        The SHA-256 of the file's bytes alone (``sha256`` when empty).
+    """
 
     name: str
     path: Path
     sha256: str
     data: dict
+    overrides: dict = field(default_factory=dict)
+    guesses: tuple[str, ...] = ()
+    file_sha256: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.file_sha256:
+            object.__setattr__(self, "file_sha256", self.sha256)
 
 
 def read_bounded_bytes(path: str | os.PathLike, max_bytes: int, what: str = "file") -> bytes:
@@ -250,7 +301,10 @@ def _locate(name_or_file: str) -> Path:
     return path
 
 
-def resolve(name_or_file: str, limits: Limits | None = None) -> ProblemSource:
+def resolve(
+    name_or_file: str, limits: Limits | None = None, *, overrides: Sequence[str] = (),
+    guesses: Sequence[str] = (),
+) -> ProblemSource:
     """Locate, read (bounded) and parse a problem given by name or by path.
 
     Parameters
@@ -259,14 +313,34 @@ def resolve(name_or_file: str, limits: Limits | None = None) -> ProblemSource:
         A problem name (a ``*.toml`` stem in :func:`problems_dir`) or a file.
     limits : Limits, optional
         ``file_bytes`` and ``nesting`` bound the file (defaults: 1 MiB, 32 levels).
+    overrides : sequence of str
+        ``KEY=VALUE`` items (``--set``) applied to the tables (see :func:`apply_overrides`).
+    guesses : sequence of str
+        Candidates appended to ``guess.candidates`` (``--guess``, see
+        :func:`append_guesses`), after the overrides.
+
+    Returns
+    -------
+    ProblemSource
+        With the overrides applied and recorded, and the hash covering them.
 
     Raises
     ------
     ProblemFileError
         Bad or unknown name, unreadable, irregular or oversized file, too deep nesting or
         invalid TOML.
+    InputError
+        A bad ``--set`` or ``--guess`` item (naming the flag).
     """
     limits = limits or Limits()
+    source = _read_problem(name_or_file, limits)
+    if not overrides and not guesses:
+        return source
+    return _overridden(source, overrides, guesses, limits)
+
+
+def _read_problem(name_or_file: str, limits: Limits) -> ProblemSource:
+    """The problem file as it is (see :func:`resolve`)."""
     path = _locate(name_or_file)
     try:
         text = read_bounded_text(path, limits.file_bytes, "problem file")

@@ -4,6 +4,8 @@ This module and :mod:`rollerblader_ocp.io` (problem files) are the only ones tha
 files.  A result directory holds
 
 * ``trajectory.csv`` (columns :data:`SIMULATION_COLUMNS` or :data:`SOLUTION_COLUMNS`),
+* for a solve, ``trajectory_fine.csv``: the re-simulated motion on a grid ``fine_refine``
+  (``solution.json``) times finer than the nodes, with the columns of ``trajectory.csv``,
 * ``simulation.json`` or ``solution.json`` (the run's summary),
 * the figures, ``FAILED`` (the reason) for a failed solve, and
 * the marker file :data:`MARKER`, by which the tool recognises a directory it wrote.
@@ -31,6 +33,7 @@ from rollerblader_ocp import interrupts, io
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.layout import QDOT, XI, Layout, Q, R, U
 from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import SimulationResult
@@ -52,9 +55,9 @@ MARKER = ".rollerblader-result"
 """File that marks a directory written by this tool."""
 
 KNOWN_FILES = frozenset({
-    "trajectory.csv", "simulation.json", "solution.json", "FAILED", "motion.gif", MARKER,
-    "snapshots.png", "path.png", "shape.png", "theta.png", "velocity.png", "motion.png",
-    "inputs.png", "effort.png",
+    "trajectory.csv", "trajectory_fine.csv", "simulation.json", "solution.json", "FAILED",
+    "motion.gif", MARKER, "snapshots.png", "path.png", "shape.png", "theta.png", "velocity.png",
+    "motion.png", "inputs.png", "effort.png", "convergence.png",
 })
 """Every file a result directory can hold (a directory of only these counts as ours)."""
 
@@ -282,13 +285,55 @@ def write_simulation(target: Path, result: SimulationResult, summary: dict,
     return Path(target)
 
 
-def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures: Figures,
-                   failure: str | None) -> Path:
-    """Write a solve's result directory atomically; ``FAILED`` holds ``failure`` if any."""
-    rows = np.column_stack([trajectory.t, trajectory.q, trajectory.qdot,
+def _solution_rows(trajectory: Trajectory) -> np.ndarray:
+    return np.column_stack([trajectory.t, trajectory.q, trajectory.qdot,
                             trajectory.inputs_at_nodes()])
+
+
+def fine_refine(trajectory: Trajectory, fine: Trajectory) -> int:
+    """How many fine intervals ``fine`` has per interval of ``trajectory``.
+
+    Raises
+    ------
+    InputError
+        If ``fine`` does not cut every interval into the same whole number of parts.
+    """
+    intervals, fine_intervals = trajectory.n - 1, fine.n - 1
+    refine = fine_intervals // intervals
+    if refine < 1 or refine * intervals != fine_intervals:
+        raise InputError(f"a fine trajectory of {fine.n} points does not refine "
+                         f"{trajectory.n} nodes")
+    return refine
+
+
+def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures: Figures,
+                   failure: str | None, fine: Trajectory | None = None) -> Path:
+    """Write a solve's result directory atomically; ``FAILED`` holds ``failure`` if any.
+
+    Parameters
+    ----------
+    target : Path
+        The result directory.
+    trajectory : Trajectory
+        The optimum at the nodes, with its inputs (``trajectory.csv``).
+    summary : dict
+        The contents of ``solution.json``; gets ``"figures"`` and, with ``fine``,
+        ``"fine_refine"``.
+    figures : callable
+        Draws the figures into the directory it is given; returns their paths.
+    failure : str or None
+        Why the solve failed (written to ``FAILED``), or None.
+    fine : Trajectory, optional
+        The re-simulated motion on a grid ``fine_refine`` times finer, written as
+        ``trajectory_fine.csv`` (inputs constant on each fine interval).
+    """
+    rows = _solution_rows(trajectory)
+    if fine is not None:
+        summary["fine_refine"] = fine_refine(trajectory, fine)
     with atomic_directory(target) as tmp:
         write_csv(tmp / "trajectory.csv", SOLUTION_COLUMNS, rows)
+        if fine is not None:
+            write_csv(tmp / "trajectory_fine.csv", SOLUTION_COLUMNS, _solution_rows(fine))
         summary["figures"] = [p.name for p in figures(tmp)]
         write_json(tmp / "solution.json", summary)
         if failure is not None:
@@ -332,12 +377,14 @@ def _field(summary: dict, path: Path, key: str, kinds: tuple[type, ...], what: s
     return value
 
 
-def _read_rows(path: Path, nodes: int) -> np.ndarray:
+def _read_rows(path: Path, nodes: int, why: str | None = None) -> np.ndarray:
+    """The numbers of a solution CSV of ``nodes`` rows (``why``: whence that count)."""
     lines = _read(path).splitlines()
     if not lines or tuple(lines[0].split(",")) != SOLUTION_COLUMNS:
         raise InputError(f"{path}: expected the columns {','.join(SOLUTION_COLUMNS)}")
     if len(lines) - 1 != nodes:
-        raise InputError(f"{path}: {len(lines) - 1} rows, but solution.json says {nodes} nodes")
+        why = why or f"solution.json says {nodes} nodes"
+        raise InputError(f"{path}: {len(lines) - 1} rows, but {why}")
     try:
         data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     except ValueError:
@@ -347,15 +394,56 @@ def _read_rows(path: Path, nodes: int) -> np.ndarray:
     return data
 
 
+def _trajectory(path: Path, data: np.ndarray, model: FullModel) -> Trajectory:
+    """The :class:`Trajectory` of the rows of a solution CSV (finite, t increasing)."""
+    t, q, qdot, u = (SOLUTION_LAYOUT.take(data, k) for k in ("t", "q", "qdot", "u"))
+    t = t.ravel()
+    if not (np.isfinite(q).all() and np.isfinite(qdot).all() and np.all(np.diff(t) > 0.0)):
+        raise InputError(f"{path}: t, q and qdot must be finite, with t increasing")
+    return Trajectory(t, q, qdot, u[:-1], model)
+
+
+def _read_fine(result_dir: Path, summary: dict, nodes: Trajectory) -> Trajectory | None:
+    """``trajectory_fine.csv`` if present: ``fine_refine * (nodes - 1) + 1`` rows on the nodes."""
+    path, jpath = result_dir / "trajectory_fine.csv", result_dir / "solution.json"
+    if not (path.exists() or path.is_symlink()):
+        return None
+    refine = _field(summary, jpath, "fine_refine", (int,), "an integer >= 1 (the file "
+                    "trajectory_fine.csv is present)")
+    if refine < 1:
+        raise InputError(f"{jpath}: key 'fine_refine': expected an integer >= 1, got {refine}")
+    rows = refine * (nodes.n - 1) + 1
+    data = _read_rows(path, rows, f"{refine} * ({nodes.n} nodes - 1) + 1 = {rows} expected")
+    fine = _trajectory(path, data, nodes.model)
+    tol = 1e-9 * max(1.0, abs(float(nodes.t[-1])))
+    if np.max(np.abs(fine.t[::refine] - nodes.t)) > tol:
+        raise InputError(f"{path}: every {refine}th time must be a node time of trajectory.csv")
+    return fine
+
+
+def _read_history(summary: dict, path: Path) -> IterationHistory | None:
+    """``solution.json``'s ``history`` (None if absent or null)."""
+    data = summary.get("history")
+    if data is None:
+        return None
+    return IterationHistory.from_dict(data, f"{path}: key 'history'")
+
+
 def read_solution(result_dir: Path) -> MotionRecord:
-    """Read and validate ``solution.json`` and ``trajectory.csv`` of a saved solve.
+    """Read and validate ``solution.json``, ``trajectory.csv`` and ``trajectory_fine.csv``.
+
+    ``trajectory_fine.csv`` is optional (older results have none); when present it is
+    validated like ``trajectory.csv`` and must hold ``fine_refine * (nodes - 1) + 1`` rows
+    (``fine_refine`` from ``solution.json``) whose every ``fine_refine``-th time is a node
+    time.  ``history`` in ``solution.json`` is optional too.
 
     Raises
     ------
     InputError
         If the directory is not a complete, consistent result: wrong columns, a row count
-        that differs from ``solution.json``'s ``nodes``, non-numeric or (in ``t``, ``q``)
-        non-finite entries, ill-typed summary keys, non-regular files.
+        that differs from ``solution.json``'s ``nodes`` (or ``fine_refine``), non-numeric
+        or (in ``t``, ``q``) non-finite entries, ill-typed summary keys (``history``
+        included), non-regular files.
     """
     result_dir = Path(result_dir)
     if not result_dir.is_dir():
@@ -377,14 +465,11 @@ def read_solution(result_dir: Path) -> MotionRecord:
                          f"'effort', got {shown(baseline)}")
     params = _parameters(summary, jpath)
     cpath = result_dir / "trajectory.csv"
-    data = _read_rows(cpath, nodes)
-    t, q, qdot, u = (SOLUTION_LAYOUT.take(data, k) for k in ("t", "q", "qdot", "u"))
-    t = t.ravel()
-    if not (np.isfinite(q).all() and np.isfinite(qdot).all() and np.all(np.diff(t) > 0.0)):
-        raise InputError(f"{cpath}: t, q and qdot must be finite, with t increasing")
-    trajectory = Trajectory(t, q, qdot, u[:-1], FullModel(params))
+    trajectory = _trajectory(cpath, _read_rows(cpath, nodes), FullModel(params))
     return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
-                        ok=bool(flags[0] and flags[1]))
+                        ok=bool(flags[0] and flags[1]),
+                        fine=_read_fine(result_dir, summary, trajectory),
+                        history=_read_history(summary, jpath))
 
 
 def _valid_baseline(baseline: dict) -> bool:
@@ -411,8 +496,8 @@ def _parameters(summary: dict, path: Path) -> Parameters:
 
 __all__ = [
     "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS", "SOLUTION_COLUMNS", "SOLUTION_LAYOUT",
-    "atomic_directory",
-    "check_output", "is_result_directory", "read_solution", "read_summary", "remove_stale",
+    "atomic_directory", "check_output", "fine_refine", "is_result_directory", "read_solution",
+    "read_summary", "remove_stale",
     "software_versions", "write_csv", "write_json", "write_simulation", "write_solution",
     "write_text_atomic",
 ]

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.ocp.transcription import IpoptNlp, Ocp, mapped
+from rollerblader_ocp.ocp.transcription import Dynamics, Ocp, Transcription, mapped
 from rollerblader_ocp.quadrature import lagrange_polynomial
 
 
@@ -29,7 +29,7 @@ def collocation_coefficients(degree: int, scheme: str = "legendre"):
     return tau, C, D
 
 
-class DirectCollocation:
+class DirectCollocation(Transcription):
     """Direct collocation with Legendre points and piecewise-constant controls.
 
     Parameters
@@ -43,46 +43,40 @@ class DirectCollocation:
 
     Notes
     -----
-    Decision variables: the node states ``X_0..X_N``, the controls ``U_k`` and the
-    collocation states ``X_{k,1..d}``.  Constraints: the collocation equations
-    ``sum_r C[r, j] X_{k,r} = h f(X_{k,j}, U_k)`` and continuity
+    Extra decision variables: the collocation states ``X_{k,1..d}``.  Constraints: the
+    collocation equations ``sum_r C[r, j] X_{k,r} = h f(X_{k,j}, U_k)`` and continuity
     ``sum_r D[r] X_{k,r} = X_{k+1}``.  The bounds apply at the nodes and at the
     collocation points.  Same :class:`Ocp`, same :class:`NlpResult` as
-    :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`.
+    :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`; with a free final time
+    ``h = T / N`` is an input of the interval function.
     """
 
     def __init__(self, intervals: int, degree: int = 3, threads: int = 2) -> None:
-        if intervals < 1 or degree < 1 or threads < 1:
-            raise InputError("intervals, degree and threads must be >= 1")
-        self.intervals, self.degree, self.threads = intervals, degree, threads
+        if degree < 1:
+            raise InputError("degree must be >= 1")
+        super().__init__(intervals, threads)
+        self.degree = degree
 
-    def grid(self, horizon: float) -> np.ndarray:
-        """Node times ``t_0..t_N``."""
-        return np.linspace(0.0, horizon, self.intervals + 1)
-
-    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> IpoptNlp:
-        """Transcribe ``ocp`` and create the Ipopt solver."""
+    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h) -> Dynamics:
+        """Collocation equations and continuity; the collocation states as extra variables."""
         N, d, nx, nu = self.intervals, self.degree, ocp.nx, ocp.nu
-        h = ocp.horizon / N
         tau, C, D = collocation_coefficients(d)
         xk, xc, uk = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, d), ca.SX.sym("uk", nu)
+        hs = ca.SX.sym("h") if isinstance(h, ca.MX) else h
         pts = ca.horzcat(xk, xc)
-        resid = [ca.mtimes(pts, ca.DM(C[:, j])) - h * ocp.ode(xc[:, j - 1], uk)
+        resid = [ca.mtimes(pts, ca.DM(C[:, j])) - hs * ocp.ode(xc[:, j - 1], uk)
                  for j in range(1, d + 1)]
-        G = ca.Function("interval", [xk, ca.vec(xc), uk],
-                        [ca.vertcat(*resid), ca.mtimes(pts, ca.DM(D))])
-        X = ca.MX.sym("X", nx, N + 1)
-        U = ca.MX.sym("U", nu, N)
+        inputs = [xk, ca.vec(xc), uk] + ([hs] if isinstance(h, ca.MX) else [])
+        G = ca.Function("interval", inputs, [ca.vertcat(*resid), ca.mtimes(pts, ca.DM(D))])
         Xc = ca.MX.sym("Xc", nx * d, N)
-        coll, xend = mapped(G, N, self.threads)(X[:, :N], Xc, U)
-        g = ca.vertcat(ca.vec(coll), ca.vec(xend - X[:, 1:]))
-        bounds = (np.tile(ocp.x_lb, d * N), np.tile(ocp.x_ub, d * N))
+        args = [X[:, :N], Xc, U] + ([ca.repmat(h, 1, N)] if isinstance(h, ca.MX) else [])
+        coll, xend = mapped(G, N, self.threads)(*args)
 
         def extra_guess(X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
             # collocation states interpolated linearly between the guessed nodes
             s = tau[1:]
-            Xc0 = [(1 - sj) * X0[k] + sj * X0[k + 1] for k in range(N) for sj in s]
-            return np.concatenate(Xc0)
+            return np.concatenate([(1 - sj) * X0[k] + sj * X0[k + 1]
+                                   for k in range(N) for sj in s])
 
-        return IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.vec(Xc), bounds, g,
-                        ipopt or {}, progress, extra_guess=extra_guess)
+        return Dynamics(ca.vertcat(ca.vec(coll), ca.vec(xend - X[:, 1:])), ca.vec(Xc),
+                        np.tile(ocp.x_lb, d * N), np.tile(ocp.x_ub, d * N), extra_guess)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.transcription import NlpResult
 from rollerblader_ocp.ocp.verify import Verification
 from rollerblader_ocp.trajectory import Trajectory
@@ -27,6 +28,11 @@ class MotionRecord:
         ``{"gait": ..., "effort": ...}`` of the reference gait, if any.
     ok : bool
         Solved and verified.
+    fine : Trajectory or None
+        The re-simulated motion on the fine grid (row ``refine * k`` is node ``k``), which
+        the figures sample between the nodes; None if there is none.
+    history : IterationHistory or None
+        Ipopt's per-iteration history of the winning attempt, if recorded.
     """
 
     name: str
@@ -34,6 +40,8 @@ class MotionRecord:
     cost: float
     baseline: dict | None
     ok: bool
+    fine: Trajectory | None = None
+    history: IterationHistory | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +135,17 @@ class OcpSolution:
         return self.success and self.verification.verified
 
     @property
+    def fine(self) -> Trajectory | None:
+        """The winner's re-simulation on the fine grid (:attr:`Verification.fine`), if any."""
+        return self.verification.fine
+
+    @property
+    def history(self) -> IterationHistory | None:
+        """Ipopt's per-iteration history of the winner (``NlpResult.history``), if recorded."""
+        history = getattr(self.winner.result, "history", None)
+        return history if isinstance(history, IterationHistory) else None
+
+    @property
     def t(self) -> np.ndarray:
         """Node times."""
         return self.trajectory.t
@@ -148,11 +167,16 @@ class OcpSolution:
 
     def record(self) -> MotionRecord:
         """The :class:`MotionRecord` of this solution."""
-        return MotionRecord(self.name, self.trajectory, self.cost, self.baseline, self.ok)
+        return MotionRecord(self.name, self.trajectory, self.cost, self.baseline, self.ok,
+                            fine=self.fine, history=self.history)
 
     def summary(self) -> dict:
-        """JSON-ready summary (without the trajectory)."""
+        """JSON-ready summary (without the trajectories).
+
+        ``"history"`` holds :meth:`IterationHistory.as_dict` of the winner, or None.
+        """
         final = self.trajectory.final()
+        history = self.history
         return {
             "name": self.name,
             "model": self.model,
@@ -172,6 +196,7 @@ class OcpSolution:
             "solver_stats": self.winner.result.stats,
             "horizon_s": self.trajectory.duration,
             "nodes": self.trajectory.n,
+            "history": history.as_dict() if history is not None else None,
         }
 
 

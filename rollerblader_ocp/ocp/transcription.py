@@ -10,34 +10,51 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.integrators import rk4
+from rollerblader_ocp.integrators import rk4, rk4_scaled
+from rollerblader_ocp.ocp.objective import Effort, Term
 
 DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
 
 
 @dataclass(frozen=True)
+class PathConstraint:
+    """``lb <= g(x_k) <= ub`` at every node ``k``; ``g`` maps a model state to a column."""
+
+    g: ca.Function
+    lb: np.ndarray
+    ub: np.ndarray
+
+
+@dataclass(frozen=True)
 class Ocp:
-    """Minimum-effort OCP: ``min int_0^T u^T W u dt`` s.t. ``zdot = ode(z, u)`` and bounds.
+    """A continuous-time OCP in a model's coordinates: ``min sum(terms)`` s.t. ``zdot =
+    ode(z, u)``, fixed boundary states, box bounds and path constraints.
 
     Parameters
     ----------
     ode : casadi.Function
         ``(z, u) -> zdot``.
     horizon : float
-        T [s].
+        T [s]; with ``horizon_bounds`` the initial guess of the free final time.
     x0, xf : numpy.ndarray
         Fixed initial and final states.
     x_lb, x_ub, u_lb, u_ub : numpy.ndarray
         Box bounds on states (at the nodes) and controls (``+-inf`` allowed).
     weights : numpy.ndarray
-        Diagonal of W.
+        Diagonal of W of the default effort term.
+    terms : tuple of Term, optional
+        The objective terms; ``None`` means ``(Effort(weights),)``.
+    path : tuple of PathConstraint
+        Constraints at every node.
+    horizon_bounds : (float, float), optional
+        ``(lo, hi)`` of a free final time T; ``None`` fixes T = ``horizon``.
     """
 
     ode: ca.Function
@@ -49,6 +66,9 @@ class Ocp:
     u_lb: np.ndarray
     u_ub: np.ndarray
     weights: np.ndarray
+    terms: tuple[Term, ...] | None = None
+    path: tuple[PathConstraint, ...] = ()
+    horizon_bounds: tuple[float, float] | None = None
 
     @property
     def nx(self) -> int:
@@ -60,10 +80,24 @@ class Ocp:
         """Control dimension."""
         return int(self.ode.size1_in(1))
 
+    @property
+    def objective(self) -> tuple[Term, ...]:
+        """The objective terms (the effort with ``weights`` by default)."""
+        return self.terms if self.terms is not None else (Effort(tuple(self.weights)),)
+
+    @property
+    def free_time(self) -> bool:
+        """Whether T is a decision variable."""
+        return self.horizon_bounds is not None
+
 
 @dataclass(frozen=True)
 class NlpResult:
-    """What one Ipopt run returned, on the transcription's grid."""
+    """What one Ipopt run returned, on the transcription's grid.
+
+    ``T`` is the horizon (the optimum of a free final time); ``w``, ``lam_x`` and ``lam_g``
+    are the whole primal-dual point, for warm starts.
+    """
 
     t: np.ndarray
     X: np.ndarray
@@ -74,6 +108,24 @@ class NlpResult:
     iterations: int
     wall_time_s: float
     stats: dict
+    T: float = float("nan")
+    w: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lam_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lam_g: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    history: object = None
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """What a transcription's hook adds: equality constraints ``g = 0`` and extra variables
+    (a column, with bounds and a guess built from the node guess)."""
+
+    g: ca.MX
+    extra: ca.MX = field(default_factory=lambda: ca.MX(0, 1))
+    extra_lb: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    extra_ub: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    extra_guess: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
+        lambda X0, U0: np.zeros(0))
 
 
 class IterationMonitor(ca.Callback):
@@ -123,42 +175,34 @@ class IterationMonitor(ca.Callback):
         return [0]
 
 
-class MultipleShooting:
-    """Direct multiple shooting with explicit RK4 and piecewise-constant controls.
+class Transcription:
+    """A direct transcription: node states ``X_0..X_N``, piecewise-constant inputs
+    ``U_0..U_{N-1}`` and, for a free final time, T.
+
+    The base class builds what every transcription shares (variables, boundary states and
+    box bounds, objective terms, path constraints at the nodes, a free T) and asks the
+    hook :meth:`dynamics` only for the dynamics constraints and any extra variables.
 
     Parameters
     ----------
     intervals : int
-        Number of shooting intervals N.
-    steps_per_interval : int
-        RK4 steps M per interval.
-
+        Number of intervals N.
     threads : int
-        Worker threads for evaluating the N intervals (``map`` with ``"thread"``).
-
-    Notes
-    -----
-    Decision variables: the states ``X_0..X_N`` at the nodes and the controls
-    ``U_0..U_{N-1}``.  Constraints: continuity ``F(X_k, U_k) = X_{k+1}`` where ``F``
-    is M RK4 steps; fixed ``X_0`` and ``X_N`` and the box bounds enter as variable
-    bounds.  Cost: ``sum_k h U_k^T W U_k`` (exact for piecewise-constant controls).
-    The interval map ``F`` is an SX Function (RK4 of the SX model), called on MX
-    decision variables through ``F.map(N)``: CasADi then builds the exact Hessian
-    of the Lagrangian as a map of per-interval SX derivative functions.  Expanding
-    the whole NLP into one SX graph instead gives the same iterations but takes
-    about 35 s to build (see ``benchmarks/README.md``).
+        Worker threads for the interval map.
     """
 
-    def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2) -> None:
-        if intervals < 1 or steps_per_interval < 1 or threads < 1:
-            raise InputError("intervals, steps_per_interval and threads must be >= 1")
-        self.intervals = intervals
-        self.steps_per_interval = steps_per_interval
-        self.threads = threads
+    def __init__(self, intervals: int, threads: int = 2) -> None:
+        if intervals < 1 or threads < 1:
+            raise InputError("intervals and threads must be >= 1")
+        self.intervals, self.threads = intervals, threads
 
     def grid(self, horizon: float) -> np.ndarray:
-        """Node times ``t_0..t_N``."""
+        """Node times ``t_0..t_N`` for horizon T."""
         return np.linspace(0.0, horizon, self.intervals + 1)
+
+    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h) -> Dynamics:
+        """The dynamics constraints for interval length ``h`` (a float, or MX for free T)."""
+        raise NotImplementedError
 
     def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> IpoptNlp:
         """Transcribe ``ocp`` and create the Ipopt solver.
@@ -173,86 +217,183 @@ class MultipleShooting:
             Called with one line of text every 20 iterations.
         """
         N = self.intervals
-        F = rk4(ocp.ode, ocp.horizon / N, self.steps_per_interval)
         X = ca.MX.sym("X", ocp.nx, N + 1)
         U = ca.MX.sym("U", ocp.nu, N)
-        g = ca.vec(mapped(F, N, self.threads)(X[:, :N], U) - X[:, 1:])
-        empty = (np.zeros(0), np.zeros(0))
-        return IpoptNlp(ocp, self.grid(ocp.horizon), X, U, ca.MX(0, 1), empty, g,
+        T = ca.MX.sym("T") if ocp.free_time else ocp.horizon
+        dyn = self.dynamics(ocp, X, U, T / N)
+        values = [term.expression(T, X, U) for term in ocp.objective]
+        f = values[0]
+        for value in values[1:]:
+            f = f + value
+        ineq, lbg, ubg = [], [], []
+        for pc in ocp.path:
+            ineq.append(ca.vec(pc.g.map(N + 1)(X)))
+            lbg.append(np.tile(pc.lb, N + 1))
+            ubg.append(np.tile(pc.ub, N + 1))
+        g = ca.vertcat(dyn.g, *ineq)
+        ng_eq = int(dyn.g.numel())
+        lbg = np.concatenate([np.zeros(ng_eq), *lbg])
+        ubg = np.concatenate([np.zeros(ng_eq), *ubg])
+        extra, lo, hi, guess = dyn.extra, dyn.extra_lb, dyn.extra_ub, dyn.extra_guess
+        if ocp.free_time:  # T goes last, guessed as the problem's horizon
+            extra = ca.vertcat(extra, T)
+            lo = np.append(lo, ocp.horizon_bounds[0])
+            hi = np.append(hi, ocp.horizon_bounds[1])
+            guess = _with_horizon(guess, ocp.horizon)
+        return IpoptNlp(ocp, self, NlpParts(X, U, extra, lo, hi, guess, f, g, lbg, ubg),
                         ipopt or {}, progress)
+
+
+def _with_horizon(guess, horizon: float):
+    def extended(X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
+        return np.append(guess(X0, U0), horizon)
+
+    return extended
+
+
+class MultipleShooting(Transcription):
+    """Direct multiple shooting with explicit RK4 and piecewise-constant controls.
+
+    Parameters
+    ----------
+    intervals : int
+        Number of shooting intervals N.
+    steps_per_interval : int
+        RK4 steps M per interval.
+    threads : int
+        Worker threads for evaluating the N intervals (``map`` with ``"thread"``).
+
+    Notes
+    -----
+    Constraints: continuity ``F(X_k, U_k) = X_{k+1}`` where ``F`` is M RK4 steps; fixed
+    ``X_0`` and ``X_N`` and the box bounds enter as variable bounds.  The interval map
+    ``F`` is an SX Function (RK4 of the SX model), called on MX decision variables
+    through ``F.map(N)``: CasADi then builds the exact Hessian of the Lagrangian as a map
+    of per-interval SX derivative functions.  Expanding the whole NLP into one SX graph
+    instead gives the same iterations but takes about 35 s to build (see
+    ``benchmarks/README.md``).  With a free final time the step is ``h = T / N``, an
+    input of ``F``.
+    """
+
+    def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2) -> None:
+        if steps_per_interval < 1:
+            raise InputError("steps_per_interval must be >= 1")
+        super().__init__(intervals, threads)
+        self.steps_per_interval = steps_per_interval
+
+    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h) -> Dynamics:
+        """Continuity of M RK4 steps per interval."""
+        N, M = self.intervals, self.steps_per_interval
+        if isinstance(h, ca.MX):
+            F = rk4_scaled(ocp.ode, M)
+            ends = mapped(F, N, self.threads)(X[:, :N], U, ca.repmat(h, 1, N))
+        else:
+            ends = mapped(rk4(ocp.ode, h, M), N, self.threads)(X[:, :N], U)
+        return Dynamics(ca.vec(ends - X[:, 1:]))
+
+
+@dataclass(frozen=True)
+class NlpParts:
+    """The pieces of a transcribed NLP: variables, objective, constraints with bounds."""
+
+    X: ca.MX
+    U: ca.MX
+    extra: ca.MX
+    extra_lb: np.ndarray
+    extra_ub: np.ndarray
+    extra_guess: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    f: ca.MX
+    g: ca.MX
+    lbg: np.ndarray
+    ubg: np.ndarray
 
 
 class IpoptNlp:
     """An NLP over node states ``X`` (nx x N+1), controls ``U`` (nu x N) and extra variables.
 
-    Transcription strategies build the constraints and call this to create the Ipopt
-    solver; the node states and controls come first in the decision vector so that
-    every strategy returns the same :class:`NlpResult`.
+    The node states and controls come first in the decision vector, then the extra
+    variables of the transcription, then T when it is free, so that every strategy
+    returns the same :class:`NlpResult`.
 
     Parameters
     ----------
     ocp : Ocp
-        The problem (bounds, boundary states and weights).
-    t : numpy.ndarray
-        Node times.
-    X, U : casadi.MX
-        Node states and controls.
-    extra : casadi.MX
-        Additional variables (a column; may be empty).
-    extra_bounds : tuple of numpy.ndarray
-        Bounds of the extra variables.
-    g : casadi.MX
-        Equality constraints ``g = 0``.
+        The problem (bounds, boundary states).
+    method : Transcription
+        The transcription (its grid).
+    parts : NlpParts
+        Variables, objective and constraints.
     ipopt : dict
         Ipopt options over :data:`DEFAULT_IPOPT`.
     progress : callable or None
         Progress reporter.
-    extra_guess : callable, optional
-        ``(X0, U0) -> initial values of the extra variables`` (default: none).
     """
 
-    def __init__(self, ocp: Ocp, t, X, U, extra, extra_bounds, g, ipopt: dict, progress,
-                 extra_guess: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-                 ) -> None:
-        N = U.shape[1]
-        self.t, self.N, self.nx, self.nu = t, N, ocp.nx, ocp.nu
-        h = ocp.horizon / N
-        f = h * ca.sum2(ca.mtimes(ca.DM(ocp.weights).T, U**2))
-        w = ca.vertcat(ca.vec(X), ca.vec(U), extra)
+    def __init__(self, ocp: Ocp, method: Transcription, parts: NlpParts, ipopt: dict,
+                 progress) -> None:
+        N = parts.U.shape[1]
+        self.ocp, self.method, self.parts = ocp, method, parts
+        self.N, self.nx, self.nu = N, ocp.nx, ocp.nu
+        w = ca.vertcat(ca.vec(parts.X), ca.vec(parts.U), parts.extra)
         lbx = np.tile(ocp.x_lb[:, None], (1, N + 1))
         ubx = np.tile(ocp.x_ub[:, None], (1, N + 1))
         lbx[:, 0] = ubx[:, 0] = ocp.x0
         lbx[:, N] = ubx[:, N] = ocp.xf
-        self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N), extra_bounds[0]])
-        self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N), extra_bounds[1]])
-        self.ng = int(g.numel())
+        self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N), parts.extra_lb])
+        self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N), parts.extra_ub])
+        self.ng = int(parts.g.numel())
         opts = {"print_time": False, "show_eval_warnings": False,
                 "ipopt": {**DEFAULT_IPOPT, **ipopt}}
-        self.monitor = IterationMonitor(w.numel(), self.ng, np.zeros(self.ng),
-                                        np.zeros(self.ng), progress, every=20)
+        self.monitor = IterationMonitor(w.numel(), self.ng, parts.lbg, parts.ubg, progress,
+                                        every=20)
         opts["iteration_callback"] = self.monitor
-        self.extra_guess = extra_guess or (lambda X0, U0: np.zeros(0))
-        self.solver = ca.nlpsol("rollerblader", "ipopt", {"x": w, "f": f, "g": g}, opts)
+        self.solver = ca.nlpsol("rollerblader", "ipopt", {"x": w, "f": parts.f, "g": parts.g},
+                                opts)
 
-    def solve(self, X0: np.ndarray, U0: np.ndarray) -> NlpResult:
-        """Solve from the guess ``X0`` (N+1, nx) and ``U0`` (N, nu)."""
+    @property
+    def t(self) -> np.ndarray:
+        """Node times for the fixed (or initial) horizon."""
+        return self.method.grid(self.ocp.horizon)
+
+    def initial_point(self, X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
+        """The decision vector of the guess ``X0`` (N+1, nx), ``U0`` (N, nu), within bounds."""
         X0, U0 = np.asarray(X0, dtype=float), np.asarray(U0, dtype=float)
-        w0 = np.concatenate([X0.ravel(), U0.ravel(), self.extra_guess(X0, U0)])
-        w0 = np.clip(w0, self.lbw, self.ubw)
+        w0 = np.concatenate([X0.ravel(), U0.ravel(), self.parts.extra_guess(X0, U0)])
+        return np.clip(w0, self.lbw, self.ubw)
+
+    def solve(self, X0: np.ndarray, U0: np.ndarray, warm: NlpResult | None = None
+              ) -> NlpResult:
+        """Solve from the guess ``X0``, ``U0``, or from a previous primal-dual point ``warm``.
+
+        Parameters
+        ----------
+        X0, U0 : numpy.ndarray
+            Node-state and input guesses (ignored where ``warm`` gives the whole point).
+        warm : NlpResult, optional
+            A result of this same NLP: its ``w``, ``lam_x`` and ``lam_g`` start Ipopt.
+        """
+        args = {"x0": self.initial_point(X0, U0)}
+        if warm is not None and warm.w.shape == args["x0"].shape:
+            args = {"x0": np.clip(warm.w, self.lbw, self.ubw), "lam_x0": warm.lam_x,
+                    "lam_g0": warm.lam_g}
         self.monitor.iteration = 0
         start = time.perf_counter()
         with interrupts.native():  # a signal stops Ipopt through the monitor, raises after
             try:
-                sol = self.solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=0.0, ubg=0.0)
+                sol = self.solver(**args, lbx=self.lbw, ubx=self.ubw, lbg=self.parts.lbg,
+                                  ubg=self.parts.ubg)
             except RuntimeError as exc:  # raised inside CasADi/Ipopt (std::bad_alloc, ...)
                 raise ComputationError(f"Ipopt failed inside CasADi: {native_reason(exc)}") \
                     from None
-        wall = time.perf_counter() - start
+        return self._result(sol, time.perf_counter() - start)
+
+    def _result(self, sol: dict, wall: float) -> NlpResult:
         stats = self.solver.stats()
         w = np.asarray(sol["x"], dtype=float).ravel()
         nX, nU = self.nx * (self.N + 1), self.nu * self.N
         X = w[:nX].reshape(self.N + 1, self.nx)
         U = w[nX:nX + nU].reshape(self.N, self.nu)
+        T = float(w[-1]) if self.ocp.free_time else float(self.ocp.horizon)
         keep = ("return_status", "success", "iter_count", "t_wall_total", "t_proc_total",
                 "n_call_nlp_f", "n_call_nlp_grad_f", "n_call_nlp_hess_l", "n_call_nlp_jac_g")
         clean = {}
@@ -260,11 +401,23 @@ class IpoptNlp:
             if key in stats:
                 value = stats[key]
                 clean[key] = value if isinstance(value, bool | int | float | str) else str(value)
+        t = self.method.grid(T if np.isfinite(T) else self.ocp.horizon)
         return NlpResult(
-            t=self.t, X=X, U=U, cost=float(sol["f"]), status=str(stats.get("return_status")),
+            t=t, X=X, U=U, cost=float(sol["f"]), status=str(stats.get("return_status")),
             success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", 0)),
-            wall_time_s=wall, stats=clean,
+            wall_time_s=wall, stats=clean, T=T, w=w,
+            lam_x=np.asarray(sol["lam_x"], dtype=float).ravel(),
+            lam_g=np.asarray(sol["lam_g"], dtype=float).ravel(),
+            history=_history(stats),
         )
+
+
+def _history(stats: dict):
+    try:
+        from rollerblader_ocp.ocp.history import IterationHistory
+    except ImportError:  # the history module arrives with the dense-output work
+        return None
+    return IterationHistory.from_stats(stats)
 
 
 def native_reason(exc: BaseException) -> str:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -15,6 +15,28 @@ from rollerblader_ocp.trajectory import Trajectory
 POSE_TOL = 1e-4
 STATE_TOL = 1e-3
 BOUND_TOL = 1e-4
+REFINE = 10
+"""Fine re-simulation intervals per shooting interval."""
+
+
+def refined_grid(t: np.ndarray, refine: int = REFINE) -> np.ndarray:
+    """``t`` with every interval cut into ``refine`` equal parts; ``t`` at every refine-th entry.
+
+    Parameters
+    ----------
+    t : (n,) array
+        Increasing times.
+    refine : int
+        Sub-intervals per interval, >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``refine * (n - 1) + 1`` times; entry ``refine * k`` is exactly ``t[k]``.
+    """
+    t = np.asarray(t, dtype=float).ravel()
+    sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, refine, endpoint=False)
+    return np.append(sub.ravel(), t[-1])
 
 
 @dataclass(frozen=True)
@@ -43,6 +65,11 @@ class Verification:
     verified : bool
         The re-simulation reaches the target: ``final_pose_error <= 1e-4`` and
         ``final_state_error <= 1e-3``.
+    fine : Trajectory or None
+        The re-simulated motion on the fine grid (:data:`REFINE` sub-intervals per
+        shooting interval, full coordinates), each node control repeated on its
+        sub-intervals; row ``REFINE * k`` is node ``k``.  None if CVODES failed or the
+        motion is not finite.  Not part of :meth:`as_dict` and not compared.
     """
 
     max_node_state_error: float
@@ -53,10 +80,11 @@ class Verification:
     bounds_hold_between_nodes: bool
     verified: bool
     final_pose: tuple[float, float, float] = (float("nan"),) * 3
+    fine: Trajectory | None = field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict:
-        """Plain dictionary for JSON."""
-        return asdict(self)
+        """Plain dictionary for JSON (every field but :attr:`fine`)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "fine"}
 
 
 def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarray) -> Verification:
@@ -71,12 +99,18 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     X, U : numpy.ndarray
         Optimised states (N+1, nx) and controls (N, 4).
 
+    Returns
+    -------
+    Verification
+        The errors, and the fine motion as :attr:`Verification.fine`.
+
     Notes
     -----
     The re-simulation uses CVODES (variable order, variable step, tolerances 1e-10),
-    which shares nothing with the transcription's fixed-step RK4.
+    which shares nothing with the transcription's fixed-step RK4.  The node times are
+    ``linspace(0, T, N + 1)``, the grid of both transcriptions.
     """
-    refine = 10
+    refine = REFINE
     U_fine = np.repeat(U, refine, axis=0)
     try:
         Z = simulate_ode(model.ode, X[0], U_fine, problem.horizon, tol=1e-10)
@@ -85,7 +119,7 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         return Verification(inf, inf, inf, inf, inf, False, False)
     nodes = Z[::refine]
     q, qdot = model.to_full(Z)
-    fine = np.linspace(0.0, problem.horizon, len(Z))
+    fine = refined_grid(np.linspace(0.0, problem.horizon, len(U) + 1), refine)
     target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)
     pose_err = float(np.max(np.abs(Q.take(q[-1] - target_q, "pose"))))
     state_err = float(max(np.max(np.abs(q[-1] - target_q)),
@@ -107,4 +141,5 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         bounds_hold_between_nodes=bool(violation <= BOUND_TOL),
         verified=bool(verified and finite),
         final_pose=tuple(float(v) for v in Q.take(q[-1], "pose")),
+        fine=resim,
     )

@@ -111,6 +111,19 @@ def check_shape(shape: Sequence[float], flag: str) -> None:
             raise InputError(f"{flag}: {name} = {g:g}: expected |gamma| < pi [rad]")
 
 
+def provenance(source: io.ProblemSource) -> dict:
+    """The summary keys naming the problem: its hashes and the overrides, in order.
+
+    ``problem_sha256`` covers the file and the overrides (the file's SHA-256 alone when
+    there are none); ``problem_file_sha256`` is the file's.
+    """
+    return {
+        "problem_sha256": source.sha256,
+        "problem_file_sha256": source.file_sha256,
+        "overrides": io.recorded_overrides(source),
+    }
+
+
 def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> dict:
     """JSON-ready summary of a simulation, with the closed-form check when one exists."""
     prob = result.problem
@@ -118,7 +131,7 @@ def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> di
         "name": prob.name,
         "kind": "simulation",
         "problem_file": io.display_path(source.path),
-        "problem_sha256": source.sha256,
+        **provenance(source),
         **result.final(),
         "gait_symmetry": prob.gait.symmetry(),
         "xi_initial": [float(v) for v in result.xi[0]],
@@ -137,7 +150,7 @@ def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> di
 def simulate_problem(
     problem: str, *, duration: float | None = None, out: Path | None = None,
     force: bool = False, steps_per_second: int = STEPS_PER_SECOND,
-    limits: Limits | None = None,
+    limits: Limits | None = None, overrides: Sequence[str] = (),
 ) -> SimulationReport:
     """Simulate a gait file (shape driven by eq. 23) and write its result directory.
 
@@ -146,7 +159,7 @@ def simulate_problem(
     problem : str
         A problem name or a path to a ``.toml`` simulation file.
     duration : float, optional
-        Overrides ``[simulation] duration`` [s].
+        Overrides ``[simulation] duration`` [s] (also one given in ``overrides``).
     out : Path, optional
         Result directory (default ``results/<name>``).
     force : bool
@@ -155,6 +168,9 @@ def simulate_problem(
         Fixed integration steps per second.
     limits : Limits, optional
         Size limits checked before anything is built (default :class:`Limits`()).
+    overrides : sequence of str
+        ``KEY=VALUE`` items applied to the file's tables before they are checked (the
+        CLI's ``--set``; see :func:`io.apply_overrides`).
 
     Raises
     ------
@@ -165,17 +181,19 @@ def simulate_problem(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem, limits)
-        if io.problem_kind(source) != "simulation":
-            raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
-        gait_problem = io.load_gait_problem(source)
+        source = io.resolve(problem, limits, overrides=overrides)
+        with io.attributed(source):
+            if io.problem_kind(source) != "simulation":
+                raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
+            gait_problem = io.load_gait_problem(source)
         if duration is not None:
             gait_problem = _with_duration(gait_problem, duration)
         if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
                 or steps_per_second < 1:
             raise InputError(f"--steps-per-second: expected an integer >= 1, "
                              f"got {steps_per_second!r}")
-        check_simulation(gait_problem, steps_per_second, limits, source.path)
+        with io.attributed(source):
+            check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = _output(out, gait_problem.name, force)
         try:
             with console.captured() as messages:
@@ -228,7 +246,7 @@ def failure_reason(solution: OcpSolution) -> str:
 def solve_problem(
     problem: str, *, out: Path | None = None, force: bool = False,
     progress: Callable[[str], None] | None = None, animation: bool = True,
-    limits: Limits | None = None,
+    limits: Limits | None = None, overrides: Sequence[str] = (), guesses: Sequence[str] = (),
 ) -> SolveReport:
     """Solve an optimal-control file, verify the optimum and write its result directory.
 
@@ -246,6 +264,12 @@ def solve_problem(
         Also write ``motion.gif``.
     limits : Limits, optional
         Size limits checked before anything is built (default :class:`Limits`()).
+    overrides : sequence of str
+        ``KEY=VALUE`` items applied to the file's tables before they are checked (the
+        CLI's ``--set``; see :func:`io.apply_overrides`).
+    guesses : sequence of str
+        Initial-guess specs appended to ``guess.candidates`` after ``overrides`` (the
+        CLI's ``--guess``; checked by the OCP spec like the file's own).
 
     Returns
     -------
@@ -256,31 +280,27 @@ def solve_problem(
     Raises
     ------
     InputError
-        Bad problem, a size beyond the limits, a problem the model cannot pose, an
-        unusable output location.
+        Bad problem, bad override, a size beyond the limits, a problem the model cannot
+        pose, an unusable output location.
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem, limits)
-        if io.problem_kind(source) != "ocp":
-            raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
-        ocp_problem, gaits = io.load_ocp_problem(source, limits)
-        check_ocp(ocp_problem, limits, source.path)
+        source = io.resolve(problem, limits, overrides=overrides, guesses=guesses)
+        with io.attributed(source):
+            if io.problem_kind(source) != "ocp":
+                raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
+            ocp_problem, gaits = io.load_ocp_problem(source, limits)
+            check_ocp(ocp_problem, limits, source.path)
         target = _output(out, ocp_problem.name, force)
         from rollerblader_ocp.ocp.solve import solve
 
-        try:
-            with console.captured() as messages:
-                solution = solve(ocp_problem, gaits, progress=progress)
-        except InputError as exc:
-            raise InputError(f"{source.path}: {exc}") from None
-        except ComputationError as exc:
-            raise ComputationError(f"{source.path}: {exc}") from None
+        with io.attributed(source):
+            solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path)
         reason = "solved and verified" if solution.ok else failure_reason(solution)
         summary = {
             **solution.summary(),
             "problem_file": io.display_path(source.path),
-            "problem_sha256": source.sha256,
+            **provenance(source),
             "versions": results.software_versions(),
             "result_dir": str(target),
             "reason": reason,
@@ -291,6 +311,21 @@ def solve_problem(
                                    _solution_figures(solution, animation),
                                    None if solution.ok else reason)
         return SolveReport(solution, summary, target)
+
+
+def _solved(
+    solve: Callable[..., OcpSolution], ocp_problem, gaits: dict,
+    progress: Callable[[str], None] | None, path: Path,
+) -> tuple[OcpSolution, console.Messages]:
+    """``solve(...)`` with the solver's output captured; errors name ``path``."""
+    try:
+        with console.captured() as messages:
+            solution = solve(ocp_problem, gaits, progress=progress)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+    except ComputationError as exc:
+        raise ComputationError(f"{path}: {exc}") from None
+    return solution, messages
 
 
 def plot_result(result_dir: Path, animation: bool = True) -> tuple[str, list[Path]]:
@@ -351,6 +386,6 @@ def controllability_report(
 
 __all__ = [
     "ControllabilityReport", "SimulationReport", "SolveReport", "controllability_report",
-    "failure_reason", "list_problems", "plot_result", "simulate_problem",
+    "failure_reason", "list_problems", "plot_result", "provenance", "simulate_problem",
     "simulation_summary", "solve_problem",
 ]

@@ -46,6 +46,13 @@ def _common(parser: argparse.ArgumentParser, out_help: str) -> None:
                         help="replace --out even if this tool did not write it")
 
 
+def _overrides(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--set", action="append", default=[], dest="overrides",
+                        metavar="KEY=VALUE",
+                        help="override a key of the problem file, e.g. ocp.horizon=1.5 or "
+                             "bounds.gamma=[-0.6,0.6] (VALUE is TOML; repeatable)")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -57,10 +64,15 @@ def _build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="simulate a gait file (shape driven by eq. 23)")
     sim.add_argument("problem", metavar="NAME_OR_FILE")
     sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
+    _overrides(sim)
     _common(sim, "result directory (default results/<name>)")
     sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
     sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
     sol.add_argument("problem", metavar="NAME_OR_FILE")
+    _overrides(sol)
+    sol.add_argument("--guess", action="append", default=[], dest="guesses", metavar="SPEC",
+                     help="also solve from this initial guess (appended to [guess] "
+                          "candidates; repeatable), e.g. gait:paper_forward")
     _common(sol, "result directory (default results/<name>)")
     sol.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     sol.add_argument("--no-animation", action="store_true", help="skip motion.gif")
@@ -98,7 +110,7 @@ def _cmd_simulate(args, limits: Limits) -> int:
         raise InputError(f"--duration: expected a finite number > 0, got {args.duration!r}")
     report = application.simulate_problem(
         args.problem, duration=args.duration, out=args.out, force=args.force,
-        steps_per_second=args.steps_per_second, limits=limits)
+        steps_per_second=args.steps_per_second, limits=limits, overrides=args.overrides)
     s = report.summary
     if args.json:
         print(json.dumps(s))
@@ -116,7 +128,8 @@ def _cmd_solve(args, limits: Limits) -> int:
 
     report = application.solve_problem(
         args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
-        animation=not args.no_animation, limits=limits)
+        animation=not args.no_animation, limits=limits, overrides=args.overrides,
+        guesses=args.guesses)
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
     if not report.ok:

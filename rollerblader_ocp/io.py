@@ -333,14 +333,14 @@ def resolve(
         A bad ``--set`` or ``--guess`` item (naming the flag).
     """
     limits = limits or Limits()
-    source = _read_problem(name_or_file, limits)
+    source, raw = _read_problem(name_or_file, limits)
     if not overrides and not guesses:
         return source
-    return _overridden(source, overrides, guesses, limits)
+    return _overridden(source, raw, overrides, guesses, limits)
 
 
-def _read_problem(name_or_file: str, limits: Limits) -> ProblemSource:
-    """The problem file as it is (see :func:`resolve`)."""
+def _read_problem(name_or_file: str, limits: Limits) -> tuple[ProblemSource, bytes]:
+    """The problem file as it is, and its bytes (see :func:`resolve`)."""
     path = _locate(name_or_file)
     try:
         text = read_bounded_text(path, limits.file_bytes, "problem file")
@@ -356,8 +356,299 @@ def _read_problem(name_or_file: str, limits: Limits) -> ProblemSource:
     if _data_depth(data) > limits.nesting + 1:
         raise ProblemFileError(f"{path}: tables nested deeper than {limits.nesting} levels, "
                                f"the limit (raise it with {FLAG} nesting=N)")
-    sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return ProblemSource(path.stem, path, sha, data)
+    raw = text.encode("utf-8")  # the file's bytes: UTF-8 decodes and encodes losslessly
+    return ProblemSource(path.stem, path, problem_sha256(raw, {}), data), raw
+
+
+def _overridden(source: ProblemSource, raw: bytes, overrides: Sequence[str],
+                guesses: Sequence[str], limits: Limits) -> ProblemSource:
+    """``source`` with ``--set`` and ``--guess`` applied, recorded and hashed."""
+    pairs = parse_overrides(overrides, limits)
+    data = set_values(source.data, pairs, source.path)
+    if guesses:
+        data, candidates = append_guesses(data, guesses, source.path)
+        pairs["guess.candidates"] = candidates
+    if _data_depth(data) > limits.nesting + 1:
+        raise InputError(f"{SET_FLAG}: {source.path}: tables nested deeper than "
+                         f"{limits.nesting} levels, the limit (raise it with {FLAG} nesting=N)")
+    sha = problem_sha256(raw, pairs)
+    return ProblemSource(source.name, source.path, sha, data, pairs, tuple(guesses),
+                         source.sha256)
+
+
+def parse_override(item: str, limits: Limits | None = None) -> tuple[str, object]:
+    """Split one ``KEY=VALUE`` item of ``--set`` and parse its value as TOML.
+
+    Parameters
+    ----------
+    item : str
+        ``KEY=VALUE``: ``KEY`` a dotted path of TOML bare keys (``ocp.horizon``,
+        ``gait.d1.amplitude``), ``VALUE`` a TOML value (``1.5``, ``[-0.6, 0.6]``,
+        ``"adaptive"``, ``true``, ``{ offset = 0.1 }``).  Spaces around either are ignored.
+    limits : Limits, optional
+        ``nesting`` bounds the value's ``[`` / ``{`` nesting.
+
+    Returns
+    -------
+    tuple
+        The key and the value.  A value that is not TOML but a bare word (a letter, then
+        no space, quote, bracket, brace, comma, ``=`` or ``#``: ``reduced``,
+        ``gait:paper_forward``) is taken as that string.
+
+    Raises
+    ------
+    InputError
+        Naming ``--set``: no ``=``, a key or value too long, a malformed key, a value that
+        is neither TOML nor a bare word, or a date or time.
+    """
+    text = str(item)
+    key, sep, value = (part.strip() for part in text.partition("="))
+    if not sep:
+        raise InputError(f"{SET_FLAG} {shown(text)}: expected KEY=VALUE")
+    if len(key) > MAX_OVERRIDE_KEY_CHARS:
+        raise InputError(f"{SET_FLAG} {shown(key)}: KEY is {len(key)} characters long; at "
+                         f"most {MAX_OVERRIDE_KEY_CHARS} are allowed")
+    if len(value) > MAX_OVERRIDE_VALUE_CHARS:
+        raise InputError(f"{SET_FLAG} {key}: VALUE is {len(value)} characters long; at most "
+                         f"{MAX_OVERRIDE_VALUE_CHARS} are allowed")
+    if not all(_KEY_PART.fullmatch(part) for part in key.split(".")):
+        raise InputError(f"{SET_FLAG} {shown(text)}: expected KEY=VALUE with KEY a dotted "
+                         "path of names (letters, digits, _ and -), e.g. ocp.horizon=1.5")
+    return key, _toml_value(key, value, (limits or Limits()).nesting)
+
+
+def _toml_value(key: str, text: str, max_depth: int) -> object:
+    """``text`` parsed as one TOML value, or as a string when it is a bare word."""
+    where = f"{SET_FLAG} {key}"
+    check_nesting(text, max_depth, where)
+    try:
+        parsed = tomllib.loads(f"v = {text}")
+    except (tomllib.TOMLDecodeError, RecursionError):
+        if _BARE_WORD.fullmatch(text):
+            return text
+        raise InputError(f"{where}={shown(text)}: expected a TOML value (a number, true, "
+                         "false, a quoted string, an array [...] or a table {...}) or a "
+                         "bare word") from None
+    if set(parsed) != {"v"}:
+        raise InputError(f"{where}={shown(text)}: expected a single TOML value")
+    if _holds_date(parsed["v"]):
+        raise InputError(f"{where}={shown(text)}: expected a value that is not a date or time")
+    return parsed["v"]
+
+
+def _holds_date(value: object) -> bool:
+    """Whether a parsed TOML value holds a date or time anywhere (iterative)."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, datetime.date | datetime.time):
+            return True
+        if isinstance(item, dict | list):
+            stack.extend(item.values() if isinstance(item, dict) else item)
+    return False
+
+
+def parse_overrides(overrides: Sequence[str], limits: Limits | None = None) -> dict[str, object]:
+    """``KEY -> value`` of ``--set`` items, in the order given (see :func:`parse_override`).
+
+    Raises
+    ------
+    InputError
+        Naming ``--set``: more than :data:`MAX_OVERRIDES` items, a bad item, a key given
+        twice, or a key inside another one (``bounds`` and ``bounds.gamma``).
+    """
+    if len(overrides) > MAX_OVERRIDES:
+        raise InputError(f"{SET_FLAG}: {len(overrides)} overrides given; at most "
+                         f"{MAX_OVERRIDES} are allowed")
+    pairs: dict[str, object] = {}
+    for item in overrides:
+        key, value = parse_override(item, limits)
+        for other in pairs:
+            if key == other or f"{key}.".startswith(f"{other}.") \
+                    or f"{other}.".startswith(f"{key}."):
+                raise InputError(f"{SET_FLAG} {key}: conflicts with {SET_FLAG} {other}; "
+                                 "expected each key once, none inside another")
+        pairs[key] = value
+    return pairs
+
+
+def set_values(data: dict, pairs: Mapping[str, object], source: str | os.PathLike) -> dict:
+    """A copy of ``data`` with each dotted ``KEY`` set to its value.
+
+    Missing intermediate tables are created.  ``data`` is not modified: the tables on
+    each key's path are copied, the others shared.
+
+    Raises
+    ------
+    InputError
+        Naming ``--set``, the key and ``source``: a key inside a value that is not a table.
+    """
+    result = dict(data)
+    for key, value in pairs.items():
+        *parents, last = key.split(".")
+        table = result
+        for depth, part in enumerate(parents):
+            child = table.get(part, {})
+            if not isinstance(child, dict):
+                where = ".".join(parents[:depth + 1])
+                raise InputError(f"{SET_FLAG} {key}: {source}: key '{where}' is "
+                                 f"{shown(child, 40)}, not a table; expected a table to set "
+                                 f"'{key}' in")
+            table[part] = dict(child)
+            table = table[part]
+        table[last] = value
+    return result
+
+
+def apply_overrides(data: dict, overrides: Sequence[str], source: str | os.PathLike,
+                    limits: Limits | None = None) -> dict:
+    """A copy of the parsed tables ``data`` with ``--set KEY=VALUE`` items applied.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed problem file (not modified).
+    overrides : sequence of str
+        ``KEY=VALUE`` items (see :func:`parse_override` and :func:`parse_overrides`).
+    source : str or path
+        The file, for messages.
+    limits : Limits, optional
+        ``nesting`` bounds each value.
+
+    Returns
+    -------
+    dict
+        The new tables; validating them is the caller's business, so every check of a
+        problem file applies to the overrides unchanged.
+
+    Raises
+    ------
+    InputError
+        A bad item, or a key inside a value that is not a table (naming ``--set``).
+    """
+    return set_values(data, parse_overrides(overrides, limits), source)
+
+
+def append_guesses(data: dict, guesses: Sequence[str],
+                   source: str | os.PathLike) -> tuple[dict, list]:
+    """A copy of ``data`` with ``guesses`` appended to ``guess.candidates`` (``--guess``).
+
+    A file without candidates starts from :data:`DEFAULT_GUESSES`; a candidate already
+    listed is not repeated.  The strings are not checked here (the OCP spec does that).
+
+    Returns
+    -------
+    tuple
+        The new tables and the new candidate list.
+
+    Raises
+    ------
+    InputError
+        Naming ``--guess``: too many or too long candidates, ``guess`` not a table or
+        ``guess.candidates`` not an array.
+    """
+    if len(guesses) > MAX_OVERRIDES:
+        raise InputError(f"{GUESS_FLAG}: {len(guesses)} candidates given; at most "
+                         f"{MAX_OVERRIDES} are allowed")
+    table = data.get("guess", {})
+    if not isinstance(table, dict):
+        raise InputError(f"{GUESS_FLAG}: {source}: key 'guess': expected a table to append "
+                         f"to, got {shown(table, 40)}")
+    current = table.get("candidates", list(DEFAULT_GUESSES))
+    if not isinstance(current, list):
+        raise InputError(f"{GUESS_FLAG}: {source}: key 'guess.candidates': expected an array "
+                         f"of strings to append to, got {shown(current, 40)}")
+    candidates = list(current)
+    for spec in (str(g) for g in guesses):
+        if len(spec) > MAX_OVERRIDE_VALUE_CHARS:
+            raise InputError(f"{GUESS_FLAG}: SPEC is {len(spec)} characters long; at most "
+                             f"{MAX_OVERRIDE_VALUE_CHARS} are allowed")
+        if spec not in candidates:
+            candidates.append(spec)
+    return set_values(data, {"guess.candidates": candidates}, source), candidates
+
+
+def canonical_overrides(overrides: Mapping[str, object]) -> str:
+    """The overrides as canonical JSON: keys sorted, no spaces, ASCII, ``Infinity``/``NaN``."""
+    return json.dumps(dict(overrides), sort_keys=True, separators=(",", ":"),
+                      ensure_ascii=True, allow_nan=True)
+
+
+def problem_sha256(file_bytes: bytes, overrides: Mapping[str, object]) -> str:
+    """The problem hash: the file's SHA-256, extended by the overrides when there are any.
+
+    Parameters
+    ----------
+    file_bytes : bytes
+        The problem file's bytes.
+    overrides : mapping
+        ``KEY -> value`` (:attr:`ProblemSource.overrides`).
+
+    Returns
+    -------
+    str
+        Without overrides ``sha256(file bytes)``, as always; with them
+        ``sha256(file bytes + b"\0" + canonical_overrides(overrides) in ASCII)``.
+    """
+    if not overrides:
+        return hashlib.sha256(file_bytes).hexdigest()
+    return hashlib.sha256(file_bytes + b"\0" + canonical_overrides(overrides).encode())\
+        .hexdigest()
+
+
+def recorded_overrides(source: ProblemSource) -> dict:
+    """The overrides for a summary: JSON-ready, ``inf`` / ``-inf`` / ``nan`` as strings."""
+    return {key: _json_ready(value) for key, value in source.overrides.items()}
+
+
+def _json_ready(value: object) -> object:
+    """``value`` with non-finite floats spelled as TOML spells them (a strict JSON value)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def override_note(message: str, source: ProblemSource) -> str:
+    """What to append to an error about ``source`` that an override may have caused.
+
+    Returns
+    -------
+    str
+        ``" (from --set KEY)"`` (or ``" (from --guess)"``) when the message names an
+        overridden key, a key inside it or one containing it; ``" (with --set K1, --set
+        K2, ...)"`` when it names none but is about the file; else ``""``.
+    """
+    if not source.overrides:
+        return ""
+    named = _MESSAGE_KEY.findall(message)
+    for key in source.overrides:
+        if any(f"{k}.".startswith(f"{key}.") or f"{key}.".startswith(f"{k}.") for k in named):
+            return f" (from {_flag(key, source)})"
+    if not message.startswith(str(source.path)):
+        return ""
+    flags = [_flag(key, source) for key in source.overrides]
+    return f" (with {', '.join(flags[:3])}{', ...' if len(flags) > 3 else ''})"
+
+
+def _flag(key: str, source: ProblemSource) -> str:
+    """``--set KEY``, or ``--guess`` for the candidates it extended."""
+    return GUESS_FLAG if key == "guess.candidates" and source.guesses else f"{SET_FLAG} {key}"
+
+
+@contextmanager
+def attributed(source: ProblemSource) -> Iterator[None]:
+    """Re-raise an :class:`InputError` about ``source`` with :func:`override_note` added."""
+    try:
+        yield
+    except InputError as exc:
+        note = override_note(str(exc), source)
+        if note:
+            exc.args = (f"{exc}{note}",)
+        raise
 
 
 def display_path(path: Path) -> str:

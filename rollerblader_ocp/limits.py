@@ -203,8 +203,9 @@ def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) ->
                          f"{MIN_DURATION_S:g} s")
     if n > limits.intervals:
         raise _refuse(src, "ocp.intervals", n, limits.intervals, "intervals")
-    if problem.horizon > limits.horizon_s:
-        raise _refuse(src, "ocp.horizon", problem.horizon, limits.horizon_s, "horizon_s",
+    longest = problem.horizon_bounds[1] if problem.horizon_bounds else problem.horizon
+    if longest > limits.horizon_s:
+        raise _refuse(src, "ocp.horizon", longest, limits.horizon_s, "horizon_s",
                       "seconds")
     if problem.transcription == "collocation":
         if problem.collocation_degree > limits.collocation_degree:

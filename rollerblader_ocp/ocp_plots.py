@@ -6,6 +6,10 @@ an Agg canvas (no ``pyplot``, no window), saved as a PNG at
 :data:`~rollerblader_ocp.figure.DPI` when a path is given.  The inputs
 ``u[k] = (tau_gamma1, f_d1, tau_gamma2, f_d2)`` are constant on ``[t_k, t_k+1)``.
 
+Between the nodes the motion is the re-simulated one (``record.fine``, CVODES on a grid
+10 times finer than the nodes) when the record has it; without it, ``q`` is linear
+between the nodes.  Node markers stay at the optimised nodes.
+
 A failed solve may carry NaN or inf in ``q`` or ``u``: the figures are still drawn,
 with limits from the finite values, gaps at the others and no robot where its
 configuration is not finite.
@@ -40,12 +44,12 @@ from rollerblader_ocp.figure import (
     time_axis,
 )
 from rollerblader_ocp.layout import U
-from rollerblader_ocp.trajectory import robot_geometry
+from rollerblader_ocp.trajectory import Trajectory, robot_geometry
 
 if TYPE_CHECKING:  # the figures only read attributes; no import of the solver at run time
     from rollerblader_ocp.ocp.solution import MotionRecord
 
-SOLUTION_FIGURES = ("motion", "shape", "inputs", "effort")
+SOLUTION_FIGURES = ("motion", "shape", "inputs", "effort", "convergence")
 """Base names of the PNG files written by :func:`write_solution_figures`."""
 
 N_SNAPSHOTS = 6
@@ -60,6 +64,16 @@ _GIF_DPI = 80
 
 
 # --------------------------------------------------------------------------- helpers
+def fine_motion(record: MotionRecord) -> Trajectory | None:
+    """The record's fine (re-simulated) motion if it has a finite one over the same horizon."""
+    fine, traj = getattr(record, "fine", None), record.trajectory
+    if fine is None or not fine.is_finite:
+        return None
+    tol = 1e-9 * max(1.0, abs(float(traj.t[-1])))
+    same = abs(fine.t[0] - traj.t[0]) <= tol and abs(fine.t[-1] - traj.t[-1]) <= tol
+    return fine if same else None
+
+
 def _heading(record: MotionRecord, text: str) -> tuple[str, str | None]:
     """Title ``"<name>: <text>"`` and its colour: prefixed in red by the failure flag unless ok."""
     if record.ok:
@@ -124,19 +138,24 @@ def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
     matplotlib.figure.Figure
         The panels of :func:`rollerblader_ocp.figure.film_strip` (shared limits,
         equal aspect, robot, ghost at the start, centre path and skate traces so far,
-        same gids as :func:`rollerblader_ocp.plots.plot_snapshots`), ``q`` linear
-        between nodes and the traces sampled :data:`_SUBSTEPS` times per interval.
-        The suptitle gives the net ``(dx, dy, dtheta)`` and, in red,
-        ``NOT VERIFIED / FAILED`` unless ``record.ok``.
+        same gids as :func:`rollerblader_ocp.plots.plot_snapshots`).  The robots and
+        the traces follow :func:`fine_motion` (every fine grid point) when there is one;
+        otherwise ``q`` is linear between nodes and the traces are sampled
+        :data:`_SUBSTEPS` times per interval.  The suptitle gives the net
+        ``(dx, dy, dtheta)`` of the nodes and, in red, ``NOT VERIFIED / FAILED`` unless
+        ``record.ok``.
     """
     traj = record.trajectory
     t = traj.t
-    sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
-    dense = np.append(sub.ravel(), t[-1])  # smooth skate traces between the nodes
+    fine = fine_motion(record)
     pose = traj.pose
     dx, dy, dth = (_num(float(v)) for v in pose[-1] - pose[0])
     title, colour = _heading(record, f"motion over {t[-1] - t[0]:.3g} s, "
                              rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
+    if fine is not None:
+        return film_strip(fine, snapshot_instants(record), title, path, title_color=colour)
+    sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
+    dense = np.append(sub.ravel(), t[-1])  # smooth skate traces between the nodes
     return film_strip(traj, snapshot_instants(record), title, path, trace_times=dense,
                       title_color=colour)
 
@@ -155,10 +174,17 @@ def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> 
     -------
     matplotlib.figure.Figure
         Two rows sharing the time axis: ``gamma1, gamma2`` [rad] and ``d1, d2`` [m]
-        (gids ``"gamma1"`` ...); leg 2 dashed.
+        (gids ``"gamma1"`` ...); leg 2 dashed.  With a :func:`fine_motion` the curves
+        are the fine motion and the node markers separate (gids ``"gamma1_nodes"`` ...);
+        otherwise the curves join the marked nodes.
     """
     traj = record.trajectory
-    fig, ax_g, ax_d = shape_figure(traj.t, traj.shape, markers=True)
+    fine = fine_motion(record)
+    if fine is None:
+        fig, ax_g, ax_d = shape_figure(traj.t, traj.shape, markers=True)
+    else:
+        fig, ax_g, ax_d = shape_figure(fine.t, fine.shape, markers=True,
+                                       nodes=(traj.t, traj.shape))
     time_axis(ax_d, traj.t)
     _title(ax_g, record, "shape variables")
     return save(fig, path)
@@ -257,6 +283,77 @@ def plot_effort(record: MotionRecord, path: str | Path | None = None) -> Figure:
     return save(fig, path)
 
 
+def _positive(values) -> np.ndarray:
+    """``values`` with every entry that a log axis cannot show (<= 0, nan, inf) as NaN."""
+    values = np.asarray(values, dtype=float)
+    return np.where(np.isfinite(values) & (values > 0.0), values, np.nan)
+
+
+def _convergence_series(ax_f: Axes, ax_i: Axes, history) -> str:
+    """Draw the series of a non-empty history; the title text of the final iteration."""
+    k = np.arange(len(history))
+    last = int(k[-1])
+    rows = ((ax_f, "objective", "objective", "C0", "-"),
+            (ax_i, "inf_pr", "primal infeasibility inf_pr", "C3", "-"),
+            (ax_i, "inf_du", "dual infeasibility inf_du", "C2", "--"),
+            (ax_i, "mu", r"barrier parameter $\mu$", "0.5", ":"))
+    shown_any = {ax_f: False, ax_i: False}
+    for ax, name, label, colour, style in rows:
+        values = _positive(getattr(history, name))
+        shown_any[ax] |= bool(np.isfinite(values).any())
+        ax.plot(k, values, style, color=colour, linewidth=1.2, gid=name, label=label)
+        ax.plot([last], values[-1:], "o", color=colour, markersize=5, gid=f"{name}_final")
+    for ax in (ax_f, ax_i):
+        if not shown_any[ax]:  # nothing a log axis can show: fixed limits, no warning
+            ax.set_ylim(1e-10, 1.0)
+        ax.set_xlim(0.0, 1.04 * max(last, 1) + 0.5)  # the final-iteration line visible
+        ax.axvline(last, color="k", linewidth=0.8, linestyle="-.", gid="final",
+                   label=f"final iteration {last}" if ax is ax_f else None)
+    return (f"final iteration {last}: objective {_num(history.objective[-1])}, "
+            f"inf_pr {history.inf_pr[-1]:.2g}, inf_du {history.inf_du[-1]:.2g}")
+
+
+def plot_convergence(record: MotionRecord, path: str | Path | None = None) -> Figure:
+    """Ipopt's convergence: objective and infeasibilities against the iteration.
+
+    Parameters
+    ----------
+    record : MotionRecord
+        Motion whose ``history`` (an :class:`~rollerblader_ocp.ocp.history.IterationHistory`
+        or None) to depict.
+    path : str or Path, optional
+        Where to save the figure as a PNG.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two rows sharing the iteration axis, both with a log y axis: the objective (gid
+        ``"objective"``) above the primal and dual infeasibilities (gids ``"inf_pr"``,
+        ``"inf_du"``) and the barrier parameter (gid ``"mu"``).  A vertical line (gid
+        ``"final"``) and markers (gids ``"<name>_final"``) mark the final iteration,
+        whose values the title gives.  Values a log axis cannot show (zero, NaN) leave
+        gaps.  Without a history the axes are empty and the title says so.
+    """
+    history = getattr(record, "history", None)
+    fig, (ax_f, ax_i) = new_figure((6.4, 5.0), nrows=2)
+    if history is not None and len(history) > 0:
+        text = _convergence_series(ax_f, ax_i, history)
+    else:
+        text = "no iteration history recorded"
+        for ax in (ax_f, ax_i):
+            ax.set(xlim=(0.0, 1.0), ylim=(1e-10, 1.0))
+    for ax, ylabel in ((ax_f, "objective"), (ax_i, "infeasibility, $\\mu$")):
+        ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize="small", loc="best")
+    ax_i.set_xlabel("Ipopt iteration")
+    _title(ax_f, record, f"Ipopt convergence\n{text}")
+    ax_f.title.set_fontsize("small")
+    return save(fig, path)
+
+
 # --------------------------------------------------------------------------- animation
 def _animation_axes(record: MotionRecord, geo: dict[str, np.ndarray]):
     """Figure, canvas and axes of :func:`write_animation`, fitted to every finite frame."""
@@ -279,6 +376,20 @@ def _animation_axes(record: MotionRecord, geo: dict[str, np.ndarray]):
     return fig, canvas, ax
 
 
+def _frames(record: MotionRecord, fps: int):
+    """Frame times, their geometry and the trace geometry (with its times) of an animation."""
+    traj = record.trajectory
+    t0, t1 = float(traj.t[0]), float(traj.t[-1])
+    n = int(np.clip(round(fps * (t1 - t0)) + 1, 2, MAX_FRAMES))
+    times = np.linspace(t0, t1, n)
+    fine = fine_motion(record)
+    motion = fine if fine is not None else traj
+    geo = robot_geometry(traj.model, motion.sample(times))
+    if motion is traj:  # no fine motion: the traces join the frames
+        return times, geo, times, geo
+    return times, geo, motion.t, robot_geometry(traj.model, motion.q)
+
+
 def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Path:
     """Write a GIF of the robot moving.
 
@@ -289,8 +400,9 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
     path : str or Path
         Output ``.gif`` file.
     fps : int
-        Wanted frame rate: ``fps * T + 1`` frames (2 to :data:`MAX_FRAMES`, ``q``
-        linear between nodes), played in real time.
+        Wanted frame rate: ``fps * T + 1`` frames (2 to :data:`MAX_FRAMES`), played in
+        real time.  The frames sample :func:`fine_motion` (and the traces follow its
+        every grid point) when there is one, else ``q`` linear between nodes.
 
     Returns
     -------
@@ -298,27 +410,30 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
         ``path``.  Frames whose configuration is not finite show no robot.
     """
     traj = record.trajectory
-    t0, t1 = float(traj.t[0]), float(traj.t[-1])
-    n = int(np.clip(round(fps * (t1 - t0)) + 1, 2, MAX_FRAMES))
-    times = np.linspace(t0, t1, n)
-    geo = robot_geometry(traj.model, traj.sample(times))
-    fig, canvas, ax = _animation_axes(record, geo)
+    times, geo, trace_t, trace_geo = _frames(record, fps)
+    n = len(times)
+    both = {key: np.vstack([geo[key], trace_geo[key]]) for key in geo}
+    fig, canvas, ax = _animation_axes(record, both)
     traces = [ax.plot([], [], "-", color=c, linewidth=w, animated=True)[0]
               for c, w in ((GREY, 0.8), (GREY, 0.8), ("k", 1.0))]
-    paths = [finite(geo[key]) for key in ("tip1", "tip2", "centre")]
+    keys = ("tip1", "tip2", "centre")
+    paths = [finite(trace_geo[key]) for key in keys]
     label = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top", animated=True)
     # Blitting: the static part (axes, ticks, title) is rendered once, each frame only
     # draws the moving artists over it (a full redraw per frame is ~20 times slower).
     canvas.draw()
     fig.set_layout_engine("none")
     background = canvas.copy_from_bbox(fig.bbox)
+    tol = 1e-9 * max(1.0, abs(float(times[-1])))
     images = []
     for i in range(n):
         canvas.restore_region(background)
-        for line, xy in zip(traces, paths, strict=True):
-            line.set_data(xy[: i + 1, 0], xy[: i + 1, 1])
-            ax.draw_artist(line)
         now = configuration(geo, i)
+        upto = trace_t <= times[i] + tol
+        for line, xy, key in zip(traces, paths, keys, strict=True):
+            xy = np.vstack([xy[upto], finite(now[key])])  # the trace ends at the robot
+            line.set_data(xy[:, 0], xy[:, 1])
+            ax.draw_artist(line)
         if is_drawable(now):
             robot = draw_robot(ax, now, traj.model.params.b, color="C0", linewidth=1.3)
             for artist in robot.all():
@@ -328,7 +443,7 @@ def write_animation(record: MotionRecord, path: str | Path, fps: int = 20) -> Pa
         ax.draw_artist(label)
         images.append(Image.fromarray(np.array(canvas.buffer_rgba())[..., :3]))
     path = Path(path)
-    duration_ms = 1000.0 * (t1 - t0) / (n - 1)  # real-time playback
+    duration_ms = 1000.0 * (times[-1] - times[0]) / (n - 1)  # real-time playback
     images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
                    duration=max(20, round(duration_ms)), loop=0)
     return path
@@ -351,7 +466,8 @@ def write_solution_figures(
     Returns
     -------
     list of Path
-        ``motion.png``, ``shape.png``, ``inputs.png``, ``effort.png`` [, ``motion.gif``].
+        ``motion.png``, ``shape.png``, ``inputs.png``, ``effort.png``,
+        ``convergence.png`` [, ``motion.gif``].
 
     Raises
     ------
@@ -362,8 +478,8 @@ def write_solution_figures(
     if not outdir.is_dir():
         raise FileNotFoundError(f"output directory {outdir} does not exist")
     paths = [outdir / f"{name}.png" for name in SOLUTION_FIGURES]
-    for plot, p in zip((plot_motion, plot_shape_history, plot_inputs, plot_effort), paths,
-                       strict=True):
+    plots = (plot_motion, plot_shape_history, plot_inputs, plot_effort, plot_convergence)
+    for plot, p in zip(plots, paths, strict=True):
         plot(record, p)
     if animation:
         paths.append(write_animation(record, outdir / "motion.gif"))
@@ -371,7 +487,7 @@ def write_solution_figures(
 
 
 __all__ = [
-    "MAX_FRAMES", "N_SNAPSHOTS", "SOLUTION_FIGURES", "plot_effort", "plot_inputs",
-    "plot_motion", "plot_shape_history", "snapshot_instants", "write_animation",
-    "write_solution_figures",
+    "MAX_FRAMES", "N_SNAPSHOTS", "SOLUTION_FIGURES", "fine_motion", "plot_convergence",
+    "plot_effort", "plot_inputs", "plot_motion", "plot_shape_history", "snapshot_instants",
+    "write_animation", "write_solution_figures",
 ]

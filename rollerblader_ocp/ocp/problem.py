@@ -8,7 +8,9 @@ from dataclasses import dataclass, field
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
+from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
+from rollerblader_ocp.ocp.objective import Effort, Term, Time
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import GaitProblem
 
@@ -226,8 +228,37 @@ class OcpProblem:
     baseline: str | None = None
     transcription: str = "multiple_shooting"
     collocation_degree: int = 3
+    terms: tuple[Term, ...] | None = None
+    horizon_bounds: tuple[float, float] | None = None
+    keep_out: tuple[KeepOut, ...] = ()
+
+    @property
+    def objective(self) -> tuple[Term, ...]:
+        """The objective terms (``terms``, or the effort with ``weights`` by default)."""
+        return self.terms if self.terms is not None else (Effort(self.weights),)
+
+    @property
+    def free_time(self) -> bool:
+        """Whether the final time is a decision variable in ``horizon_bounds``."""
+        return self.horizon_bounds is not None
+
+    def _check_time(self) -> None:
+        if self.horizon_bounds is not None:
+            lo, hi = (float(v) for v in self.horizon_bounds)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= self.horizon <= hi):
+                raise InputError(f"horizon bounds must satisfy 0 < lo <= guess <= hi, got "
+                                 f"[{lo:g}, {hi:g}] with guess {self.horizon:g}")
+            object.__setattr__(self, "horizon_bounds", (lo, hi))
+        terms = self.objective
+        if not terms or not all(isinstance(t, Term) for t in terms):
+            raise InputError("the objective needs at least one term (effort, time, input_rate)")
+        if any(isinstance(t, Time) for t in terms) and not self.free_time:
+            raise InputError("a 'time' cost term needs a free final time: horizon = [lo, hi]")
+        if not all(isinstance(k, KeepOut) for k in self.keep_out):
+            raise InputError("keep_out entries must be KeepOut disks")
 
     def __post_init__(self) -> None:
+        self._check_time()
         if self.model not in MODELS:
             raise InputError(f"model must be one of {', '.join(MODELS)}, got {shown(self.model)}")
         h = self.horizon

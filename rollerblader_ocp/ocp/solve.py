@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 
+import casadi as ca
 import numpy as np
 
 from rollerblader_ocp import interrupts
@@ -12,11 +13,12 @@ from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.ocp.baseline import gait_effort
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.collocation import DirectCollocation
+from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.control_model import ControlModel, control_model
 from rollerblader_ocp.ocp.guess import gait_guess, straight_guess
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
-from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
+from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.simulation import GaitProblem
 from rollerblader_ocp.trajectory import Trajectory
@@ -43,7 +45,17 @@ def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
     u_lb = np.array([b[0] for b in problem.bounds.inputs])
     u_ub = np.array([b[1] for b in problem.bounds.inputs])
     return Ocp(model.ode, problem.horizon, x0, xf, x_lb, x_ub, u_lb, u_ub,
-               np.asarray(problem.weights))
+               np.asarray(problem.weights), terms=problem.terms,
+               path=tuple(_path_constraint(model, k) for k in problem.keep_out),
+               horizon_bounds=problem.horizon_bounds)
+
+
+def _path_constraint(model: ControlModel, disk: KeepOut) -> PathConstraint:
+    """A keep-out disk as a constraint on the model state (through its configuration q)."""
+    g_q, lb, ub = disk.node_function(model.full)
+    x = ca.SX.sym("x", model.nx)
+    g = ca.Function("keep_out_x", [x], [g_q(x[model.layout.index("q")])])
+    return PathConstraint(g, lb, ub)
 
 
 def _tier(a: Attempt) -> int:

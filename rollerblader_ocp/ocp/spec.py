@@ -13,7 +13,9 @@ from pathlib import Path
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
+from rollerblader_ocp.ocp.constraint import BODIES, KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
+from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
 from rollerblader_ocp.ocp.problem import (
     MODELS,
     SHAPE_NAMES,
@@ -147,9 +149,11 @@ def _bounds(root: Table) -> Bounds:
 def _ocp_settings(root: Table) -> dict:
     """The ``[ocp]`` table as :class:`OcpProblem` keyword arguments."""
     ocp = root.table("ocp")
+    horizon, bounds = _horizon(ocp)
     out = {
         "model": ocp.string("model", "full", choices=MODELS),
-        "horizon": ocp.number("horizon", positive=True),
+        "horizon": horizon,
+        "horizon_bounds": bounds,
         "intervals": ocp.integer("intervals", 50),
         "steps_per_interval": ocp.integer("steps_per_interval", 2),
         "baseline": ocp.string("baseline", "") or None,
@@ -157,22 +161,66 @@ def _ocp_settings(root: Table) -> dict:
                                     choices=TRANSCRIPTIONS),
         "collocation_degree": ocp.integer("collocation_degree", 3),
     }
-    if out["horizon"] < MIN_DURATION_S:
-        raise ocp.fail("horizon", f"a horizon >= {MIN_DURATION_S:g} s", out["horizon"])
     ocp.finish()
     return out
 
 
-def _weights(root: Table) -> tuple[float, ...]:
-    """``[cost] weights``: 4 numbers >= 0, not all zero."""
+def _horizon(ocp: Table) -> tuple[float, tuple[float, float] | None]:
+    """``horizon = T`` (fixed) or ``horizon = [lo, hi]`` (free, guessed at ``horizon_guess``,
+    by default the middle of the range)."""
+    if isinstance(ocp.data.get("horizon"), list):
+        lo, hi = ocp.interval("horizon", (1.0, 1.0))
+        if not (MIN_DURATION_S <= lo <= hi and hi < float("inf")):
+            raise ocp.fail("horizon", f"a range [lo, hi] with {MIN_DURATION_S:g} s <= lo <= hi "
+                           "< inf", [lo, hi])
+        guess = ocp.number("horizon_guess", 0.5 * (lo + hi), lo=lo, hi=hi)
+        return guess, (lo, hi)
+    horizon = ocp.number("horizon", positive=True)
+    if horizon < MIN_DURATION_S:
+        raise ocp.fail("horizon", f"a horizon >= {MIN_DURATION_S:g} s", horizon)
+    if ocp.has("horizon_guess"):
+        raise ocp.fail("horizon_guess", "no guess with a fixed horizon (use horizon = [lo, hi])")
+    return horizon, None
+
+
+def _cost(root: Table) -> tuple[tuple[float, ...], tuple[Term, ...] | None]:
+    """``[cost]``: ``weights`` (the effort's W), ``time`` and ``input_rate`` weights.
+
+    Only ``weights`` (or no ``[cost]``) means the effort alone, as before.
+    """
     cost = root.table("cost", required=False)
     weights = (1.0, 1.0, 1.0, 1.0)
-    if cost is not None:
-        weights = cost.numbers("weights", 4, weights)
-        if min(weights) < 0 or max(weights) == 0:
-            raise cost.fail("weights", "4 numbers >= 0, not all zero", list(weights))
-        cost.finish()
-    return weights
+    if cost is None:
+        return weights, None
+    weights = cost.numbers("weights", 4, weights)
+    if min(weights) < 0 or max(weights) == 0:
+        raise cost.fail("weights", "4 numbers >= 0, not all zero", list(weights))
+    extra = [k for k in ("time", "input_rate") if cost.has(k)]
+    terms: list[Term] = [Effort(weights)] if cost.has("weights") or not extra else []
+    if cost.has("time"):
+        terms.append(Time(cost.number("time", lo=0.0)))
+    if cost.has("input_rate"):
+        terms.append(InputRate(cost.number("input_rate", lo=0.0)))
+    cost.finish()
+    return weights, (tuple(terms) if extra else None)
+
+
+def _keep_out(root: Table) -> tuple[KeepOut, ...]:
+    """``[[keep_out]]`` disks: ``center = [x, y]``, ``radius = R``, ``body``."""
+    root.used.add("keep_out")
+    items = root.data.get("keep_out", [])
+    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        raise root.fail("keep_out", "an array of tables [[keep_out]]", items)
+    disks = []
+    for k, item in enumerate(items):
+        table = Table(root.source, item, f"keep_out[{k}].")
+        center = table.numbers("center", 2, (float("nan"),) * 2)
+        if not table.has("center"):
+            raise table.fail("center", "a pair [x, y] (missing)")
+        disks.append(KeepOut(center, table.number("radius", positive=True),
+                             table.string("body", "platform", choices=BODIES)))
+        table.finish()
+    return tuple(disks)
 
 
 def _guesses(root: Table) -> tuple[str, ...]:
@@ -223,7 +271,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     except InputError as exc:  # from BoundaryState's own checks
         raise ProblemFileError(f"{path}: {exc}") from None
     bounds = _bounds(root)
-    weights = _weights(root)
+    weights, terms = _cost(root)
+    keep_out = _keep_out(root)
     guesses = _guesses(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
@@ -241,6 +290,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
+            terms=terms, keep_out=keep_out,
             ipopt=ipopt, params=params, description=description, **settings,
         )
     except InputError as exc:  # from the dataclasses' own checks

@@ -87,7 +87,8 @@ class Verification:
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "fine"}
 
 
-def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarray) -> Verification:
+def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarray,
+           t: np.ndarray | None = None) -> Verification:
     """Re-simulate the piecewise-constant controls ``U`` and compare with ``X`` and the target.
 
     Parameters
@@ -98,6 +99,9 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         The model the controls were optimised for.
     X, U : numpy.ndarray
         Optimised states (N+1, nx) and controls (N, 4).
+    t : numpy.ndarray, optional
+        The N+1 node times, uniform from 0 (default ``linspace(0, problem.horizon, N+1)``,
+        the grid of both transcriptions; pass the solved grid for a free final time).
 
     Returns
     -------
@@ -107,19 +111,19 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     Notes
     -----
     The re-simulation uses CVODES (variable order, variable step, tolerances 1e-10),
-    which shares nothing with the transcription's fixed-step RK4.  The node times are
-    ``linspace(0, T, N + 1)``, the grid of both transcriptions.
+    which shares nothing with the transcription's fixed-step RK4.
     """
     refine = REFINE
+    t = np.linspace(0.0, problem.horizon, len(U) + 1) if t is None else np.asarray(t, float)
     U_fine = np.repeat(U, refine, axis=0)
     try:
-        Z = simulate_ode(model.ode, X[0], U_fine, problem.horizon, tol=1e-10)
+        Z = simulate_ode(model.ode, X[0], U_fine, float(t[-1] - t[0]), tol=1e-10)
     except RuntimeError:  # CVODES gave up: the controls do not produce a usable motion
         inf = float("inf")
         return Verification(inf, inf, inf, inf, inf, False, False)
     nodes = Z[::refine]
     q, qdot = model.to_full(Z)
-    fine = refined_grid(np.linspace(0.0, problem.horizon, len(U) + 1), refine)
+    fine = refined_grid(t, refine)
     target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)
     pose_err = float(np.max(np.abs(Q.take(q[-1] - target_q, "pose"))))
     state_err = float(max(np.max(np.abs(q[-1] - target_q)),

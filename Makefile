@@ -21,7 +21,8 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 
-OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_cycle
+OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_cycle \
+                fast_point_to_point keep_out
 
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward

@@ -309,7 +309,7 @@ def solve_problem(
         with console.captured():
             results.write_solution(target, solution.trajectory, summary,
                                    _solution_figures(solution, animation),
-                                   None if solution.ok else reason)
+                                   None if solution.ok else reason, fine=solution.fine)
         return SolveReport(solution, summary, target)
 
 

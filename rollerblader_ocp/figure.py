@@ -31,7 +31,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Polygon
+from matplotlib.patches import Circle, Polygon
 
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.layout import R
@@ -301,6 +301,14 @@ def robot_extent(geometry: Geometry, b: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --------------------------------------------------------------------------- film strip
+def draw_obstacles(ax: Axes, obstacles: Sequence[tuple[Sequence[float], float]]) -> None:
+    """Draw keep-out disks ``(center, radius)`` as hatched red circles (gid ``"keep_out"``)."""
+    for center, radius in obstacles:
+        ax.add_patch(Circle(tuple(center), radius, facecolor=(0.85, 0.1, 0.1, 0.12),
+                            edgecolor="C3", hatch="///", linewidth=1.0, zorder=0.5,
+                            gid="keep_out"))
+
+
 def film_strip(
     trajectory: Trajectory,
     times: Sequence[float] | np.ndarray,
@@ -309,6 +317,7 @@ def film_strip(
     *,
     trace_times: Sequence[float] | np.ndarray | None = None,
     title_color: str | None = None,
+    obstacles: Sequence[tuple[Sequence[float], float]] = (),
 ) -> Figure:
     """Film strip of a motion, one panel per instant (at most 5 panels per row).
 
@@ -355,6 +364,7 @@ def film_strip(
     for k, (tk, qk) in enumerate(zip(times, qs, strict=True)):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         _strip_panel(ax, b, geo, t < tk, ghost, configuration(now_all, k), float(qk[2]))
+        draw_obstacles(ax, obstacles)
         left, bottom = k % ncols == 0, k + ncols >= n  # outer panels carry the axis labels
         ax.set(title=f"t = {tk:.3g} s", xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal",
                xlabel="x [m]" * bottom, ylabel="y [m]" * left)

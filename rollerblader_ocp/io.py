@@ -457,6 +457,7 @@ def parse_overrides(overrides: Sequence[str], limits: Limits | None = None) -> d
         Naming ``--set``: more than :data:`MAX_OVERRIDES` items, a bad item, a key given
         twice, or a key inside another one (``bounds`` and ``bounds.gamma``).
     """
+    _check_items(overrides, "overrides")
     if len(overrides) > MAX_OVERRIDES:
         raise InputError(f"{SET_FLAG}: {len(overrides)} overrides given; at most "
                          f"{MAX_OVERRIDES} are allowed")
@@ -470,6 +471,12 @@ def parse_overrides(overrides: Sequence[str], limits: Limits | None = None) -> d
                                  "expected each key once, none inside another")
         pairs[key] = value
     return pairs
+
+
+def _check_items(items: Sequence[str], what: str) -> None:
+    """Refuse a bare string where a sequence of strings is expected (a caller's bug)."""
+    if isinstance(items, str | bytes):
+        raise TypeError(f"{what}: expected a sequence of strings, got the string {shown(items)}")
 
 
 def set_values(data: dict, pairs: Mapping[str, object], source: str | os.PathLike) -> dict:
@@ -547,6 +554,7 @@ def append_guesses(data: dict, guesses: Sequence[str],
         Naming ``--guess``: too many or too long candidates, ``guess`` not a table or
         ``guess.candidates`` not an array.
     """
+    _check_items(guesses, "guesses")
     if len(guesses) > MAX_OVERRIDES:
         raise InputError(f"{GUESS_FLAG}: {len(guesses)} candidates given; at most "
                          f"{MAX_OVERRIDES} are allowed")

@@ -32,6 +32,7 @@ from rollerblader_ocp.figure import (
     GREY,
     SKATE_LENGTH,
     configuration,
+    draw_obstacles,
     draw_robot,
     film_strip,
     finite,
@@ -153,11 +154,12 @@ def plot_motion(record: MotionRecord, path: str | Path | None = None) -> Figure:
     title, colour = _heading(record, f"motion over {t[-1] - t[0]:.3g} s, "
                              rf"net dx = {dx} m, dy = {dy} m, d$\theta$ = {dth} rad")
     if fine is not None:
-        return film_strip(fine, snapshot_instants(record), title, path, title_color=colour)
+        return film_strip(fine, snapshot_instants(record), title, path, title_color=colour,
+                          obstacles=record.obstacles)
     sub = t[:-1, None] + np.diff(t)[:, None] * np.linspace(0.0, 1.0, _SUBSTEPS, endpoint=False)
     dense = np.append(sub.ravel(), t[-1])  # smooth skate traces between the nodes
     return film_strip(traj, snapshot_instants(record), title, path, trace_times=dense,
-                      title_color=colour)
+                      title_color=colour, obstacles=record.obstacles)
 
 
 def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> Figure:
@@ -372,6 +374,7 @@ def _animation_axes(record: MotionRecord, geo: dict[str, np.ndarray]):
     ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad), aspect="equal",
            xlabel="x [m]", ylabel="y [m]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
+    draw_obstacles(ax, record.obstacles)
     _title(ax, record, "motion")
     return fig, canvas, ax
 

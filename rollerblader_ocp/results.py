@@ -467,9 +467,29 @@ def read_solution(result_dir: Path) -> MotionRecord:
     cpath = result_dir / "trajectory.csv"
     trajectory = _trajectory(cpath, _read_rows(cpath, nodes), FullModel(params))
     return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
-                        ok=bool(flags[0] and flags[1]),
+                        ok=bool(flags[0] and flags[1]), obstacles=_read_obstacles(summary, jpath),
                         fine=_read_fine(result_dir, summary, trajectory),
                         history=_read_history(summary, jpath))
+
+
+def _read_obstacles(summary: dict, path: Path) -> tuple:
+    """The optional ``keep_out`` disks of a saved solve, as ``((x, y), radius)`` pairs."""
+    items = summary.get("keep_out", [])
+    out = []
+    ok = isinstance(items, list) and len(items) <= 100
+    for item in items if ok else []:
+        c = item.get("center") if isinstance(item, dict) else None
+        r = item.get("radius") if isinstance(item, dict) else None
+        numbers = (isinstance(c, list) and len(c) == 2 and isinstance(r, int | float)
+                   and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c))
+        if not numbers or not (math.isfinite(r) and r > 0 and all(map(math.isfinite, c))):
+            ok = False
+            break
+        out.append(((float(c[0]), float(c[1])), float(r)))
+    if not ok:
+        raise InputError(f"{path}: key 'keep_out': expected a list of disks with a finite "
+                         f"center [x, y] and radius > 0, got {shown(items)}")
+    return tuple(out)
 
 
 def _valid_baseline(baseline: dict) -> bool:

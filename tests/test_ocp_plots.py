@@ -17,9 +17,11 @@ from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.figure import robot_extent
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.ocp.solution import MotionRecord
+from rollerblader_ocp.ocp.verify import REFINE, refined_grid
 from rollerblader_ocp.ocp_plots import (
     MAX_FRAMES,
     N_SNAPSHOTS,
+    fine_motion,
     plot_effort,
     plot_inputs,
     plot_motion,
@@ -32,23 +34,32 @@ from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.trajectory import Trajectory
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+FIGURES = ["motion.png", "shape.png", "inputs.png", "effort.png", "convergence.png",
+           "motion.gif"]
 BASELINE = {"gait": "paper_forward", "effort": 100544.4, "duration_s": 1.0,
             "note": "the paper gait starts and ends with nonzero shape velocities"}
 
 
-def make_record(n: int = 20, duration: float = 1.0, cost: float = 1234.5, ok: bool = True,
-                baseline: dict | None = BASELINE, seed: int = 7) -> MotionRecord:
-    """Straight x motion with a shape oscillation and random inputs."""
-    t = np.linspace(0.0, duration, n + 1)
+def _synthetic(t: np.ndarray, duration: float, U: np.ndarray) -> Trajectory:
+    """Straight x motion with a shape oscillation, sampled at ``t``."""
     w = 2.0 * np.pi / duration
     g, d = 0.6 * np.sin(w * t), 0.125 + 0.025 * np.sin(w * t)
     gd, dd = 0.6 * w * np.cos(w * t), 0.025 * w * np.cos(w * t)
     q = np.column_stack([0.3 * t / duration, 0.0 * t, 0.1 * np.sin(w * t), -g, d, g, d])
     qdot = np.column_stack([np.full_like(t, 0.3 / duration), 0.0 * t, 0.1 * w * np.cos(w * t),
                             -gd, dd, gd, dd])
+    return Trajectory(t, q, qdot, U, FullModel(Parameters()))
+
+
+def make_record(n: int = 20, duration: float = 1.0, cost: float = 1234.5, ok: bool = True,
+                baseline: dict | None = BASELINE, seed: int = 7,
+                fine: bool = False) -> MotionRecord:
+    """Straight x motion with a shape oscillation and random inputs (and its fine motion)."""
+    t = np.linspace(0.0, duration, n + 1)
     U = np.random.default_rng(seed).normal(scale=[5.0, 50.0, 5.0, 50.0], size=(n, 4))
-    return MotionRecord("synthetic", Trajectory(t, q, qdot, U, FullModel(Parameters())), cost,
-                        baseline, ok)
+    dense = (_synthetic(refined_grid(t, REFINE), duration, np.repeat(U, REFINE, axis=0))
+             if fine else None)
+    return MotionRecord("synthetic", _synthetic(t, duration, U), cost, baseline, ok, fine=dense)
 
 
 @pytest.fixture(scope="module")
@@ -62,23 +73,22 @@ def _by_gid(artists, gid):
 
 def test_write_solution_figures(record, tmp_path):
     paths = write_solution_figures(record, tmp_path)
-    assert [p.name for p in paths] == ["motion.png", "shape.png", "inputs.png", "effort.png",
-                                       "motion.gif"]
-    for p in paths[:4]:
+    assert [p.name for p in paths] == FIGURES
+    for p in paths[:5]:
         data = p.read_bytes()
         assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
         width, height = struct.unpack(">II", data[16:24])
         assert width > 400 and height > 200
         assert len(data) > 10_000
-    gif = paths[4].read_bytes()
+    gif = paths[5].read_bytes()
     assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 10_000
-    with Image.open(paths[4]) as im:
+    with Image.open(paths[5]) as im:
         assert im.n_frames == 21  # fps * T + 1 instants at 20 fps over 1 s
 
 
 def test_write_solution_figures_without_animation(record, tmp_path):
     paths = write_solution_figures(record, tmp_path, animation=False)
-    assert len(paths) == 4 and not (tmp_path / "motion.gif").exists()
+    assert len(paths) == 5 and not (tmp_path / "motion.gif").exists()
     with pytest.raises(FileNotFoundError):
         write_solution_figures(record, tmp_path / "missing")
 
@@ -243,13 +253,12 @@ def _write_quietly(record, outdir):
 def test_figures_of_solve_with_nan_configurations(start, tmp_path):
     rec = _failed(q_nan_from=start, cost=float("nan"))
     paths = _write_quietly(rec, tmp_path)
-    assert [p.name for p in paths] == ["motion.png", "shape.png", "inputs.png", "effort.png",
-                                       "motion.gif"]
-    for p in paths[:4]:
+    assert [p.name for p in paths] == FIGURES
+    for p in paths[:5]:
         data = p.read_bytes()
         width, height = struct.unpack(">II", data[16:24])
         assert 400 < width < 3000 and 200 < height < 3000
-    with Image.open(paths[4]) as im:
+    with Image.open(paths[5]) as im:
         assert im.n_frames == 21
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -300,3 +309,52 @@ def test_figures_of_solve_with_infinite_inputs(tmp_path):
     assert "baseline / optimum = nan" in effort.get_title()
     assert "NOT VERIFIED / FAILED" in effort.get_title()
     assert sorted(t.get_text() for t in effort.texts) == ["100,544", "inf"]
+
+
+@pytest.mark.parametrize("n", [20, 7])  # instants on nodes; between nodes
+def test_film_strip_and_shape_follow_the_fine_motion(n):
+    rec = make_record(n=n, fine=True)
+    fine = rec.fine
+    assert fine_motion(rec) is fine
+    geo = fine.geometry()
+    fig = plot_motion(rec)
+    for ax, tk in zip(fig.axes, snapshot_instants(rec), strict=True):
+        now = fine.geometry(fine.sample([tk]))
+        (centre,) = _by_gid(ax.lines, "centre")
+        np.testing.assert_allclose(centre.get_xydata()[0], now["centre"][0], atol=1e-12)
+        upto = fine.t < tk
+        for i in (1, 2):  # the trace: every fine point so far, then the skate now
+            (trace,) = _by_gid(ax.lines, f"trace{i}")
+            expected = np.vstack([geo[f"tip{i}"][upto], now[f"tip{i}"]])
+            np.testing.assert_allclose(trace.get_xydata(), expected, rtol=0.0, atol=1e-12)
+    ax_g, ax_d = plot_shape_history(rec).axes
+    for ax, name, col in ((ax_g, "gamma2", 5), (ax_d, "d1", 4)):
+        (line,) = _by_gid(ax.lines, name)
+        (marks,) = _by_gid(ax.lines, f"{name}_nodes")
+        np.testing.assert_array_equal(line.get_xdata(), fine.t)
+        np.testing.assert_array_equal(line.get_ydata(), fine.q[:, col])
+        assert line.get_marker() in (None, "None", "")
+        np.testing.assert_array_equal(marks.get_xdata(), rec.trajectory.t)
+        np.testing.assert_array_equal(marks.get_ydata(), rec.trajectory.q[:, col])
+        assert marks.get_linestyle() == "None" and marks.get_marker() not in (None, "None", "")
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+            rf"${name[:-1].replace('gamma', chr(92) + 'gamma')}_{k}$" for k in (1, 2)]
+
+
+def test_animation_of_fine_motion(tmp_path):
+    rec = make_record(fine=True)
+    with Image.open(write_animation(rec, tmp_path / "fine.gif")) as im:
+        assert im.n_frames == 21
+    plain = write_animation(make_record(), tmp_path / "plain.gif")
+    assert (tmp_path / "fine.gif").read_bytes() != plain.read_bytes()  # smoother traces
+
+
+def test_unusable_fine_motion_is_ignored():
+    rec = make_record(fine=True)
+    q = rec.fine.q.copy()
+    q[40:] = np.nan
+    broken = Trajectory(rec.fine.t, q, rec.fine.qdot, rec.fine.u, rec.fine.model)
+    assert fine_motion(dataclasses.replace(rec, fine=broken)) is None
+    short = make_record(duration=0.5, fine=True).fine
+    assert fine_motion(dataclasses.replace(rec, fine=short)) is None
+    assert fine_motion(make_record()) is None

@@ -102,13 +102,14 @@ def test_check_output_refuses_unwritable_locations(tmp_path, where):
         results.check_output(target)
 
 
-def saved_solution(tmp_path, nodes=5, **changes):
+def saved_solution(tmp_path, nodes=5, fine=None, **changes):
     t = np.linspace(0.0, 1.0, nodes)
     q = np.tile([0.0, 0.0, 0.0, 0.4, 0.12, -0.4, 0.12], (nodes, 1))
     traj = Trajectory(t, q, np.zeros_like(q), np.zeros((nodes - 1, 4)), FullModel())
     summary = {"name": "s", "cost": 1.0, "success": True, "verified": True, "nodes": nodes,
                "baseline": None, "parameters": traj.model.params.as_dict(), **changes}
-    return results.write_solution(tmp_path / "res", traj, summary, lambda d: [], None)
+    return results.write_solution(tmp_path / "res", traj, summary, lambda d: [], None,
+                                  fine=fine)
 
 
 def test_read_solution_round_trip(tmp_path):
@@ -151,3 +152,33 @@ def test_read_solution_refuses_damaged_results(tmp_path, damage, fragment):
         js.write_text(json.dumps({**summary, "nodes": "5"}))
     with pytest.raises(InputError, match=fragment):
         results.read_solution(res)
+
+
+def test_new_result_files_are_known():
+    assert {"trajectory_fine.csv", "convergence.png"} <= results.KNOWN_FILES
+
+
+def _fine(nodes: int, refine: int) -> Trajectory:
+    n = refine * (nodes - 1) + 1
+    t = np.linspace(0.0, 1.0, n)
+    q = np.tile([0.0, 0.0, 0.0, 0.4, 0.12, -0.4, 0.12], (n, 1))
+    return Trajectory(t, q, np.zeros_like(q), np.zeros((n - 1, 4)), FullModel())
+
+
+def test_fine_trajectory_is_written_with_its_refinement(tmp_path):
+    res = saved_solution(tmp_path, fine=_fine(5, 3))
+    assert json.loads((res / "solution.json").read_text())["fine_refine"] == 3
+    record = results.read_solution(res)
+    assert record.fine.n == 13 and record.history is None
+    with pytest.raises(InputError, match="does not refine"):
+        saved_solution(tmp_path / "other", fine=_fine(4, 3))
+    assert not (tmp_path / "other").exists()
+
+
+def test_bad_history_is_refused(tmp_path):
+    res = saved_solution(tmp_path, history={"objective": [1.0, 0.5]})
+    with pytest.raises(InputError, match="key 'history'"):
+        results.read_solution(res)
+    good = {k: [1.0, 0.5] for k in ("objective", "inf_pr", "inf_du", "alpha_pr", "mu")}
+    res = saved_solution(tmp_path / "good", history=good)
+    assert results.read_solution(res).history.objective == (1.0, 0.5)

@@ -40,6 +40,7 @@ class MotionRecord:
     cost: float
     baseline: dict | None
     ok: bool
+    obstacles: tuple[tuple[tuple[float, float], float], ...] = ()
     fine: Trajectory | None = None
     history: IterationHistory | None = None
 
@@ -98,6 +99,7 @@ class OcpSolution:
     attempts: tuple[Attempt, ...]
     build_time_s: float
     baseline: dict | None = None
+    obstacles: tuple[tuple[tuple[float, float], float], ...] = ()
 
     @property
     def cost(self) -> float:
@@ -168,7 +170,7 @@ class OcpSolution:
     def record(self) -> MotionRecord:
         """The :class:`MotionRecord` of this solution."""
         return MotionRecord(self.name, self.trajectory, self.cost, self.baseline, self.ok,
-                            fine=self.fine, history=self.history)
+                            obstacles=self.obstacles, fine=self.fine, history=self.history)
 
     def summary(self) -> dict:
         """JSON-ready summary (without the trajectories).
@@ -196,6 +198,7 @@ class OcpSolution:
             "solver_stats": self.winner.result.stats,
             "horizon_s": self.trajectory.duration,
             "nodes": self.trajectory.n,
+            "keep_out": [{"center": list(c), "radius": r} for c, r in self.obstacles],
             "history": history.as_dict() if history is not None else None,
         }
 

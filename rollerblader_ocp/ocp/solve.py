@@ -156,7 +156,7 @@ def solve(
         report(f"{problem.name}: solving from guess {name!r}")
         res = nlp.solve(X0, U0)
         finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
-        ver = verify(problem, model, res.X, res.U) if finite else None
+        ver = verify(problem, model, res.X, res.U, t=res.t) if finite else None
         attempts.append(Attempt(name, res, ver))
         report(f"{problem.name}: guess {name!r}: {res.status}, cost {res.cost:.6g}, "
                f"{res.iterations} iterations, {res.wall_time_s:.2f} s")
@@ -165,11 +165,12 @@ def solve(
     res = best.result
     ver = best.verification
     if ver is None:
-        ver = verify(problem, model, np.nan_to_num(res.X), np.nan_to_num(res.U))
+        ver = verify(problem, model, np.nan_to_num(res.X), np.nan_to_num(res.U), t=res.t)
     q, qdot = model.to_full(res.X)
     trajectory = Trajectory(res.t, q, qdot, res.U, model.full)
     return OcpSolution(
         name=problem.name, model=problem.model, trajectory=trajectory, X=res.X, winner=best,
         verification=ver, attempts=tuple(attempts), build_time_s=build_time,
         baseline=_baseline(problem, gaits),
+        obstacles=tuple((disk.center, disk.radius) for disk in problem.keep_out),
     )

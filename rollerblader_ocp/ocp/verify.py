@@ -15,6 +15,8 @@ from rollerblader_ocp.trajectory import Trajectory
 POSE_TOL = 1e-4
 STATE_TOL = 1e-3
 BOUND_TOL = 1e-4
+KEEP_OUT_TOL = 1e-3
+INPUT_TOL = 1e-9
 REFINE = 10
 """Fine re-simulation intervals per shooting interval."""
 
@@ -65,6 +67,13 @@ class Verification:
     verified : bool
         The re-simulation reaches the target: ``final_pose_error <= 1e-4`` and
         ``final_state_error <= 1e-3``.
+    min_keep_out_clearance : float
+        Smallest distance [m] of a kept point outside its keep-out disk on the fine grid
+        (negative inside; None without disks); ``verified`` needs at least
+        ``-KEEP_OUT_TOL`` (1e-3 m) between the nodes.
+    max_input_violation : float
+        Largest excursion of the inputs outside their bounds (0 for an exact optimum:
+        the bounds are variable bounds of the piecewise-constant inputs).
     fine : Trajectory or None
         The re-simulated motion on the fine grid (:data:`REFINE` sub-intervals per
         shooting interval, full coordinates), each node control repeated on its
@@ -80,6 +89,8 @@ class Verification:
     bounds_hold_between_nodes: bool
     verified: bool
     final_pose: tuple[float, float, float] = (float("nan"),) * 3
+    min_keep_out_clearance: float | None = None
+    max_input_violation: float = 0.0
     fine: Trajectory | None = field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict:
@@ -135,7 +146,16 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     shape = Q.take(q, "shape")
     violation = float(np.max(np.maximum(np.maximum(lo - shape, shape - hi), 0.0)))
     resid = float(np.max(resim.constraint_residual())) if resim is not None else float("inf")
-    verified = pose_err <= POSE_TOL and state_err <= STATE_TOL
+    clearance = None
+    if problem.keep_out:
+        clearance = (min(disk.clearance(model.full, q) for disk in problem.keep_out)
+                     if finite else -1.0)
+    u_lo = np.array([b[0] for b in problem.bounds.inputs])
+    u_hi = np.array([b[1] for b in problem.bounds.inputs])
+    u_violation = float(np.max(np.maximum(np.maximum(u_lo - U, U - u_hi), 0.0)))
+    verified = (pose_err <= POSE_TOL and state_err <= STATE_TOL
+                and (clearance is None or clearance >= -KEEP_OUT_TOL)
+                and u_violation <= INPUT_TOL)
     return Verification(
         max_node_state_error=float(np.max(np.abs(nodes - X))),
         final_pose_error=pose_err,
@@ -146,4 +166,6 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         verified=bool(verified and finite),
         final_pose=tuple(float(v) for v in Q.take(q[-1], "pose")),
         fine=resim,
+        min_keep_out_clearance=clearance,
+        max_input_violation=u_violation,
     )

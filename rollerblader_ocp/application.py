@@ -294,8 +294,9 @@ def solve_problem(
         target = _output(out, ocp_problem.name, force)
         from rollerblader_ocp.ocp.solve import solve
 
+        warm = _warm_starts(ocp_problem.guesses)
         with io.attributed(source):
-            solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path)
+            solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm)
         reason = "solved and verified" if solution.ok else failure_reason(solution)
         summary = {
             **solution.summary(),
@@ -307,20 +308,38 @@ def solve_problem(
             "solver_messages": list(messages),
         }
         with console.captured():
+            r = solution.winner.result
             results.write_solution(target, solution.trajectory, summary,
                                    _solution_figures(solution, animation),
-                                   None if solution.ok else reason, fine=solution.fine)
+                                   None if solution.ok else reason, fine=solution.fine,
+                                   point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g})
         return SolveReport(solution, summary, target)
+
+
+def _warm_starts(guesses: Sequence[str]) -> dict:
+    """The saved results of the ``result:<dir>`` guesses (read and validated now)."""
+    from rollerblader_ocp.ocp.warm_start import WarmStart
+
+    warm = {}
+    for spec in guesses:
+        if spec.startswith("result:"):
+            where = Path(spec.removeprefix("result:"))
+            try:
+                warm[spec] = WarmStart(results.read_solution(where),
+                                       results.read_warm_start(where))
+            except InputError as exc:
+                raise InputError(f"guess {spec!r}: {exc}") from None
+    return warm
 
 
 def _solved(
     solve: Callable[..., OcpSolution], ocp_problem, gaits: dict,
-    progress: Callable[[str], None] | None, path: Path,
+    progress: Callable[[str], None] | None, path: Path, warm: dict,
 ) -> tuple[OcpSolution, console.Messages]:
     """``solve(...)`` with the solver's output captured; errors name ``path``."""
     try:
         with console.captured() as messages:
-            solution = solve(ocp_problem, gaits, progress=progress)
+            solution = solve(ocp_problem, gaits, progress=progress, warm=warm)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     except ComputationError as exc:

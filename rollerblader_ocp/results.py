@@ -57,9 +57,12 @@ MARKER = ".rollerblader-result"
 KNOWN_FILES = frozenset({
     "trajectory.csv", "trajectory_fine.csv", "simulation.json", "solution.json", "FAILED",
     "motion.gif", MARKER, "snapshots.png", "path.png", "shape.png", "theta.png", "velocity.png",
-    "motion.png", "inputs.png", "effort.png", "convergence.png",
+    "motion.png", "inputs.png", "effort.png", "convergence.png", "warm_start.json",
 })
 """Every file a result directory can hold (a directory of only these counts as ours)."""
+
+WARM_START = "warm_start.json"
+"""The winner's primal-dual point ``{"w", "lam_x", "lam_g"}``, for ``result:<dir>`` guesses."""
 
 MAX_RESULT_BYTES = 64 * 2**20
 """Largest ``solution.json`` or ``trajectory.csv`` that :func:`read_solution` reads."""
@@ -307,7 +310,8 @@ def fine_refine(trajectory: Trajectory, fine: Trajectory) -> int:
 
 
 def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures: Figures,
-                   failure: str | None, fine: Trajectory | None = None) -> Path:
+                   failure: str | None, fine: Trajectory | None = None,
+                   point: dict | None = None) -> Path:
     """Write a solve's result directory atomically; ``FAILED`` holds ``failure`` if any.
 
     Parameters
@@ -332,6 +336,9 @@ def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures:
         summary["fine_refine"] = fine_refine(trajectory, fine)
     with atomic_directory(target) as tmp:
         write_csv(tmp / "trajectory.csv", SOLUTION_COLUMNS, rows)
+        if point is not None:
+            write_json(tmp / WARM_START, {key: [float(v) for v in point[key]]
+                                          for key in ("w", "lam_x", "lam_g")})
         if fine is not None:
             write_csv(tmp / "trajectory_fine.csv", SOLUTION_COLUMNS, _solution_rows(fine))
         summary["figures"] = [p.name for p in figures(tmp)]
@@ -470,6 +477,39 @@ def read_solution(result_dir: Path) -> MotionRecord:
                         ok=bool(flags[0] and flags[1]), obstacles=_read_obstacles(summary, jpath),
                         fine=_read_fine(result_dir, summary, trajectory),
                         history=_read_history(summary, jpath))
+
+
+def read_warm_start(result_dir: Path) -> dict | None:
+    """The saved primal-dual point of a solve (``warm_start.json``), or None if absent.
+
+    Raises
+    ------
+    InputError
+        If the file is there but is not three lists of finite numbers.
+    """
+    path = Path(result_dir) / WARM_START
+    if not path.exists():
+        return None
+    text = _read(path)
+    io.check_nesting(text, MAX_JSON_NESTING, str(path), hint=" of a result file")
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    keys = ("w", "lam_x", "lam_g")
+    ok = isinstance(data, dict) and all(isinstance(data.get(k), list) for k in keys)
+    arrays = {}
+    for key in keys if ok else ():
+        values = data[key]
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            ok = False
+            break
+        arrays[key] = np.asarray(values, dtype=float)
+        ok = ok and bool(np.isfinite(arrays[key]).all())
+    if not ok or len(arrays["w"]) != len(arrays["lam_x"]):
+        raise InputError(f"{path}: expected lists w, lam_x (as long as w) and lam_g of finite "
+                         "numbers")
+    return arrays
 
 
 def _read_obstacles(summary: dict, path: Path) -> tuple:

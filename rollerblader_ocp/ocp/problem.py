@@ -170,6 +170,13 @@ class Bounds:
         return out
 
 
+def is_guess(spec: object) -> bool:
+    """Whether ``spec`` names an initial guess: ``"straight"``, ``"gait:<name>"`` or
+    ``"result:<dir>"`` (a saved result, a warm start)."""
+    return isinstance(spec, str) and (spec == "straight" or spec.startswith("gait:")
+                                      or (spec.startswith("result:") and len(spec) > 7))
+
+
 @dataclass(frozen=True)
 class OcpProblem:
     """A minimum-effort optimal-control problem for the ROLLERBLADER.
@@ -294,8 +301,9 @@ class OcpProblem:
         if not self.guesses:
             raise InputError("at least one initial guess is needed")
         for g in self.guesses:
-            if not isinstance(g, str) or (g != "straight" and not g.startswith("gait:")):
-                raise InputError(f"guess must be 'straight' or 'gait:<name>', got {shown(g)}")
+            if not is_guess(g):
+                raise InputError(f"guess must be 'straight', 'gait:<name>' or 'result:<dir>', "
+                                 f"got {shown(g)}")
 
     @property
     def resolved(self) -> bool:

@@ -20,6 +20,7 @@ from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
+from rollerblader_ocp.ocp.warm_start import WarmStart
 from rollerblader_ocp.simulation import GaitProblem
 from rollerblader_ocp.trajectory import Trajectory
 
@@ -82,9 +83,14 @@ def default_method(problem: OcpProblem):
     return DirectCollocation(problem.intervals, problem.collocation_degree)
 
 
-def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem]):
+def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
+           warm: Mapping[str, WarmStart]):
     if name == "straight":
         return straight_guess(problem, model, t)
+    if name.startswith("result:"):
+        if name not in warm:
+            raise InputError(f"{problem.name}: guess {name!r}: the result was not loaded")
+        return warm[name].nodes(model, t)
     gait = name.removeprefix("gait:")
     if gait not in gaits:
         raise InputError(f"{problem.name}: guess {name!r}: gait {gait!r} was not loaded")
@@ -109,6 +115,7 @@ def solve(
     gaits: Mapping[str, GaitProblem] | None = None,
     progress: Callable[[str], None] | None = None,
     method=None,
+    warm: Mapping[str, WarmStart] | None = None,
 ) -> OcpSolution:
     """Solve ``problem`` from each of its initial guesses and keep the best verified optimum.
 
@@ -122,6 +129,9 @@ def solve(
         Receives short progress lines.
     method : transcription strategy, optional
         Defaults to :func:`default_method`.
+    warm : mapping of str to WarmStart, optional
+        The saved results that ``"result:<dir>"`` guesses refer to; a saved primal-dual
+        point of the same NLP restarts Ipopt there.
 
     Returns
     -------
@@ -152,9 +162,11 @@ def solve(
     t = method.grid(problem.horizon)
     attempts = []
     for name in problem.guesses:
-        X0, U0 = _guess(problem, model, t, name, gaits)
+        X0, U0 = _guess(problem, model, t, name, gaits, warm or {})
         report(f"{problem.name}: solving from guess {name!r}")
-        res = nlp.solve(X0, U0)
+        point = (warm or {}).get(name)
+        point = point.primal_dual(len(nlp.lbw), nlp.ng) if point is not None else None
+        res = nlp.solve(X0, U0, warm=point)
         finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
         ver = verify(problem, model, res.X, res.U, t=res.t) if finite else None
         attempts.append(Attempt(name, res, ver))

@@ -25,6 +25,7 @@ from rollerblader_ocp.ocp.problem import (
     GaitBoundary,
     OcpProblem,
     bound_error,
+    is_guess,
 )
 from rollerblader_ocp.schema import ProblemFileError, Table, read_parameters
 from rollerblader_ocp.se2 import compose
@@ -224,14 +225,15 @@ def _keep_out(root: Table) -> tuple[KeepOut, ...]:
 
 
 def _guesses(root: Table) -> tuple[str, ...]:
-    """``[guess] candidates``: ``"straight"`` or ``"gait:<name>"`` entries."""
+    """``[guess] candidates``: ``"straight"``, ``"gait:<name>"`` or ``"result:<dir>"``."""
     guess = root.table("guess", required=False)
     guesses = ("straight",)
     if guess is not None:
         guesses = guess.strings("candidates", guesses)
         for g in guesses:
-            if g != "straight" and not g.startswith("gait:"):
-                raise guess.fail("candidates", "entries 'straight' or 'gait:<name>'", g)
+            if not is_guess(g):
+                raise guess.fail("candidates", "entries 'straight', 'gait:<name>' or "
+                                 "'result:<dir>'", g)
         guess.finish()
     return guesses
 

@@ -21,6 +21,10 @@ from rollerblader_ocp.integrators import rk4, rk4_scaled
 from rollerblader_ocp.ocp.objective import Effort, Term
 
 DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
+WARM_START_IPOPT = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+                    "warm_start_slack_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
+                    "mu_init": 1e-9}
+"""Ipopt options of a restart from a saved primal-dual point."""
 
 
 @dataclass(frozen=True)
@@ -347,8 +351,22 @@ class IpoptNlp:
         self.monitor = IterationMonitor(w.numel(), self.ng, parts.lbg, parts.ubg, progress,
                                         every=20)
         opts["iteration_callback"] = self.monitor
-        self.solver = ca.nlpsol("rollerblader", "ipopt", {"x": w, "f": parts.f, "g": parts.g},
-                                opts)
+        self.nlp, self.opts = {"x": w, "f": parts.f, "g": parts.g}, opts
+        self.solver = ca.nlpsol("rollerblader", "ipopt", self.nlp, opts)
+        self._warm_solver = None
+
+    def warm_solver(self):
+        """The same NLP with Ipopt's warm-start options (built on first use).
+
+        ``warm_start_init_point`` takes the given multipliers; the bound pushes and
+        ``mu_init`` of 1e-9 keep Ipopt at the given point instead of moving it back into the
+        interior, so a restart at an optimum converges in a few iterations.
+        """
+        if self._warm_solver is None:
+            ipopt = {**self.opts["ipopt"], **WARM_START_IPOPT}
+            self._warm_solver = ca.nlpsol("rollerblader_warm", "ipopt", self.nlp,
+                                          {**self.opts, "ipopt": ipopt})
+        return self._warm_solver
 
     @property
     def t(self) -> np.ndarray:
@@ -372,23 +390,23 @@ class IpoptNlp:
         warm : NlpResult, optional
             A result of this same NLP: its ``w``, ``lam_x`` and ``lam_g`` start Ipopt.
         """
-        args = {"x0": self.initial_point(X0, U0)}
+        args, solver = {"x0": self.initial_point(X0, U0)}, self.solver
         if warm is not None and warm.w.shape == args["x0"].shape:
             args = {"x0": np.clip(warm.w, self.lbw, self.ubw), "lam_x0": warm.lam_x,
                     "lam_g0": warm.lam_g}
+            solver = self.warm_solver()
         self.monitor.iteration = 0
         start = time.perf_counter()
         with interrupts.native():  # a signal stops Ipopt through the monitor, raises after
             try:
-                sol = self.solver(**args, lbx=self.lbw, ubx=self.ubw, lbg=self.parts.lbg,
-                                  ubg=self.parts.ubg)
+                sol = solver(**args, lbx=self.lbw, ubx=self.ubw, lbg=self.parts.lbg,
+                             ubg=self.parts.ubg)
             except RuntimeError as exc:  # raised inside CasADi/Ipopt (std::bad_alloc, ...)
                 raise ComputationError(f"Ipopt failed inside CasADi: {native_reason(exc)}") \
                     from None
-        return self._result(sol, time.perf_counter() - start)
+        return self._result(sol, time.perf_counter() - start, solver.stats())
 
-    def _result(self, sol: dict, wall: float) -> NlpResult:
-        stats = self.solver.stats()
+    def _result(self, sol: dict, wall: float, stats: dict) -> NlpResult:
         w = np.asarray(sol["x"], dtype=float).ravel()
         nX, nU = self.nx * (self.N + 1), self.nu * self.N
         X = w[:nX].reshape(self.N + 1, self.nx)

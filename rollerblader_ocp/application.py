@@ -28,6 +28,7 @@ from rollerblader_ocp.limits import (
     check_simulation,
 )
 from rollerblader_ocp.ocp.solution import OcpSolution
+from rollerblader_ocp.ocp.verify import INPUT_TOL, KEEP_OUT_TOL
 from rollerblader_ocp.simulation import SimulationResult, simulate_gait
 
 STEPS_PER_SECOND = 1000
@@ -239,6 +240,11 @@ def failure_reason(solution: OcpSolution) -> str:
     if not solution.success:
         return f"Ipopt did not converge ({solution.status})"
     v = solution.verification
+    if v.min_keep_out_clearance is not None and v.min_keep_out_clearance < -KEEP_OUT_TOL:
+        return (f"the re-simulation enters a keep-out disk by {-v.min_keep_out_clearance:.3g} m "
+                "between the nodes")
+    if v.max_input_violation > INPUT_TOL:
+        return f"the inputs leave their bounds by {v.max_input_violation:.3g} (relative)"
     return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
             f"state error {v.final_state_error:.3g})")
 

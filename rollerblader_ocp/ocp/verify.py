@@ -16,7 +16,7 @@ POSE_TOL = 1e-4
 STATE_TOL = 1e-3
 BOUND_TOL = 1e-4
 KEEP_OUT_TOL = 1e-3
-INPUT_TOL = 1e-9
+INPUT_TOL = 1e-7
 REFINE = 10
 """Fine re-simulation intervals per shooting interval."""
 
@@ -72,8 +72,9 @@ class Verification:
         (negative inside; None without disks); ``verified`` needs at least
         ``-KEEP_OUT_TOL`` (1e-3 m) between the nodes.
     max_input_violation : float
-        Largest excursion of the inputs outside their bounds (0 for an exact optimum:
-        the bounds are variable bounds of the piecewise-constant inputs).
+        Largest excursion of the inputs outside their bounds, relative to
+        ``max(1, |bound|)``: at most ``INPUT_TOL`` (1e-7; Ipopt relaxes variable bounds by
+        1e-8 relative) for ``verified``.
     fine : Trajectory or None
         The re-simulated motion on the fine grid (:data:`REFINE` sub-intervals per
         shooting interval, full coordinates), each node control repeated on its
@@ -152,7 +153,9 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
                      if finite else -1.0)
     u_lo = np.array([b[0] for b in problem.bounds.inputs])
     u_hi = np.array([b[1] for b in problem.bounds.inputs])
-    u_violation = float(np.max(np.maximum(np.maximum(u_lo - U, U - u_hi), 0.0)))
+    scale = np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(u_lo), u_lo, 0.0)),
+                                       np.abs(np.where(np.isfinite(u_hi), u_hi, 0.0))))
+    u_violation = float(np.max(np.maximum(np.maximum(u_lo - U, U - u_hi), 0.0) / scale))
     verified = (pose_err <= POSE_TOL and state_err <= STATE_TOL
                 and (clearance is None or clearance >= -KEEP_OUT_TOL)
                 and u_violation <= INPUT_TOL)

@@ -35,6 +35,17 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
 
 
+METHOD_KEYS = ("transcription", "intervals", "steps_per_interval", "collocation_degree")
+
+
+def with_method(**kw) -> dict:
+    """``OcpProblem`` keyword arguments with the method settings gathered in a MethodSpec."""
+    from rollerblader_ocp.ocp.method import MethodSpec
+
+    method = {k: kw.pop(k) for k in METHOD_KEYS if k in kw}
+    return {**kw, "method": MethodSpec(**method)} if method else kw
+
+
 def random_q(rng, regular: bool = True) -> np.ndarray:
     """A random configuration; with ``regular`` the shape stays off the singular set."""
     q = np.array([

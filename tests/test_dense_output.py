@@ -10,6 +10,7 @@ import pytest
 from rollerblader_ocp import results
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.ocp.control_model import control_model
+from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.verify import REFINE, refined_grid, verify
@@ -26,8 +27,9 @@ def tiny_problem(model: str = "full") -> OcpProblem:
     """A short rest-to-rest stride off the singular set (both models can pose it)."""
     shape = (0.4, 0.12, -0.4, 0.12)
     return OcpProblem("tiny", BoundaryState((0, 0, 0, *shape)),
-                      BoundaryState((0.02, 0, 0, *shape)), horizon=1.0, intervals=10,
-                      steps_per_interval=4, model=model, ipopt=(("mu_strategy", "adaptive"),))
+                      BoundaryState((0.02, 0, 0, *shape)), horizon=1.0,
+                      method=MethodSpec(intervals=10, steps_per_interval=4), model=model,
+                      ipopt=(("mu_strategy", "adaptive"),))
 
 
 @pytest.fixture(scope="module")

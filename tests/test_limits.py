@@ -20,6 +20,7 @@ from rollerblader_ocp.limits import (
     nlp_variables,
 )
 from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem
+from tests.conftest import with_method
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = "problems/x.toml"
@@ -30,7 +31,7 @@ OCP_PROBLEMS = ("forward_gait", "rotary_gait", "sideways", "point_to_point",
 def small(**changes) -> OcpProblem:
     shape = (0.0, 0.1, 0.0, 0.1)
     return OcpProblem("x", BoundaryState((0, 0, 0, *shape)), BoundaryState((0.1, 0, 0, *shape)),
-                      **changes)
+                      **with_method(**changes))
 
 
 def message(call, *args) -> str:

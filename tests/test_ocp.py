@@ -17,6 +17,7 @@ from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.simulation import GaitProblem
+from tests.conftest import with_method
 
 
 def test_rk4_matches_matrix_exponential():
@@ -79,7 +80,7 @@ def small_problem(model: str = "full", **kw) -> OcpProblem:
                     ipopt=(("mu_strategy", "adaptive"),))
     defaults.update(kw)
     return OcpProblem("small", BoundaryState((0, 0, 0, *shape)),
-                      BoundaryState((0.03, 0, 0, *shape)), **defaults)
+                      BoundaryState((0.03, 0, 0, *shape)), **with_method(**defaults))
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,12 @@ from rollerblader_ocp.limits import MAX_MAGNITUDE
 from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
+from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, Term, Time
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import GaitProblem
 
 MODELS = ("full", "reduced")
-TRANSCRIPTIONS = ("multiple_shooting", "collocation")
 SHAPE_NAMES = Q_NAMES[3:]
 
 
@@ -190,11 +190,7 @@ class OcpProblem:
         :func:`rollerblader_ocp.ocp.boundary.resolve_boundaries` before solving; the shape
         bounds are checked on construction for fixed states only).
     horizon : float
-        Duration T [s].
-    intervals : int
-        Number of shooting intervals N.
-    steps_per_interval : int
-        Explicit RK4 steps per interval M.
+        Duration T [s] (with ``horizon_bounds``, the initial guess of a free T).
     model : str
         ``"full"`` (torque-driven, regular everywhere) or ``"reduced"``.
     bounds : Bounds
@@ -212,19 +208,20 @@ class OcpProblem:
         One line for listings.
     baseline : str, optional
         Name of a gait whose effort is reported next to the optimum.
-    transcription : str
-        ``"multiple_shooting"`` (default; uses ``steps_per_interval``) or ``"collocation"``
-        (Legendre points; uses ``collocation_degree``).
-    collocation_degree : int
-        Collocation points per interval.
+    method : MethodSpec
+        How to transcribe the problem (data apart from the problem itself).
+    terms : tuple of Term, optional
+        The objective terms; None means the effort with ``weights``.
+    horizon_bounds : (float, float), optional
+        ``(lo, hi)`` of a free final time.
+    keep_out : tuple of KeepOut
+        Disks to stay out of at every node.
     """
 
     name: str
     start: BoundaryState | GaitBoundary
     end: BoundaryState | GaitBoundary
     horizon: float = 1.0
-    intervals: int = 50
-    steps_per_interval: int = 2
     model: str = "full"
     bounds: Bounds = field(default_factory=Bounds)
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
@@ -233,11 +230,30 @@ class OcpProblem:
     params: Parameters = field(default_factory=Parameters)
     description: str = ""
     baseline: str | None = None
-    transcription: str = "multiple_shooting"
-    collocation_degree: int = 3
+    method: MethodSpec = field(default_factory=MethodSpec)
     terms: tuple[Term, ...] | None = None
     horizon_bounds: tuple[float, float] | None = None
     keep_out: tuple[KeepOut, ...] = ()
+
+    @property
+    def intervals(self) -> int:
+        """N of the method (a shorthand for ``method.intervals``)."""
+        return self.method.intervals
+
+    @property
+    def steps_per_interval(self) -> int:
+        """M of the method (``method.steps_per_interval``)."""
+        return self.method.steps_per_interval
+
+    @property
+    def transcription(self) -> str:
+        """The method's transcription (``method.transcription``)."""
+        return self.method.transcription
+
+    @property
+    def collocation_degree(self) -> int:
+        """The method's collocation degree (``method.collocation_degree``)."""
+        return self.method.collocation_degree
 
     @property
     def objective(self) -> tuple[Term, ...]:
@@ -273,13 +289,8 @@ class OcpProblem:
                 or not 0 < h <= MAX_MAGNITUDE:
             raise InputError(f"horizon must be a finite number in (0, {MAX_MAGNITUDE:g}], "
                              f"got {shown(h)}")
-        if self.transcription not in TRANSCRIPTIONS:
-            raise InputError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
-                             f"got {shown(self.transcription)}")
-        for key in ("intervals", "steps_per_interval", "collocation_degree"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InputError(f"{key} must be an integer >= 1, got {shown(value)}")
+        if not isinstance(self.method, MethodSpec):
+            raise InputError(f"method must be a MethodSpec, got {shown(self.method)}")
         w = _finite("weights", self.weights)
         if len(w) != 4 or min(w) < 0 or max(w) == 0:
             raise InputError(f"weights must be 4 numbers >= 0, not all zero, got {shown(w)}")

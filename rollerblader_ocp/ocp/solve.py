@@ -12,13 +12,12 @@ from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.ocp.baseline import gait_effort
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
-from rollerblader_ocp.ocp.collocation import DirectCollocation
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.control_model import ControlModel, control_model
 from rollerblader_ocp.ocp.guess import gait_guess, straight_guess
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
-from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp, PathConstraint
+from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.ocp.warm_start import WarmStart
 from rollerblader_ocp.simulation import GaitProblem
@@ -77,10 +76,8 @@ def _winner(attempts: list[Attempt]) -> Attempt:
 
 
 def default_method(problem: OcpProblem):
-    """The transcription the problem asks for: multiple shooting (N, M) or collocation."""
-    if problem.transcription == "multiple_shooting":
-        return MultipleShooting(problem.intervals, problem.steps_per_interval)
-    return DirectCollocation(problem.intervals, problem.collocation_degree)
+    """The transcription of the problem's method spec (``problem.method.build()``)."""
+    return problem.method.build()
 
 
 def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],

@@ -15,11 +15,11 @@ from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
 from rollerblader_ocp.ocp.constraint import BODIES, KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
+from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
 from rollerblader_ocp.ocp.problem import (
     MODELS,
     SHAPE_NAMES,
-    TRANSCRIPTIONS,
     BoundaryState,
     Bounds,
     GaitBoundary,
@@ -151,19 +151,18 @@ def _ocp_settings(root: Table) -> dict:
     """The ``[ocp]`` table as :class:`OcpProblem` keyword arguments."""
     ocp = root.table("ocp")
     horizon, bounds = _horizon(ocp)
-    out = {
-        "model": ocp.string("model", "full", choices=MODELS),
-        "horizon": horizon,
-        "horizon_bounds": bounds,
-        "intervals": ocp.integer("intervals", 50),
-        "steps_per_interval": ocp.integer("steps_per_interval", 2),
-        "baseline": ocp.string("baseline", "") or None,
-        "transcription": ocp.string("transcription", "multiple_shooting",
-                                    choices=TRANSCRIPTIONS),
-        "collocation_degree": ocp.integer("collocation_degree", 3),
-    }
+    model = ocp.string("model", "full", choices=MODELS)
+    intervals = ocp.integer("intervals", 50)
+    steps = ocp.integer("steps_per_interval", 2)
+    baseline = ocp.string("baseline", "") or None
+    method = MethodSpec(
+        transcription=ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS),
+        intervals=intervals, steps_per_interval=steps,
+        collocation_degree=ocp.integer("collocation_degree", 3),
+    )
     ocp.finish()
-    return out
+    return {"model": model, "horizon": horizon, "horizon_bounds": bounds, "baseline": baseline,
+            "method": method}
 
 
 def _horizon(ocp: Table) -> tuple[float, tuple[float, float] | None]:

@@ -1,0 +1,58 @@
+"""The method of a solve: which transcription, and its settings (data, apart from the problem)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rollerblader_ocp.errors import InputError, shown
+
+TRANSCRIPTIONS = ("multiple_shooting", "collocation")
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """How to transcribe an :class:`~rollerblader_ocp.ocp.problem.OcpProblem`.
+
+    Parameters
+    ----------
+    transcription : str
+        ``"multiple_shooting"`` (uses ``steps_per_interval``) or ``"collocation"``
+        (Legendre points; uses ``collocation_degree``).
+    intervals : int
+        Number of intervals N.
+    steps_per_interval : int
+        Explicit RK4 steps per interval M (multiple shooting).
+    collocation_degree : int
+        Collocation points per interval (collocation).
+
+    Raises
+    ------
+    InputError
+        An unknown transcription or a setting that is not an integer >= 1.
+    """
+
+    transcription: str = "multiple_shooting"
+    intervals: int = 50
+    steps_per_interval: int = 2
+    collocation_degree: int = 3
+
+    def __post_init__(self) -> None:
+        if self.transcription not in TRANSCRIPTIONS:
+            raise InputError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
+                             f"got {shown(self.transcription)}")
+        for key in ("intervals", "steps_per_interval", "collocation_degree"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InputError(f"{key} must be an integer >= 1, got {shown(value)}")
+
+    def build(self, threads: int = 2):
+        """The transcription strategy object (``MultipleShooting`` or ``DirectCollocation``)."""
+        from rollerblader_ocp.ocp.collocation import DirectCollocation
+        from rollerblader_ocp.ocp.transcription import MultipleShooting
+
+        if self.transcription == "multiple_shooting":
+            return MultipleShooting(self.intervals, self.steps_per_interval, threads)
+        return DirectCollocation(self.intervals, self.collocation_degree, threads)
+
+
+__all__ = ["TRANSCRIPTIONS", "MethodSpec"]

@@ -31,7 +31,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Polygon
+from matplotlib.patches import Circle, Patch, Polygon
 
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.layout import R
@@ -371,7 +371,8 @@ def film_strip(
         ax.tick_params(labelsize="small", labelleft=left, labelbottom=bottom)
         ax.grid(True, linewidth=0.4, alpha=0.5)
     fig.suptitle(title, color=title_color)
-    fig.legend(handles=_strip_legend(float(t[0])), loc="outside lower center", ncols=3,
+    fig.legend(handles=_strip_legend(float(t[0]), obstacles=bool(obstacles)),
+               loc="outside lower center", ncols=3,
                frameon=False, fontsize="small")
     return save(fig, path)
 
@@ -411,8 +412,10 @@ def _strip_panel(ax: Axes, b: float, geo: Geometry, upto: np.ndarray, ghost: Geo
             transform=ax.transAxes, fontsize="x-small")
 
 
-def _strip_legend(t0: float, colour: str = "C0") -> list[Line2D]:
-    return [
+def _strip_legend(t0: float, colour: str = "C0", obstacles: bool = False) -> list:
+    extra = [Patch(facecolor=(0.85, 0.1, 0.1, 0.12), edgecolor="C3", hatch="///",
+                   label="keep-out disk")] if obstacles else []
+    return extra + [
         Line2D([], [], color=colour, linewidth=1.3, label="robot: platform and legs"),
         Line2D([], [], color=colour, linewidth=0.9, marker=">", markersize=7,
                label="triangle and thin line = heading (body x axis)"),

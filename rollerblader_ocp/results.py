@@ -353,6 +353,16 @@ def _read(path: Path) -> str:
     return io.read_bounded_text(path, MAX_RESULT_BYTES, "result file")
 
 
+def _read_json(path: Path):
+    """A result file's JSON, read with bounded size and nesting checked before parsing."""
+    text = _read(path)
+    io.check_nesting(text, MAX_JSON_NESTING, str(path), hint=" of a result file")
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+
+
 def read_summary(result_dir: Path) -> dict:
     """``solution.json`` of a saved solve, parsed with bounded size and nesting.
 
@@ -364,12 +374,7 @@ def read_summary(result_dir: Path) -> dict:
     path = Path(result_dir) / "solution.json"
     if not path.exists():
         raise InputError(f"{result_dir}: not a solve result (no solution.json)")
-    text = _read(path)
-    io.check_nesting(text, MAX_JSON_NESTING, str(path), hint=" of a result file")
-    try:
-        data = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    data = _read_json(path)
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     return data
@@ -490,12 +495,7 @@ def read_warm_start(result_dir: Path) -> dict | None:
     path = Path(result_dir) / WARM_START
     if not path.exists():
         return None
-    text = _read(path)
-    io.check_nesting(text, MAX_JSON_NESTING, str(path), hint=" of a result file")
-    try:
-        data = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    data = _read_json(path)
     keys = ("w", "lam_x", "lam_g")
     ok = isinstance(data, dict) and all(isinstance(data.get(k), list) for k in keys)
     arrays = {}

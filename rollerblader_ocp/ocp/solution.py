@@ -144,8 +144,7 @@ class OcpSolution:
     @property
     def history(self) -> IterationHistory | None:
         """Ipopt's per-iteration history of the winner (``NlpResult.history``), if recorded."""
-        history = getattr(self.winner.result, "history", None)
-        return history if isinstance(history, IterationHistory) else None
+        return self.winner.result.history
 
     @property
     def t(self) -> np.ndarray:

@@ -18,6 +18,7 @@ import numpy as np
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.integrators import rk4, rk4_scaled
+from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.objective import Effort, Term
 
 DEFAULT_IPOPT = {"max_iter": 3000, "tol": 1e-8, "print_level": 0, "sb": "yes"}
@@ -116,7 +117,7 @@ class NlpResult:
     w: np.ndarray = field(default_factory=lambda: np.zeros(0))
     lam_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
     lam_g: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    history: object = None
+    history: IterationHistory | None = None
 
 
 @dataclass(frozen=True)
@@ -426,16 +427,8 @@ class IpoptNlp:
             wall_time_s=wall, stats=clean, T=T, w=w,
             lam_x=np.asarray(sol["lam_x"], dtype=float).ravel(),
             lam_g=np.asarray(sol["lam_g"], dtype=float).ravel(),
-            history=_history(stats),
+            history=IterationHistory.from_stats(stats),
         )
-
-
-def _history(stats: dict):
-    try:
-        from rollerblader_ocp.ocp.history import IterationHistory
-    except ImportError:  # the history module arrives with the dense-output work
-        return None
-    return IterationHistory.from_stats(stats)
 
 
 def native_reason(exc: BaseException) -> str:

@@ -12,6 +12,9 @@ MIN_PARAMETER = 1e-12
 """Smallest physical parameter accepted [kg, kg m^2, m] (1e-300 is refused: the mass
 matrix would be singular to working precision)."""
 
+DISSIPATIVE = ("c_roll",)
+"""Parameters that may be 0 (the frictionless model)."""
+
 
 @dataclass(frozen=True)
 class Parameters:
@@ -29,12 +32,17 @@ class Parameters:
         Rotational inertia of each (massless) leg about its joint [kg m^2].
     b : float
         Distance from the platform centre to each leg joint [m].
+    c_roll : float
+        Viscous rolling-resistance coefficient of each skate [N s/m]; the ground pushes
+        back on skate i with ``F_i = -c_roll (sdot_i . e_i) e_i`` along its rolling
+        direction ``e_i``.  0 (the default) is the paper's frictionless model.
 
     Raises
     ------
     InputError
-        If any value is not a finite number in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` =
-        ``[1e-12, 1e6]`` (SI units; a ``ValueError``).
+        If a mass, inertia or length is not a finite number in ``[MIN_PARAMETER,
+        MAX_MAGNITUDE]`` = ``[1e-12, 1e6]``, or ``c_roll`` is not in ``[0, 1e6]`` (SI
+        units; a ``ValueError``).
     """
 
     m: float = 2.0
@@ -42,9 +50,11 @@ class Parameters:
     Ic: float = 20.0
     Ip: float = 10.0
     b: float = 0.05
+    c_roll: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
+            lowest = 0.0 if f.name in DISSIPATIVE else MIN_PARAMETER
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError(f"parameter {f.name!r} must be a number, got {shown(value)}")
@@ -52,11 +62,16 @@ class Parameters:
                 value = float(value)
             except OverflowError:
                 value = math.inf
-            if not (math.isfinite(value) and MIN_PARAMETER <= value <= MAX_MAGNITUDE):
+            if not (math.isfinite(value) and lowest <= value <= MAX_MAGNITUDE):
                 raise InputError(f"parameter {f.name!r} must be finite and in "
-                                 f"[{MIN_PARAMETER:g}, {MAX_MAGNITUDE:g}] (SI units), "
+                                 f"[{lowest:g}, {MAX_MAGNITUDE:g}] (SI units), "
                                  f"got {shown(value)}")
             object.__setattr__(self, f.name, value)
+
+    @property
+    def frictionless(self) -> bool:
+        """Whether the skates roll without resistance (``c_roll == 0``, the paper's model)."""
+        return self.c_roll == 0.0
 
     def as_dict(self) -> dict[str, float]:
         """Return the parameters as a plain dictionary."""

@@ -35,7 +35,7 @@ from rollerblader_ocp.layout import QDOT, XI, Layout, Q, R, U
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.parameters import DISSIPATIVE, Parameters
 from rollerblader_ocp.simulation import SimulationResult
 from rollerblader_ocp.trajectory import Trajectory
 
@@ -545,7 +545,9 @@ def _valid_baseline(baseline: dict) -> bool:
 
 def _parameters(summary: dict, path: Path) -> Parameters:
     values = summary.get("parameters")
-    if not isinstance(values, dict) or set(values) != set(Parameters().as_dict()):
+    known = set(Parameters().as_dict())
+    # results written before rolling resistance existed have no c_roll: frictionless
+    if not isinstance(values, dict) or not known - set(DISSIPATIVE) <= set(values) <= known:
         raise InputError(f"{path}: key 'parameters': expected the table "
                          f"{sorted(Parameters().as_dict())}, got {shown(values)}")
     try:

@@ -192,6 +192,7 @@ def read_parameters(root: Table) -> Parameters:
     defaults = Parameters()
     values = {k: table.number(k, getattr(defaults, k), lo=MIN_PARAMETER)
               for k in ("m", "M", "Ic", "Ip", "b")}
+    values["c_roll"] = table.number("c_roll", defaults.c_roll, lo=0.0)  # N s/m
     table.finish()
     return Parameters(**values)
 

@@ -60,4 +60,18 @@ def compose(g, dg) -> tuple[float, float, float]:
     return (x + float(dx), y + float(dy), theta + float(dg[2]))
 
 
-__all__ = ["body_to_world", "body_velocity", "compose", "rotate", "rotation", "world_velocity"]
+def relative_pose(g0, g1) -> tuple[float, float, float]:
+    """``g0^{-1} g1``: the pose ``g1`` seen from the body frame of ``g0``.
+
+    Notes
+    -----
+    The inverse of :func:`compose`: ``compose(g0, relative_pose(g0, g1)) == g1`` (angles
+    not wrapped).
+    """
+    x0, y0, th0 = (float(v) for v in g0)
+    dx, dy = rotate(-th0, np.array([float(g1[0]) - x0, float(g1[1]) - y0]))
+    return (float(dx), float(dy), float(g1[2]) - th0)
+
+
+__all__ = ["body_to_world", "body_velocity", "compose", "relative_pose", "rotate", "rotation",
+           "world_velocity"]

@@ -159,6 +159,15 @@ class Trajectory:
         u = self.inputs_at_nodes()[:-1]
         return np.einsum("ij,ij->i", u, self.shape_rate[:-1])
 
+    def dissipated_power(self) -> np.ndarray:
+        """Power taken by rolling resistance, ``c_roll sum_i (sdot_i . e_i)^2`` >= 0, (n,).
+
+        Notes
+        -----
+        Power balance: ``dT/dt = u . rdot - D`` (zero for the frictionless model).
+        """
+        return _mapped(self.model.rolling_resistance, self.n, self.q.T, self.qdot.T)[1].ravel()
+
     def constraint_forces(self) -> np.ndarray:
         """Lateral skate forces ``lambda`` [N] (KKT dynamics) at each interval's left node.
 

@@ -56,3 +56,19 @@ def random_q(rng, regular: bool = True) -> np.ndarray:
     if not regular:
         q[3] = q[5] = 0.0
     return q
+
+
+C_ROLL = 10.0
+"""Rolling-resistance coefficient of the friction tests [N s/m] (the periodic problems')."""
+
+
+@pytest.fixture(scope="session")
+def full_roll() -> FullModel:
+    from rollerblader_ocp.parameters import Parameters
+
+    return FullModel(Parameters(c_roll=C_ROLL))
+
+
+@pytest.fixture(scope="session")
+def reduced_roll(full_roll) -> ReducedModel:
+    return ReducedModel(full_roll)

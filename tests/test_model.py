@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from conftest import random_q
@@ -287,3 +288,86 @@ def test_reconstruction_inverts_eq5(reduced, rng):
               -np.sin(th) * gdot[0] + np.cos(th) * gdot[1], gdot[2]]
         np.testing.assert_allclose(ev(reduced.reconstruction, g, xi).ravel(), gdot, atol=1e-14)
         np.testing.assert_allclose(reconstruct(g, xi).ravel(), gdot, atol=1e-14)
+
+
+# ---------------------------------------------------------------- rolling resistance
+def test_rolling_resistance_is_minus_the_rayleigh_gradient(full_roll, rng):
+    # independent route: Q = -dR/dqdot with R = c/2 sum_i (sdot_i . e_i)^2 (numerical gradient)
+    c = full_roll.params.c_roll
+
+    def rayleigh(q, qdot):
+        s1d, s2d = (v.ravel() for v in ev(full_roll.skate_velocities, q, qdot))
+        th, g1, g2 = q[2], q[3], q[5]
+        e1 = np.array([np.cos(th + g1), np.sin(th + g1)])
+        e2 = np.array([np.cos(th + g2), np.sin(th + g2)])
+        return 0.5 * c * ((s1d @ e1) ** 2 + (s2d @ e2) ** 2)
+
+    for _ in range(5):
+        q, qdot = random_q(rng), rng.normal(size=7)
+        Q, D = (v.ravel() for v in ev(full_roll.rolling_resistance, q, qdot))
+        h = 1e-6
+        grad = np.array([(rayleigh(q, qdot + h * e) - rayleigh(q, qdot - h * e)) / (2 * h)
+                         for e in np.eye(7)])
+        np.testing.assert_allclose(Q, -grad, rtol=1e-7, atol=1e-8)
+        assert D[0] == pytest.approx(2 * rayleigh(q, qdot), rel=1e-12)
+        assert float(Q @ qdot) == pytest.approx(-D[0], rel=1e-12, abs=1e-14)
+        assert D[0] > 0.0
+
+
+def test_frictionless_model_has_no_dissipation_term(full):
+    # c_roll = 0 adds no term at all (the paper's model, bit for bit)
+    assert full.Q_roll.is_zero()
+    ref = ca.mtimes(full.S.T, full.u) - full.c
+    assert ca.is_equal(ca.simplify(full.applied_forces(full.qdot) - ref), ca.SX.zeros(7), 5)
+
+
+def test_power_balance_with_rolling_resistance(full_roll, rng):
+    # instantaneous: dT/dt = u . rdot - c sum_i (sdot_i . e_i)^2, by the KKT accelerations
+    f = full_roll
+    a = ca.SX.sym("a", 7)
+    dT = ca.Function("dT", [f.q, f.qdot, a],
+                     [ca.jtimes(f.L, f.q, f.qdot) + ca.dot(ca.gradient(f.L, f.qdot), a)])
+    for _ in range(5):
+        q = random_q(rng)
+        qdot, u = consistent_qdot(f, q, rng), rng.normal(size=4) * 5
+        qdd, _ = ev(f.kkt_dynamics, q, qdot, u)
+        D = float(f.rolling_resistance(q, qdot)[1])
+        rate = float(dT(q, qdot, qdd))
+        assert rate == pytest.approx(u @ qdot[3:] - D, rel=1e-10, abs=1e-10)
+        assert D > 1e-3
+
+
+def test_kkt_and_minimal_routes_agree_with_rolling_resistance(full_roll, rng):
+    for _ in range(5):
+        q = random_q(rng)
+        v, u = rng.normal(size=5), rng.normal(size=4) * 5
+        qdot = ev(full_roll.distribution_basis, q) @ v
+        qdd, _ = ev(full_roll.kkt_dynamics, q, qdot, u)
+        _, vdot = ev(full_roll.dynamics, q, v, u)
+        np.testing.assert_allclose(qdd.ravel()[[0, 1, 2, 3, 5]], vdot.ravel(), atol=1e-9)
+
+
+def icr_decay_rate(full, q) -> float:
+    """-c (rho_1^2 + rho_2^2) / I_c from the geometry alone: rho_i = |s_i - c|, c where the
+    leg lines meet (the perpendiculars to the rolling directions through the skates)."""
+    P = full.params
+    s1, s2 = (v.ravel() for v in ev(full.skate_positions, q))
+    th, g1, g2 = q[2], q[3], q[5]
+    n1 = np.array([-np.sin(th + g1), np.cos(th + g1)])
+    n2 = np.array([-np.sin(th + g2), np.cos(th + g2)])
+    t = np.linalg.solve(np.column_stack([n1, -n2]), s2 - s1)
+    c = s1 + t[0] * n1
+    rho1, rho2 = np.linalg.norm(s1 - c), np.linalg.norm(s2 - c)
+    inertia = P.Ic + 2 * P.Ip + P.M * np.sum((q[:2] - c) ** 2) + P.m * (rho1**2 + rho2**2)
+    return -P.c_roll * (rho1**2 + rho2**2) / inertia
+
+
+def test_glide_decay_rate_closed_form(full_roll, reduced_roll, rng):
+    for _ in range(5):
+        q = random_q(rng)
+        _, kappa_p = ev(reduced_roll.momentum_dissipation, q[3:])
+        assert kappa_p.item() == pytest.approx(icr_decay_rate(full_roll, q), rel=1e-10)
+    # parallel skates: a translation, decaying at 2 c / (M + 2 m)
+    P = full_roll.params
+    _, kappa_p = ev(reduced_roll.momentum_dissipation, [0.3, 0.12, 0.3, 0.13])
+    assert kappa_p.item() == pytest.approx(-2 * P.c_roll / (P.M + 2 * P.m), rel=1e-12)

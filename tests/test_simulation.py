@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import paper_gait
+from conftest import C_ROLL, paper_gait
 
 from rollerblader_ocp.gait import Channel, Gait, closed_form_pose
+from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.simulation import (
     GaitProblem,
     consistent_group_velocity,
@@ -119,3 +120,91 @@ def test_power_balance_along_trajectory(full):
     work = sum(u[k] @ (traj[k + 1, 3:7] - traj[k, 3:7]) for k in range(10))
     assert energy(traj[-1]) - energy(traj[0]) == pytest.approx(work, abs=1e-8)
     assert abs(work) > 1e-2
+
+
+# ---------------------------------------------------------------- rolling resistance
+ROLL = Parameters(c_roll=C_ROLL)
+
+
+def fixed_shape(r) -> Gait:
+    return Gait(*(Channel(v, 0.0, 1.0, 0.0) for v in r))
+
+
+@pytest.mark.parametrize("r", [(0.3, 0.12, -0.5, 0.13), (0.6, 0.1, 0.2, 0.15)])
+def test_glide_decays_at_the_closed_form_rate(reduced_roll, full_roll, r):
+    # p(t) = p0 exp(kappa_p t); kappa_p from the ICR geometry (test_model), here integrated
+    # by the reduced driven model and by the full model with the shape held by constraints
+    from test_model import icr_decay_rate
+
+    q0 = np.array([0.0, 0.0, 0.0, *r])
+    rate = icr_decay_rate(full_roll, q0)
+    res = simulate_gait(GaitProblem("glide", fixed_shape(r), 2.0, p0=1.5, params=ROLL))
+    np.testing.assert_allclose(res.p, 1.5 * np.exp(rate * res.t), rtol=1e-10)
+    gdot0 = consistent_group_velocity(full_roll, q0, np.zeros(4), 1.5)
+    xf = simulate_full_prescribed_shape(full_roll, fixed_shape(r), q0[:3], gdot0, 2.0)
+    pT = float(reduced_roll.momentum(np.r_[xf[:3], r], np.r_[xf[3:], np.zeros(4)]))
+    assert pT == pytest.approx(1.5 * math.exp(2.0 * rate), rel=1e-8)
+    assert rate < -1e-3
+
+
+def test_frictionless_glide_keeps_its_momentum():
+    res = simulate_gait(GaitProblem("glide", fixed_shape((0.3, 0.12, -0.5, 0.13)), 2.0, p0=1.5))
+    np.testing.assert_allclose(res.p, 1.5, rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [4, 5, 6])
+def test_reduced_equals_full_prescribed_shape_with_rolling_resistance(full_roll, reduced_roll,
+                                                                       seed):
+    rng = np.random.default_rng(seed)
+    gait = random_gait(rng)
+    g0 = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-np.pi, np.pi))
+    p0 = rng.uniform(-1, 1)
+    res = simulate_gait(GaitProblem("random", gait, 1.0, g0, p0, ROLL), steps_per_second=400)
+    free = simulate_gait(GaitProblem("random", gait, 1.0, g0, p0), steps_per_second=400)
+    r0, rdot0, _ = gait.evaluate(0.0)
+    gdot0 = consistent_group_velocity(full_roll, np.concatenate([g0, r0]), rdot0, p0)
+    xf = simulate_full_prescribed_shape(full_roll, gait, g0, gdot0, 1.0)
+    assert np.max(np.abs(xf[:3] - res.g[-1])) < 1e-7
+    rT, rdotT, _ = gait.evaluate(1.0)
+    pT = float(reduced_roll.momentum(np.r_[xf[:3], rT], np.r_[xf[3:], rdotT]))
+    assert pT == pytest.approx(res.p[-1], abs=1e-7)
+    # and the friction really changes the motion
+    assert np.max(np.abs(res.g[-1] - free.g[-1])) > 1e-4  # 1000x the agreement tolerance
+
+
+def test_reduced_equals_full_torque_driven_with_rolling_resistance(full_roll, reduced_roll):
+    rng = np.random.default_rng(8)
+    g0, r0 = np.array([0.2, -0.1, 0.4]), np.array([0.4, 0.12, -0.5, 0.13])
+    rdot0 = rng.normal(size=4) * 0.2
+    gdot0 = consistent_group_velocity(full_roll, np.r_[g0, r0], rdot0, 0.8)
+    u = rng.normal(size=(8, 4)) * np.array([2.0, 5.0, 2.0, 5.0])
+    zf0 = np.concatenate([g0, r0, gdot0, rdot0[[0, 2]]])
+    zr0 = np.concatenate([g0, r0, rdot0, [0.8]])
+    full_traj = simulate_ode(full_roll.ode, zf0, u, 0.8)
+    red_traj = simulate_ode(reduced_roll.ode, zr0, u, 0.8)
+    assert np.max(np.abs(full_traj[:, :7] - red_traj[:, :7])) < 1e-7
+
+
+def test_integrated_power_balance_with_rolling_resistance(full_roll):
+    # T(tf) - T(0) = int u . rdot dt - int D dt, the integrals carried as extra CVODES states
+    import casadi as ca
+
+    f = full_roll
+    z, u = ca.SX.sym("z", 12), ca.SX.sym("u", 4)
+    zdot = f.ode(z, u)
+    qdot = ca.mtimes(f.distribution_basis(z[:7]), z[7:])
+    D = f.rolling_resistance(z[:7], qdot)[1]
+    work = ca.dot(u, qdot[3:7])
+    aug = ca.Function("aug", [ca.vertcat(z, ca.SX.sym("e", 2)), u],
+                      [ca.vertcat(zdot, work, D)])
+    rng = np.random.default_rng(12)
+    z0 = np.concatenate([[0, 0, 0, 0.3, 0.12, -0.4, 0.11], rng.normal(size=5) * 0.3, [0, 0]])
+    traj = simulate_ode(aug, z0, rng.normal(size=(10, 4)) * 3, 1.0)
+
+    def energy(zz):
+        B = np.asarray(f.distribution_basis(zz[:7]), dtype=float)
+        return float(f.lagrangian(zz[:7], B @ zz[7:12]))
+
+    W_in, E_lost = traj[-1, 12], traj[-1, 13]
+    assert energy(traj[-1]) - energy(traj[0]) == pytest.approx(W_in - E_lost, abs=1e-9)
+    assert E_lost > 1e-2

@@ -48,10 +48,12 @@ class FullModel:
 
     .. math::
 
-        M(q)\\ddot q + c(q,\\dot q) = S^T u + W(q)^T \\lambda, \\qquad W(q)\\dot q = 0,
+        M(q)\\ddot q + c(q,\\dot q) = S^T u + Q_{roll}(q, \\dot q) + W(q)^T \\lambda,
+        \\qquad W(q)\\dot q = 0,
 
     with ``W`` the 2x7 matrix of the constraint one-forms (eq. 6-7) and
-    ``S^T u = (0, 0, 0, tau_gamma1, f_d1, tau_gamma2, f_d2)``.  The mass matrix is
+    ``S^T u = (0, 0, 0, tau_gamma1, f_d1, tau_gamma2, f_d2)`` and ``Q_roll`` the rolling
+    resistance (zero for ``c_roll = 0``, the paper's model).  The mass matrix is
     positive definite and ``W`` has full row rank for every q (its d1, d2 columns
     are ``diag(-1, 1)``), so the model is regular everywhere, including
     gamma1 = gamma2 = 0 where the reduced model of Section IV is singular.
@@ -124,6 +126,34 @@ class FullModel:
         for k, i in enumerate(SHAPE_INDEX):
             self.S[k, i] = 1.0
 
+        # Rolling resistance.  Skate i rolls along e_i = (cos phi_i, sin phi_i) and the
+        # ground pushes back at its contact point with F_i = -c_roll (sdot_i . e_i) e_i; the
+        # generalized force is Q_roll = sum_i (ds_i/dq)^T F_i (virtual work), linear in qdot.
+        self.e1 = ca.vertcat(ca.cos(phi1), ca.sin(phi1))
+        self.e2 = ca.vertcat(ca.cos(phi2), ca.sin(phi2))
+        self.roll_speeds = ca.vertcat(ca.dot(self.s1dot, self.e1), ca.dot(self.s2dot, self.e2))
+        if self.params.frictionless:
+            self.Q_roll = ca.SX.zeros(7)  # no term at all: the paper's model, bit for bit
+        else:
+            F1 = -p.c_roll * self.roll_speeds[0] * self.e1
+            F2 = -p.c_roll * self.roll_speeds[1] * self.e2
+            self.Q_roll = (ca.jtimes(self.s1, self.q, F1, True)
+                           + ca.jtimes(self.s2, self.q, F2, True))
+        self.dissipation = p.c_roll * ca.sumsqr(self.roll_speeds)  # -Q_roll . qdot >= 0
+
+    def applied_forces(self, qdot: ca.SX) -> ca.SX:
+        """``S^T u - c(q, qdot) + Q_roll(q, qdot)`` with ``qdot`` substituted.
+
+        Notes
+        -----
+        The right-hand side of ``M qddot = S^T u - c + Q_roll + W^T lambda``.  Without
+        rolling resistance it is exactly ``S^T u - c`` (no zero term is added).
+        """
+        forces = ca.mtimes(self.S.T, self.u) - ca.substitute(self.c, self.qdot, qdot)
+        if not self.params.frictionless:
+            forces = forces + ca.substitute(self.Q_roll, self.qdot, qdot)
+        return forces
+
     # ------------------------------------------------------------------ Functions
     @cached_property
     def skate_positions(self) -> ca.Function:
@@ -193,7 +223,7 @@ class FullModel:
     def _qddot_kkt(self) -> tuple[ca.SX, ca.SX]:
         Wdot_qdot = ca.jtimes(ca.mtimes(self.W, self.qdot), self.q, self.qdot)
         K = ca.blockcat([[self.M, -self.W.T], [self.W, ca.SX.zeros(2, 2)]])
-        rhs = ca.vertcat(ca.mtimes(self.S.T, self.u) - self.c, -Wdot_qdot)
+        rhs = ca.vertcat(self.applied_forces(self.qdot), -Wdot_qdot)
         sol = ca.solve(K, rhs)
         return sol[:7], sol[7:]
 
@@ -217,11 +247,10 @@ class FullModel:
     @cached_property
     def _minimal(self) -> tuple[ca.SX, ca.SX]:
         qdot = ca.mtimes(self.B, self.v)
-        c = ca.substitute(self.c, self.qdot, qdot)
         M = self.M
         Bdot_v = ca.jtimes(qdot, self.q, qdot)  # (dB/dt) v with v held fixed
         Mr = ca.mtimes([self.B.T, M, self.B])
-        rhs = ca.mtimes(self.B.T, ca.mtimes(self.S.T, self.u) - c - ca.mtimes(M, Bdot_v))
+        rhs = ca.mtimes(self.B.T, self.applied_forces(qdot) - ca.mtimes(M, Bdot_v))
         vdot = ca.solve(Mr, rhs)
         return qdot, vdot
 
@@ -255,6 +284,20 @@ class FullModel:
         return ca.Function("power", [self.q, self.qdot, self.u], [P], ["q", "qdot", "u"], ["P"])
 
     @cached_property
+    def rolling_resistance(self) -> ca.Function:
+        """``(q, qdot) -> (Q_roll, D)``: generalized rolling-resistance force and dissipation.
+
+        Notes
+        -----
+        ``Q_roll = sum_i (ds_i/dq)^T F_i`` with ``F_i = -c_roll (sdot_i . e_i) e_i``, and
+        ``D = c_roll sum_i (sdot_i . e_i)^2 = -Q_roll . qdot >= 0``, the power the ground
+        takes, so that ``dT/dt = u . rdot - D`` along any motion.  Both are zero when
+        ``c_roll = 0``.
+        """
+        return ca.Function("rolling_resistance", [self.q, self.qdot],
+                           [self.Q_roll, self.dissipation], ["q", "qdot"], ["Q_roll", "D"])
+
+    @cached_property
     def prescribed_shape_dynamics(self) -> ca.Function:
         """``(q, qdot, rddot) -> (gddot, lambda, u)`` with the shape driven directly.
 
@@ -278,6 +321,8 @@ class FullModel:
             qdd[i] = rdd[k]
         Wdot_qdot = ca.jtimes(ca.mtimes(self.W, self.qdot), self.q, self.qdot)
         resid = ca.mtimes(self.M, qdd) + self.c - ca.mtimes(self.W.T, lam)
+        if not self.params.frictionless:
+            resid = resid - self.Q_roll
         eqs = ca.vertcat(resid[g], ca.mtimes(self.W, qdd) + Wdot_qdot)
         unknowns = ca.vertcat(gdd, lam)
         J = ca.jacobian(eqs, unknowns)

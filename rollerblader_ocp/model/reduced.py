@@ -92,6 +92,11 @@ class ReducedModel:
         tau = ca.mtimes(f.S.T, f.u)
         self.tau_tilde_expr = ca.dot(tau, self.xi_Q)
         self.pdot_expr = ca.dot(f.dL_dqdot, self.dxi_dt_Q) + self.tau_tilde_expr
+        # Rolling resistance enters eq. (14) as the generalized force tested with xi_Q:
+        # Q~ = Q_roll . xi_Q = -c_roll sum_i (sdot_i . e_i)(e_i . (ds_i/dq) xi_Q).
+        self.Q_tilde_expr = ca.dot(f.Q_roll, self.xi_Q)
+        if not f.params.frictionless:
+            self.pdot_expr = self.pdot_expr + self.Q_tilde_expr
 
         # Evaluate at the identity g = e: q = (0, 0, 0, r), qdot = (xi, rdot) (eq. 5).
         q_e = ca.vertcat(ca.SX.zeros(3), self.r)
@@ -115,7 +120,12 @@ class ReducedModel:
 
         # eq. (16): momentum equation at the identity with eq. (15) substituted.
         G = ca.substitute(at_e(self.pdot_expr - self.tau_tilde_expr), self.xi, self.xi_expr)
-        self.G = G
+        self.G = G  # with rolling resistance, G also holds the linear term G_roll below
+        # The dissipation term of eq. (16): Q~ at the identity with eq. (15) substituted,
+        # linear in (rdot, p): G_roll = kappa_r . rdot + kappa_p p (both 0 for c_roll = 0).
+        self.G_roll = ca.substitute(at_e(self.Q_tilde_expr), self.xi, self.xi_expr)
+        self.kappa_r = ca.jacobian(self.G_roll, self.rdot)
+        self.kappa_p = ca.jacobian(self.G_roll, self.p)
         self.sigma_rr = ca.hessian(G, self.rdot)[0]
         self.sigma_pr = ca.jacobian(ca.gradient(G, self.p), self.rdot)
         self.sigma_pp = 0.5 * ca.hessian(G, self.p)[0]
@@ -142,6 +152,10 @@ class ReducedModel:
         self.N_total = on_e(ca.mtimes(H.T, resid))  # rdot^T C~ rdot + N~
         self.rCr = ca.substitute(self.N_total, self.p, ca.SX(0.0))
         self.N_tilde = self.N_total - self.rCr
+        # Rolling resistance in eq. (17): the shape directions see -H^T Q_roll.
+        self.N_roll = on_e(-ca.mtimes(H.T, ca.substitute(f.Q_roll, qdot, qdot_rp)))
+        self.N_applied = (self.N_total if f.params.frictionless
+                          else self.N_total + self.N_roll)
         self.C_tilde = [0.5 * ca.hessian(self.N_total[j], self.rdot)[0] for j in range(4)]
 
     # ------------------------------------------------------------------ Functions
@@ -266,6 +280,34 @@ class ReducedModel:
         )
 
     @cached_property
+    def shape_dissipation(self) -> ca.Function:
+        """``(r, rdot, p) -> N_roll``: rolling resistance in eq. (17), ``-H^T Q_roll``.
+
+        Notes
+        -----
+        Eq. (17) with rolling resistance reads ``M~ rddot + rdot^T C~ rdot + N~ + N_roll
+        = u``; ``N_roll`` is linear in ``(rdot, p)`` and zero for ``c_roll = 0``.
+        """
+        return self._fn("shape_dissipation", [self.r, self.rdot, self.p], [self.N_roll],
+                        ["r", "rdot", "p"], ["N_roll"])
+
+    @cached_property
+    def momentum_dissipation(self) -> ca.Function:
+        """``(r) -> (kappa_r, kappa_p)``: the dissipation term of eq. (16).
+
+        Notes
+        -----
+        With rolling resistance eq. (16) gains ``G_roll = kappa_r(r) . rdot + kappa_p(r) p``,
+        the generalized force ``Q_roll . xi_Q`` at the identity with eq. (15) substituted.
+        At a fixed shape the motion is a rotation about the instantaneous centre ``c``
+        and ``kappa_p = -c_roll (rho_1^2 + rho_2^2) / I_c``, with ``rho_i`` the distance
+        from ``c`` to skate i and ``I_c`` the inertia about ``c``: a glide decays as
+        ``p(t) = p(0) exp(kappa_p t)`` (docs/model.md).
+        """
+        return self._fn("momentum_dissipation", [self.r], [self.kappa_r, self.kappa_p],
+                        ["r"], ["kappa_r", "kappa_p"])
+
+    @cached_property
     def coriolis_tensor(self) -> ca.Function:
         """``(r) -> (C~_1, ..., C~_4)``: ``(rdot^T C~ rdot)_j = rdot^T C~_j rdot``."""
         return self._fn(
@@ -307,7 +349,7 @@ class ReducedModel:
         xi = ca.substitute([self.xi_expr], sub, val)[0]
         rdd = ca.solve(
             ca.substitute([self.M_tilde], sub, val)[0],
-            f.u - ca.substitute([self.N_total], sub, val)[0],
+            f.u - ca.substitute([self.N_applied], sub, val)[0],
         )
         pdot = ca.substitute([self.G], sub, val)[0]
         zdot = ca.vertcat(self.reconstruction(g, xi), rd, rdd, pdot)

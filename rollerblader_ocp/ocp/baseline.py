@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.quadrature import gauss_panels
+from rollerblader_ocp.se2 import relative_pose
 from rollerblader_ocp.simulation import GaitProblem, simulate_gait
 
 
@@ -25,7 +27,9 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     route : {"full", "reduced"}
         ``"full"``: inverse dynamics of the full model with the shape prescribed
         (:attr:`FullModel.prescribed_shape_dynamics`).  ``"reduced"``: eq. (17),
-        ``u = M~ rddot + rdot^T C~ rdot + N~``.  The two are independent routes.
+        ``u = M~ rddot + rdot^T C~ rdot + N~ + N_roll`` (``N_roll`` the rolling
+        resistance, :attr:`ReducedModel.shape_dissipation`).  The two are independent
+        routes.
 
     Returns
     -------
@@ -52,7 +56,10 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     if route == "reduced":
         Mt = np.asarray(red.shape_inertia.map(n)(r.T)[0], dtype=float).reshape(4, 4, n, order="F")
         rCr, Nt = (np.asarray(v, dtype=float) for v in red.shape_forces.map(n)(r.T, rdot.T, p))
-        return (np.einsum("ijk,kj->ki", Mt, rddot) + rCr.T + Nt.T)
+        u = np.einsum("ijk,kj->ki", Mt, rddot) + rCr.T + Nt.T
+        if not problem.params.frictionless:  # rolling resistance: + N_roll = -H^T Q_roll
+            u = u + np.asarray(red.shape_dissipation.map(n)(r.T, rdot.T, p), dtype=float).T
+        return u
     if route != "full":
         raise InputError(f"route must be 'full' or 'reduced', got {route!r}")
     q = np.vstack([np.zeros((3, n)), r.T])
@@ -62,7 +69,8 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
 
 
 def gait_effort(
-    problem: GaitProblem, weights, duration: float, panels: int = 100, order: int = 8
+    problem: GaitProblem, weights, duration: float, panels: int = 100, order: int = 8,
+    route: str = "full",
 ) -> float:
     """``int_0^T u^T W u dt`` for the inputs that drive the gait (composite Gauss-Legendre).
 
@@ -77,6 +85,8 @@ def gait_effort(
     panels, order : int
         Quadrature panels and nodes per panel; the nodes are interior, so the
         singular instants of the paper's gaits are never evaluated.
+    route : {"full", "reduced"}
+        How the inputs are computed (:func:`gait_inputs`).
 
     Returns
     -------
@@ -84,5 +94,142 @@ def gait_effort(
         The effort.
     """
     t, w = gauss_panels(0.0, duration, panels, order)
-    u = gait_inputs(problem, t)
+    u = gait_inputs(problem, t, route)
     return float(np.sum(w * (u**2 @ np.asarray(weights, dtype=float))))
+
+
+STEADY_TOL = 1e-10
+"""Periodicity demanded of a steady cycle: ``|p(T) - p(0)|`` and ``|xi(T) - xi(0)|``."""
+MAX_CYCLE_PERIODS = 60
+"""Most periods integrated while looking for a steady cycle."""
+
+
+@dataclass(frozen=True)
+class SteadyCycle:
+    """The periodic motion a driven gait settles into, one period of it.
+
+    Attributes
+    ----------
+    gait : str
+        Gait name.
+    period : float
+        T [s].
+    periods : int
+        Periods integrated to find the cycle (the first is the one from the gait's start).
+    p0 : float
+        Momentum (eq. 13) at the start of the steady cycle.
+    xi0 : tuple of float
+        Body velocity (eq. 15) at the start of the steady cycle.
+    stride : tuple of float
+        ``(dx, dy, dtheta)`` per period, in the body frame of the period's start.
+    periodicity : float
+        ``max(|p(T) - p(0)|, |xi(T) - xi(0)|)`` over the steady period.
+    effort, effort_reduced : float
+        ``int_0^T u^T W u dt`` over the steady period, by the full model's inverse
+        dynamics and by eq. (17) (two independent routes).
+    """
+
+    gait: str
+    period: float
+    periods: int
+    p0: float
+    xi0: tuple[float, float, float]
+    stride: tuple[float, float, float]
+    periodicity: float
+    effort: float
+    effort_reduced: float
+
+    def as_dict(self) -> dict:
+        """Plain dictionary for JSON."""
+        return {"gait": self.gait, "period_s": self.period, "periods": self.periods,
+                "p0": self.p0, "xi0": list(self.xi0), "stride": list(self.stride),
+                "periodicity": self.periodicity, "effort": self.effort,
+                "effort_reduced": self.effort_reduced,
+                "route_difference": abs(self.effort - self.effort_reduced)
+                / max(abs(self.effort), 1e-300)}
+
+
+def check_shape_period(problem: GaitProblem, period: float) -> None:
+    """Raise :class:`InputError` unless every channel of the gait repeats after ``period``."""
+    for name, ch in zip(("gamma1", "d1", "gamma2", "d2"), problem.gait.channels, strict=True):
+        ratio = period / ch.period
+        if ch.amplitude != 0.0 and abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise InputError(f"gait {problem.name!r}: channel {name} has period {ch.period:g} s, "
+                             f"which does not divide the cycle's period {period:g} s")
+
+
+def _period_map(problem: GaitProblem, period: float, p0: float, steps: int):
+    sim = simulate_gait(replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=p0),
+                        steps_per_second=steps)
+    return sim
+
+
+def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
+                 steps_per_second: int = 2000) -> SteadyCycle:
+    """Drive ``problem``'s shape period after period until the motion is periodic.
+
+    Parameters
+    ----------
+    problem : GaitProblem
+        The gait, started at its ``p0`` (its parameters include ``c_roll``).
+    period : float
+        The cycle's period T [s]; every shape channel must repeat after T.
+    weights : array_like
+        Diagonal of W of the effort.
+    steps_per_second : int
+        Gauss-Legendre steps per second of the driven simulation.
+
+    Returns
+    -------
+    SteadyCycle
+        The steady period, its stride and its effort by two routes.
+
+    Raises
+    ------
+    InputError
+        If the shape path is not T-periodic.
+    ComputationError
+        If no steady cycle is found to :data:`STEADY_TOL` within :data:`MAX_CYCLE_PERIODS`.
+
+    Notes
+    -----
+    The shape repeats, so the state at the start of each period is the pose and the
+    momentum p alone, and by SE(2) symmetry only p matters: the return map
+    ``p -> Phi(p)`` is one driven period (eq. 15-16 with the dissipation term).  Periods are
+    repeated from the gait's start; while ``|Phi(p) - p|`` exceeds the tolerance the next
+    start is the secant estimate of the fixed point ``Phi(p*) = p*`` (which rolling
+    resistance makes attracting, but slowly: the decay rate of a glide is of order
+    ``c_roll / m``).  A gait that passes through the singular set, like the paper's, has
+    ``p = 0`` there whatever came before, so its first period is already steady.
+    """
+    check_shape_period(problem, period)
+    tol = STEADY_TOL
+    p_prev, sim = problem.p0, _period_map(problem, period, problem.p0, steps_per_second)
+    history = [(p_prev, float(sim.p[-1]))]
+    while abs(sim.p[-1] - sim.p[0]) > tol or np.max(np.abs(sim.xi[-1] - sim.xi[0])) > tol:
+        if len(history) >= MAX_CYCLE_PERIODS:
+            raise ComputationError(f"gait {problem.name!r}: no steady cycle to {tol:g} within "
+                                   f"{MAX_CYCLE_PERIODS} periods (|p(T) - p(0)| = "
+                                   f"{abs(sim.p[-1] - sim.p[0]):.3g})")
+        p_next = _next_start(history)
+        sim = _period_map(problem, period, p_next, steps_per_second)
+        history.append((p_next, float(sim.p[-1])))
+    steady = replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=float(sim.p[0]))
+    gap = max(abs(sim.p[-1] - sim.p[0]), float(np.max(np.abs(sim.xi[-1] - sim.xi[0]))))
+    return SteadyCycle(
+        gait=problem.name, period=period, periods=len(history), p0=float(sim.p[0]),
+        xi0=tuple(float(v) for v in sim.xi[0]),
+        stride=relative_pose(sim.g[0], sim.g[-1]), periodicity=float(gap),
+        effort=gait_effort(steady, weights, period),
+        effort_reduced=gait_effort(steady, weights, period, route="reduced"),
+    )
+
+
+def _next_start(history: list[tuple[float, float]]) -> float:
+    """The next period's start momentum: the last end, or the secant fixed point."""
+    (p_a, f_a), (p_b, f_b) = (history[-2] if len(history) > 1 else (math.nan, math.nan)), \
+        history[-1]
+    slope = (f_b - f_a) / (p_b - p_a) if len(history) > 1 and p_b != p_a else math.nan
+    if not math.isfinite(slope) or abs(slope - 1.0) < 1e-12:
+        return f_b  # repeat: start the next period where this one ended
+    return p_b + (f_b - p_b) / (1.0 - slope)  # fixed point of the secant line

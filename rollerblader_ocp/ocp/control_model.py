@@ -18,8 +18,9 @@ from rollerblader_ocp.layout import FULL_STATE, QDOT, REDUCED_STATE, Layout, Q
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.ocp.problem import BoundaryState
+from rollerblader_ocp.ocp.transcription import BoundaryLink
 from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.se2 import world_velocity
+from rollerblader_ocp.se2 import body_to_world, world_velocity
 
 CONSTRAINT_TOL = 1e-8
 """Largest ``|W(q) qdot|`` accepted for a boundary state (eq. 6-7)."""
@@ -82,6 +83,49 @@ class ControlModel(ABC):
         return None
 
     @abstractmethod
+    def invariant(self, z: ca.SX) -> ca.SX:
+        """The SE(2)-invariant part of the state ``z``: shape, shape rates, body velocity.
+
+        Two states with the same invariant part differ by a rigid motion of the plane.
+        """
+
+    @cached_property
+    def invariant_state(self) -> ca.Function:
+        """``(z) -> s``: :meth:`invariant` as a Function."""
+        z = ca.SX.sym("z", self.nx)
+        return ca.Function("invariant_state", [z], [self.invariant(z)], ["z"], ["s"])
+
+    def periodic_link(self, displacement) -> BoundaryLink:
+        """The periodicity conditions of a steady gait: ``residual(z_0, z_N) = 0``.
+
+        Parameters
+        ----------
+        displacement : tuple of float
+            ``(dx, dy, dtheta)`` per period, in the body frame of the start.
+
+        Returns
+        -------
+        BoundaryLink
+            The residual ``(g_N - g_0 * dg, s(z_N) - s(z_0))`` with ``s`` the invariant
+            part (:meth:`invariant`); everything but the start pose is free at both ends.
+
+        Notes
+        -----
+        ``g_0 * dg = (x_0 + R(theta_0) (dx, dy), theta_0 + dtheta)`` (eq. 1).
+        """
+        z0, zN = ca.SX.sym("z0", self.nx), ca.SX.sym("zN", self.nx)
+        pose = self.layout.index("pose")
+        g0, gN = z0[pose], zN[pose]
+        dg = ca.DM(list(displacement))
+        target = ca.vertcat(g0[0:2] + ca.mtimes(body_to_world(g0[2])[0:2, 0:2], dg[0:2]),
+                            g0[2] + dg[2])
+        residual = ca.vertcat(gN - target, self.invariant(zN) - self.invariant(z0))
+        start_free = np.ones(self.nx, dtype=bool)
+        start_free[pose] = False
+        return BoundaryLink(ca.Function("periodicity", [z0, zN], [residual]), start_free,
+                            np.ones(self.nx, dtype=bool))
+
+    @abstractmethod
     def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """The model state of ``(q, qdot)`` without checks (for initial guesses)."""
 
@@ -101,6 +145,13 @@ class FullControlModel(ControlModel):
     def ode(self) -> ca.Function:
         """``(z, u) -> zdot``: :attr:`FullModel.ode`."""
         return self.full.ode
+
+    def invariant(self, z: ca.SX) -> ca.SX:
+        """``(r, xi, gamma1dot, gamma2dot)``: the shape, the body velocity (eq. 5) and the
+        free shape rates (the slaved ``d`` rates follow from the constraints)."""
+        q, v = z[self.layout.index("q")], z[self.layout.index("v")]
+        xi = ca.mtimes(body_to_world(q[2]).T, v[0:3])
+        return ca.vertcat(q[3:7], xi, v[3:5])
 
     def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """``z = (q, qdot[free])``."""
@@ -139,6 +190,10 @@ class ReducedControlModel(ControlModel):
             self.reduced.check_regular(Q.take(q, "shape"))
         except InputError as exc:
             raise InputError(f"{which} state: model 'reduced' cannot pose it: {exc}") from None
+
+    def invariant(self, z: ca.SX) -> ca.SX:
+        """``(r, rdot, p)``: the whole state but the pose (p is SE(2)-invariant)."""
+        return ca.vertcat(*(z[self.layout.index(k)] for k in ("shape", "rdot", "p")))
 
     def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """``z = (q, rdot, p)``; p is taken as 0 near the singular set, where it is undefined."""

@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from rollerblader_ocp.layout import QDOT, Q
-from rollerblader_ocp.ocp.baseline import gait_inputs
+from rollerblader_ocp.ocp.baseline import gait_inputs, steady_cycle
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.se2 import compose
 from rollerblader_ocp.simulation import GaitProblem, simulate_gait
 
 SLAVED = QDOT.index("slaved")
+
+
+def guess_endpoints(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The configurations a straight guess joins: the fixed ends, or for a periodic problem
+    the start pose and its displacement, both at the middle of the shape bounds."""
+    if not problem.periodic:
+        return np.asarray(problem.start.q), np.asarray(problem.end.q)
+    shape = [0.5 * (lo + hi) for lo, hi in problem.bounds.shape]
+    pose0 = problem.start.pose
+    return (np.array([*pose0, *shape]),
+            np.array([*compose(pose0, problem.end.displacement), *shape]))
 
 
 def straight_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray):
@@ -22,7 +36,7 @@ def straight_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray):
         ``X`` (len(t), nx) and ``U`` (len(t) - 1, 4).
     """
     s = (t / problem.horizon)[:, None]
-    q0, q1 = np.asarray(problem.start.q), np.asarray(problem.end.q)
+    q0, q1 = guess_endpoints(problem)
     q = (1 - s) * q0 + s * q1
     qdot_const = (q1 - q0) / problem.horizon
     X = np.empty((len(t), model.nx))
@@ -43,8 +57,14 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: Ga
     The controls are the inverse-dynamics inputs that drive the gait, at the
     interval midpoints (never on the singular instants of the paper's gaits).
     """
-    start = Q.take(problem.start.q, "pose")
-    sim_problem = GaitProblem(gait.name, gait.gait, problem.horizon, tuple(start), gait.p0,
+    p0 = gait.p0
+    if problem.periodic:  # start on the gait's steady cycle under the same friction
+        start = problem.start.pose
+        p0 = steady_cycle(replace(gait, params=problem.params), problem.horizon,
+                          problem.weights).p0
+    else:
+        start = Q.take(problem.start.q, "pose")
+    sim_problem = GaitProblem(gait.name, gait.gait, problem.horizon, tuple(start), p0,
                               problem.params)
     sim = simulate_gait(sim_problem, steps_per_second=max(400, 4 * len(t)))
     X = np.empty((len(t), model.nx))

@@ -117,8 +117,66 @@ class GaitBoundary:
             object.__setattr__(self, "origin", f"gait {self.gait.name} at t = {t:g} s")
 
 
+@dataclass(frozen=True)
+class PeriodicStart:
+    """``[start] kind = "periodic"``: the start pose is fixed, the rest of the state is free.
+
+    Parameters
+    ----------
+    pose : tuple of float
+        ``(x, y, theta)`` of the start.
+
+    Notes
+    -----
+    The shape, the shape rates and the body velocity of the start are decision variables
+    (within the bounds); :class:`PeriodicEnd` ties the end state to them.
+    """
+
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    origin: str = "periodic"
+
+    def __post_init__(self) -> None:
+        pose = _finite("start pose", self.pose)
+        if len(pose) != 3:
+            raise InputError(f"a periodic start needs a pose (x, y, theta), got {shown(pose)}")
+        object.__setattr__(self, "pose", pose)
+
+
+@dataclass(frozen=True)
+class PeriodicEnd:
+    """The end of a periodic problem: the start state carried by a net displacement.
+
+    Parameters
+    ----------
+    displacement : tuple of float
+        ``(dx, dy, dtheta)`` in the body frame of the start.
+
+    Notes
+    -----
+    The end has the start's shape, shape rates and body velocity ``xi`` (eq. 5), and the
+    pose ``g(T) = g(0) * (dx, dy, dtheta)``: the motion can be repeated period after period.
+    """
+
+    displacement: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    origin: str = ""
+
+    def __post_init__(self) -> None:
+        dg = _finite("displacement", self.displacement)
+        if len(dg) != 3:
+            raise InputError(f"a periodic end needs (dx, dy, dtheta), got {shown(dg)}")
+        object.__setattr__(self, "displacement", dg)
+        if not self.origin:
+            object.__setattr__(self, "origin", f"the start carried by ({dg[0]:g}, {dg[1]:g}, "
+                               f"{dg[2]:g}) in its body frame")
+
+
 Boundary = BoundaryState | GaitBoundary
 """A fixed boundary state, or one to be taken from a gait."""
+
+FRICTIONLESS_PERIODIC = (
+    "a periodic problem needs rolling resistance: with c_roll = 0 the frictionless robot "
+    "coasts through any displacement at zero effort, so the minimum is not a gait; set "
+    "[parameters] c_roll > 0 (N s/m, e.g. c_roll = 10)")
 
 
 def bound_error(name: str, box) -> str | None:
@@ -185,10 +243,12 @@ class OcpProblem:
     ----------
     name : str
         Problem name.
-    start, end : BoundaryState or GaitBoundary
+    start, end : BoundaryState or GaitBoundary, or PeriodicStart and PeriodicEnd
         Initial and final states: fixed, or taken from a gait (resolved by
         :func:`rollerblader_ocp.ocp.boundary.resolve_boundaries` before solving; the shape
-        bounds are checked on construction for fixed states only).
+        bounds are checked on construction for fixed states only); or, for a steady
+        periodic gait, a free start and the start carried by a displacement (needs
+        ``params.c_roll > 0``).
     horizon : float
         Duration T [s] (with ``horizon_bounds``, the initial guess of a free T).
     model : str
@@ -219,8 +279,8 @@ class OcpProblem:
     """
 
     name: str
-    start: BoundaryState | GaitBoundary
-    end: BoundaryState | GaitBoundary
+    start: BoundaryState | GaitBoundary | PeriodicStart
+    end: BoundaryState | GaitBoundary | PeriodicEnd
     horizon: float = 1.0
     model: str = "full"
     bounds: Bounds = field(default_factory=Bounds)
@@ -298,7 +358,10 @@ class OcpProblem:
         self._check_guesses()
         source = f"problem {shown(self.name)}"
         object.__setattr__(self, "ipopt", check_ipopt_options(self.ipopt, source))
+        self._check_periodic()
         for which, state in (("start", self.start), ("end", self.end)):
+            if self.periodic:
+                continue
             if not isinstance(state, BoundaryState | GaitBoundary):
                 raise InputError(f"{which} must be a BoundaryState or a GaitBoundary, "
                                  f"got {shown(state)}")
@@ -317,6 +380,23 @@ class OcpProblem:
                                  f"got {shown(g)}")
 
     @property
+    def periodic(self) -> bool:
+        """Whether the problem asks for a steady periodic gait (:class:`PeriodicStart`)."""
+        return isinstance(self.start, PeriodicStart)
+
+    def _check_periodic(self) -> None:
+        start_periodic = isinstance(self.start, PeriodicStart)
+        if start_periodic != isinstance(self.end, PeriodicEnd):
+            raise InputError("a periodic start needs a periodic end (the start carried by a "
+                             "displacement) and the other way round")
+        if start_periodic and self.params.frictionless:
+            raise InputError(FRICTIONLESS_PERIODIC)
+        if start_periodic and self.free_time:
+            raise InputError("a periodic problem needs a fixed period: horizon = T")
+
+    @property
     def resolved(self) -> bool:
         """Whether both boundaries are fixed states (no :class:`GaitBoundary` left)."""
+        if self.periodic:
+            return True
         return isinstance(self.start, BoundaryState) and isinstance(self.end, BoundaryState)

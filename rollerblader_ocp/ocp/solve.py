@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
 
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.ocp.baseline import gait_effort
+from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.control_model import ControlModel, control_model
@@ -25,6 +26,9 @@ from rollerblader_ocp.trajectory import Trajectory
 
 BASELINE_NOTE = ("inputs that drive the gait's shape path exactly, over one cycle from its "
                  "start; the gait does not start or stop at rest")
+STEADY_NOTE = ("inputs that drive the gait's shape path exactly over one period of its "
+               "steady cycle, under the problem's rolling resistance (c_roll); effort by the "
+               "full model's inverse dynamics, checked against eq. (17)")
 
 
 def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
@@ -36,8 +40,15 @@ def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
         If a boundary state violates the constraints or (reduced model) lies on the
         singular set.
     """
-    x0 = model.encode(problem.start, "start")
-    xf = model.encode(problem.end, "end")
+    link = None
+    if problem.periodic:  # the start pose is fixed; the rest is tied by periodicity
+        x0 = np.zeros(model.nx)
+        x0[model.layout.index("pose")] = problem.start.pose
+        xf = np.zeros(model.nx)
+        link = model.periodic_link(problem.end.displacement)
+    else:
+        x0 = model.encode(problem.start, "start")
+        xf = model.encode(problem.end, "end")
     x_lb, x_ub = np.full(model.nx, -np.inf), np.full(model.nx, np.inf)
     shape = model.layout.index("shape")
     x_lb[shape] = [b[0] for b in problem.bounds.shape]
@@ -47,7 +58,7 @@ def build_ocp(problem: OcpProblem, model: ControlModel) -> Ocp:
     return Ocp(model.ode, problem.horizon, x0, xf, x_lb, x_ub, u_lb, u_ub,
                np.asarray(problem.weights), terms=problem.terms,
                path=tuple(_path_constraint(model, k) for k in problem.keep_out),
-               horizon_bounds=problem.horizon_bounds)
+               horizon_bounds=problem.horizon_bounds, link=link)
 
 
 def _path_constraint(model: ControlModel, disk: KeepOut) -> PathConstraint:
@@ -102,7 +113,13 @@ def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem]) -> dict | N
         return None
     if problem.baseline not in gaits:
         raise InputError(f"{problem.name}: baseline gait {problem.baseline!r} was not loaded")
-    effort = gait_effort(gaits[problem.baseline], problem.weights, problem.horizon)
+    gait = gaits[problem.baseline]
+    if problem.periodic:  # like for like: the gait's steady cycle under the same friction
+        cycle = steady_cycle(replace(gait, params=problem.params), problem.horizon,
+                             problem.weights)
+        return {"gait": problem.baseline, "effort": cycle.effort, "duration_s": problem.horizon,
+                "note": STEADY_NOTE, "steady_cycle": cycle.as_dict()}
+    effort = gait_effort(gait, problem.weights, problem.horizon)
     return {"gait": problem.baseline, "effort": effort, "duration_s": problem.horizon,
             "note": BASELINE_NOTE}
 

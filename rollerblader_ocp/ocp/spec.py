@@ -24,6 +24,8 @@ from rollerblader_ocp.ocp.problem import (
     Bounds,
     GaitBoundary,
     OcpProblem,
+    PeriodicEnd,
+    PeriodicStart,
     bound_error,
     is_guess,
 )
@@ -70,11 +72,13 @@ def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[flo
     return tuple(out)
 
 
-def _start(root: Table, load_gait: GaitLoader) -> Boundary:
+def _start(root: Table, load_gait: GaitLoader) -> Boundary | PeriodicStart:
     table = root.table("start")
-    kind = table.string("kind", "rest", choices=("rest", "gait"))
+    kind = table.string("kind", "rest", choices=("rest", "gait", "periodic"))
     if kind == "gait":
-        state: Boundary = _gait_boundary(table, load_gait)
+        state: Boundary | PeriodicStart = _gait_boundary(table, load_gait)
+    elif kind == "periodic":  # only the pose is given: shape and velocities are free
+        state = PeriodicStart(tuple(table.number(k, 0.0) for k in POSE_NAMES))
     else:
         pose = [table.number(k, 0.0) for k in POSE_NAMES]
         state = BoundaryState((*pose, *_shape(table)), origin="rest")
@@ -82,8 +86,23 @@ def _start(root: Table, load_gait: GaitLoader) -> Boundary:
     return state
 
 
-def _end(root: Table, start: Boundary, load_gait: GaitLoader) -> Boundary:
+def _periodic_end(table: Table) -> PeriodicEnd:
+    """After ``[start] kind = "periodic"``: only the displacement ``dx, dy, dtheta``."""
+    for key in ("kind", *POSE_NAMES, *SHAPE_NAMES):
+        if table.has(key):
+            raise ProblemFileError(
+                f"{table.source}: key 'end.{key}': a periodic end is the start carried by the "
+                "displacement (dx, dy, dtheta); its shape and velocities are the start's")
+    dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+    table.finish()
+    return PeriodicEnd(dg)
+
+
+def _end(root: Table, start: Boundary | PeriodicStart, load_gait: GaitLoader
+         ) -> Boundary | PeriodicEnd:
     table = root.table("end")
+    if isinstance(start, PeriodicStart):
+        return _periodic_end(table)
     kind = table.string("kind", "rest", choices=("rest", "gait"))
     if kind == "gait":
         state = _gait_boundary(table, load_gait)

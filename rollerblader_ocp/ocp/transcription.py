@@ -38,6 +38,19 @@ class PathConstraint:
 
 
 @dataclass(frozen=True)
+class BoundaryLink:
+    """Boundary conditions that tie the two ends together: ``residual(X_0, X_N) = 0``.
+
+    ``start_free`` and ``end_free`` (boolean masks of length nx) mark the entries of
+    ``x0`` and ``xf`` that are decision variables within the state bounds instead of fixed.
+    """
+
+    residual: ca.Function
+    start_free: np.ndarray
+    end_free: np.ndarray
+
+
+@dataclass(frozen=True)
 class Ocp:
     """A continuous-time OCP in a model's coordinates: ``min sum(terms)`` s.t. ``zdot =
     ode(z, u)``, fixed boundary states, box bounds and path constraints.
@@ -60,6 +73,9 @@ class Ocp:
         Constraints at every node.
     horizon_bounds : (float, float), optional
         ``(lo, hi)`` of a free final time T; ``None`` fixes T = ``horizon``.
+    link : BoundaryLink, optional
+        Equality constraints between the end states (periodicity), which also frees the
+        entries of ``x0`` and ``xf`` it marks.
     """
 
     ode: ca.Function
@@ -74,6 +90,7 @@ class Ocp:
     terms: tuple[Term, ...] | None = None
     path: tuple[PathConstraint, ...] = ()
     horizon_bounds: tuple[float, float] | None = None
+    link: BoundaryLink | None = None
 
     @property
     def nx(self) -> int:
@@ -235,8 +252,11 @@ class Transcription:
             ineq.append(ca.vec(pc.g.map(N + 1)(X)))
             lbg.append(np.tile(pc.lb, N + 1))
             ubg.append(np.tile(pc.ub, N + 1))
-        g = ca.vertcat(dyn.g, *ineq)
-        ng_eq = int(dyn.g.numel())
+        eq = dyn.g
+        if ocp.link is not None:  # periodicity: residual(X_0, X_N) = 0
+            eq = ca.vertcat(eq, ocp.link.residual(X[:, 0], X[:, N]))
+        g = ca.vertcat(eq, *ineq)
+        ng_eq = int(eq.numel())
         lbg = np.concatenate([np.zeros(ng_eq), *lbg])
         ubg = np.concatenate([np.zeros(ng_eq), *ubg])
         extra, lo, hi, guess = dyn.extra, dyn.extra_lb, dyn.extra_ub, dyn.extra_guess
@@ -342,8 +362,10 @@ class IpoptNlp:
         w = ca.vertcat(ca.vec(parts.X), ca.vec(parts.U), parts.extra)
         lbx = np.tile(ocp.x_lb[:, None], (1, N + 1))
         ubx = np.tile(ocp.x_ub[:, None], (1, N + 1))
-        lbx[:, 0] = ubx[:, 0] = ocp.x0
-        lbx[:, N] = ubx[:, N] = ocp.xf
+        for k, x, free in ((0, ocp.x0, "start_free"), (N, ocp.xf, "end_free")):
+            fixed = (np.ones(self.nx, dtype=bool) if ocp.link is None
+                     else ~np.asarray(getattr(ocp.link, free), dtype=bool))
+            lbx[fixed, k] = ubx[fixed, k] = np.asarray(x)[fixed]
         self.lbw = np.concatenate([lbx.ravel(order="F"), np.tile(ocp.u_lb, N), parts.extra_lb])
         self.ubw = np.concatenate([ubx.ravel(order="F"), np.tile(ocp.u_ub, N), parts.extra_ub])
         self.ng = int(parts.g.numel())

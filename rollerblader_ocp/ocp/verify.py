@@ -9,6 +9,7 @@ import numpy as np
 from rollerblader_ocp.layout import Q
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.se2 import compose, relative_pose, rotate
 from rollerblader_ocp.simulation import simulate_ode
 from rollerblader_ocp.trajectory import Trajectory
 
@@ -75,6 +76,14 @@ class Verification:
         Largest excursion of the inputs outside their bounds, relative to
         ``max(1, |bound|)``: at most ``INPUT_TOL`` (1e-7; Ipopt relaxes variable bounds by
         1e-8 relative) for ``verified``.
+    periodic : dict or None
+        For a periodic problem (the target is the found start carried by the
+        displacement): ``displacement``, the re-simulated ``(dx, dy, dtheta)`` in the start's
+        body frame; ``periodicity_error``, ``|s(z(T)) - s(z(0))|_inf`` of the invariant part
+        ``s`` (shape, rates, body velocity); ``second_period_deviation``, how far a second
+        period with the same controls, started where the first ended, strays from the first
+        (invariant parts and relative poses, on the fine grid); ``second_period_error``, the
+        periodicity error of that second period (it grows when the cycle is unstable).
     fine : Trajectory or None
         The re-simulated motion on the fine grid (:data:`REFINE` sub-intervals per
         shooting interval, full coordinates), each node control repeated on its
@@ -92,6 +101,7 @@ class Verification:
     final_pose: tuple[float, float, float] = (float("nan"),) * 3
     min_keep_out_clearance: float | None = None
     max_input_violation: float = 0.0
+    periodic: dict | None = None
     fine: Trajectory | None = field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict:
@@ -136,7 +146,9 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     nodes = Z[::refine]
     q, qdot = model.to_full(Z)
     fine = refined_grid(t, refine)
-    target_q, target_qdot = np.asarray(problem.end.q), np.asarray(problem.end.qdot)
+    target_q, target_qdot = _target(problem, model, X[0])
+    periodic = (_periodicity(problem, model, Z, U_fine, float(t[-1] - t[0]))
+                if problem.periodic and np.isfinite(Z).all() else None)
     pose_err = float(np.max(np.abs(Q.take(q[-1] - target_q, "pose"))))
     state_err = float(max(np.max(np.abs(q[-1] - target_q)),
                           np.max(np.abs(qdot[-1] - target_qdot))))
@@ -171,4 +183,50 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
         fine=resim,
         min_keep_out_clearance=clearance,
         max_input_violation=u_violation,
+        periodic=periodic,
     )
+
+
+def _target(problem: OcpProblem, model: ControlModel, z0: np.ndarray):
+    """The end state ``(q, qdot)`` to reach: fixed, or the start ``z0`` carried (periodic)."""
+    if not problem.periodic:
+        return np.asarray(problem.end.q), np.asarray(problem.end.qdot)
+    q0, qdot0 = (v[0] for v in model.to_full(z0))
+    return carried(q0, qdot0, problem.end.displacement)
+
+
+def carried(q: np.ndarray, qdot: np.ndarray, displacement) -> tuple[np.ndarray, np.ndarray]:
+    """The state ``(q, qdot)`` moved rigidly so that its pose becomes ``g * displacement``.
+
+    Notes
+    -----
+    The left action of eq. (1) by ``h = g dg g^{-1}``: the pose goes to ``g dg``, world-frame
+    velocities turn by ``dtheta``, shape and shape rates are unchanged.
+    """
+    q_new, qdot_new = np.array(q, dtype=float), np.array(qdot, dtype=float)
+    q_new[:3] = compose(q[:3], displacement)
+    qdot_new[:2] = rotate(float(displacement[2]), np.asarray(qdot[:2], dtype=float))
+    return q_new, qdot_new
+
+
+def _periodicity(problem: OcpProblem, model: ControlModel, Z: np.ndarray, U_fine: np.ndarray,
+                 duration: float) -> dict:
+    """Displacement, periodicity and a second period with the same controls."""
+    inv = model.invariant_state.map(len(Z))
+    pose = model.layout.index("pose")
+    S1 = np.asarray(inv(Z.T), dtype=float).T
+    try:
+        Z2 = simulate_ode(model.ode, Z[-1], U_fine, duration, tol=1e-10)
+    except RuntimeError:
+        Z2 = np.full_like(Z, np.nan)
+    S2 = np.asarray(inv(Z2.T), dtype=float).T
+    rel1 = np.array([relative_pose(Z[0, pose], z[pose]) for z in Z])
+    rel2 = np.array([relative_pose(Z2[0, pose], z[pose]) for z in Z2])
+    deviation = max(float(np.max(np.abs(S2 - S1))), float(np.max(np.abs(rel2 - rel1))))
+    return {
+        "displacement": list(relative_pose(Z[0, pose], Z[-1, pose])),
+        "periodicity_error": float(np.max(np.abs(S1[-1] - S1[0]))),
+        "second_period_deviation": deviation if np.isfinite(deviation) else float("inf"),
+        "second_period_error": float(np.nan_to_num(np.max(np.abs(S2[-1] - S2[0])),
+                                                   nan=np.inf)),
+    }

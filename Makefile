@@ -32,6 +32,8 @@ results: $(STAMP)
 	  --out results/controllability.md > /dev/null
 	@failed=""; for p in $(OCP_PROBLEMS); do \
 	  $(VENV)/bin/rollerblader-ocp solve $$p || failed="$$failed $$p"; done; \
+	for p in periodic_forward periodic_rotary; do \
+	  $(VENV)/bin/rollerblader-ocp solve $$p --periods 4 || failed="$$failed $$p"; done; \
 	if [ -n "$$failed" ]; then echo "not solved and verified:$$failed"; exit 1; fi
 
 bench: $(STAMP)

@@ -11,6 +11,7 @@ the same way.  SIGINT and SIGTERM stop a run at once
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -226,11 +227,18 @@ def _simulation_figures(result: SimulationResult) -> Callable[[Path], list[Path]
     return write
 
 
-def _solution_figures(solution: OcpSolution, animation: bool) -> Callable[[Path], list[Path]]:
+def _solution_figures(solution: OcpSolution, animation: bool, motion=None,
+                      strip: bool = False) -> Callable[[Path], list[Path]]:
     def write(directory: Path) -> list[Path]:
         from rollerblader_ocp.ocp_plots import write_solution_figures
 
-        return write_solution_figures(solution.record(), directory, animation=animation)
+        paths = write_solution_figures(solution.record(), directory, animation=animation)
+        if motion is not None:
+            from rollerblader_ocp.periodic_plots import write_periodic_figures
+
+            paths += write_periodic_figures(motion, solution.name, solution.ok, directory,
+                                            strip=strip)
+        return paths
 
     return write
 
@@ -253,6 +261,7 @@ def solve_problem(
     problem: str, *, out: Path | None = None, force: bool = False,
     progress: Callable[[str], None] | None = None, animation: bool = True,
     limits: Limits | None = None, overrides: Sequence[str] = (), guesses: Sequence[str] = (),
+    periods: int | None = None,
 ) -> SolveReport:
     """Solve an optimal-control file, verify the optimum and write its result directory.
 
@@ -276,6 +285,11 @@ def solve_problem(
     guesses : sequence of str
         Initial-guess specs appended to ``guess.candidates`` after ``overrides`` (the
         CLI's ``--guess``; checked by the OCP spec like the file's own).
+    periods : int, optional
+        For a periodic problem, also write a K-period re-simulation (``periods.csv`` and
+        the film strip ``periods.png``); the comparison figure ``periodic.png`` shows
+        ``periods`` periods (default :data:`COMPARISON_PERIODS`).  Refused for a problem
+        that is not periodic.
 
     Returns
     -------
@@ -297,6 +311,7 @@ def solve_problem(
                 raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
             ocp_problem, gaits = io.load_ocp_problem(source, limits)
             check_ocp(ocp_problem, limits, source.path)
+            periods = _check_periods(ocp_problem, periods, limits)
         target = _output(out, ocp_problem.name, force)
         from rollerblader_ocp.ocp.solve import solve
 
@@ -313,13 +328,75 @@ def solve_problem(
             "reason": reason,
             "solver_messages": list(messages),
         }
+        motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
+                  if ocp_problem.periodic else None)
+        if motion is not None:
+            summary["periods"] = motion.summary()
         with console.captured():
             r = solution.winner.result
             results.write_solution(target, solution.trajectory, summary,
-                                   _solution_figures(solution, animation),
+                                   _solution_figures(solution, animation, motion,
+                                                     periods is not None),
                                    None if solution.ok else reason, fine=solution.fine,
-                                   point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g})
+                                   point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
+                                   periods=motion.optimum if periods and motion else None)
         return SolveReport(solution, summary, target)
+
+
+COMPARISON_PERIODS = 3
+"""Periods that ``periodic.png`` shows when ``--periods`` is not given."""
+
+
+def _check_periods(problem, periods: int | None, limits: Limits) -> int | None:
+    """``periods`` checked: a periodic problem, 1..MAX_PERIODS, within ``integration_steps``."""
+    if periods is None:
+        return None
+    if not problem.periodic:
+        raise InputError(f"--periods needs a periodic problem ([start] kind = \"periodic\"); "
+                         f"{problem.name!r} is not one")
+    from rollerblader_ocp.ocp.periods import check_periods
+
+    check_periods(periods)
+    if periods > _periods_allowed(problem, limits):
+        raise InputError(f"--periods {periods}: the re-simulation takes "
+                         f"{_period_steps(problem) * periods} steps, beyond the limit of "
+                         f"{limits.integration_steps} (raise it with --limit "
+                         "integration_steps=N)")
+    return periods
+
+
+def _period_steps(problem) -> int:
+    """Steps of one re-simulated period: the optimum's fine grid and the baseline gait's."""
+    from rollerblader_ocp.ocp.periods import GAIT_STEPS_PER_SECOND
+    from rollerblader_ocp.ocp.verify import REFINE
+
+    gait = math.ceil(problem.horizon * GAIT_STEPS_PER_SECOND) if problem.baseline else 0
+    return max(problem.intervals * REFINE, gait)
+
+
+def _periods_allowed(problem, limits: Limits) -> int:
+    return limits.integration_steps // max(1, _period_steps(problem))
+
+
+def _periodic(problem, gaits: dict, solution: OcpSolution, periods: int | None,
+              limits: Limits):
+    """K periods of the optimum and of the baseline's steady cycle (None if not finite, or if
+    not even one period fits the ``integration_steps`` limit)."""
+    from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.ocp.periods import periodic_motion
+
+    periods = periods or min(COMPARISON_PERIODS, _periods_allowed(problem, limits))
+    if periods < 1 or not (np.isfinite(solution.X).all() and np.isfinite(solution.U).all()):
+        return None
+    gait = gaits.get(problem.baseline) if problem.baseline else None
+    gait = replace(gait, params=problem.params) if gait is not None else None
+    model = control_model(problem.model, problem.params)
+    try:
+        return periodic_motion(model, solution.X[0], solution.U, problem.horizon,
+                               periods, problem.weights, gait,
+                               problem.start.pose, solution.baseline)
+    except ComputationError:  # an unusable optimum: its own figures say so
+        return None
 
 
 def _warm_starts(guesses: Sequence[str]) -> dict:

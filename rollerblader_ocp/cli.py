@@ -76,6 +76,9 @@ def _build_parser() -> argparse.ArgumentParser:
     _common(sol, "result directory (default results/<name>)")
     sol.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     sol.add_argument("--no-animation", action="store_true", help="skip motion.gif")
+    sol.add_argument("--periods", type=int, metavar="K",
+                     help="periodic problems: also write a K-period re-simulation "
+                          "(periods.csv, periods.png)")
     plot = sub.add_parser("plot", help="redraw the figures of a saved solve")
     plot.add_argument("result_dir", metavar="RESULT_DIR", type=Path)
     plot.add_argument("--no-animation", action="store_true", help="skip motion.gif")
@@ -129,7 +132,7 @@ def _cmd_solve(args, limits: Limits) -> int:
     report = application.solve_problem(
         args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
         animation=not args.no_animation, limits=limits, overrides=args.overrides,
-        guesses=args.guesses)
+        guesses=args.guesses, periods=args.periods)
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
     if not report.ok:
@@ -151,8 +154,12 @@ def _cmd_solve(args, limits: Limits) -> int:
         print(f"  note: the shape leaves its bounds between nodes by up to "
               f"{v.max_bound_violation:.3g} (bounds hold at the nodes)")
     if solution.baseline is not None:
+        kind = solution.baseline.get("kind")
         print(f"  baseline {solution.baseline['gait']}: effort "
-              f"{solution.baseline['effort']:.6g}")
+              f"{solution.baseline['effort']:.6g}" + (f" ({kind})" if kind else ""))
+    if v.periodic is not None:
+        print(f"  periodic to {v.periodic['periodicity_error']:.2e}; a second period with the "
+              f"same controls strays by {v.periodic['second_period_deviation']:.2e}")
     print(f"  wrote {report.result_dir}/")
     return code
 

@@ -33,6 +33,8 @@ GAIT_STATE_STEPS_PER_SECOND = 2000
 """Steps per second of :func:`~rollerblader_ocp.simulation.gait_state` for gait boundaries."""
 MIN_STEPS_PER_PERIOD = 20
 """A gait period must span at least this many integration steps to be resolved."""
+MAX_PERIODS = 100
+"""Most periods ``solve --periods K`` re-simulates (each is N x 10 CVODES intervals)."""
 MIN_DURATION_S = 1e-3
 """Shortest OCP horizon or simulation duration [s] (one step at 1000 steps/s; shorter
 ones leave the integrators steps so small that their Jacobians overflow)."""
@@ -228,7 +230,7 @@ def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) ->
 
 def _check_simulated_parts(problem: OcpProblem, limits: Limits, src: str) -> None:
     """The gait-guess simulation and the gait boundary states of ``problem``."""
-    if any(g.startswith("gait:") for g in problem.guesses):
+    if any(g.startswith(("gait:", "shape:")) for g in problem.guesses):
         rate = max(GAIT_GUESS_MIN_STEPS_PER_SECOND, 4 * (problem.intervals + 1))
         steps = math.ceil(problem.horizon * rate)
         if steps > limits.integration_steps:
@@ -344,5 +346,5 @@ def check_brackets(generators: int, degree: int, limits: Limits) -> None:
             f"{limits.brackets} brackets, the limit (raise it with {FLAG} brackets=N)")
 
 
-__all__ = ["MAX_MAGNITUDE", "MIN_DURATION_S", "Limits", "check_brackets", "check_ocp",
-           "check_simulation", "hall_basis_size", "nlp_variables"]
+__all__ = ["MAX_MAGNITUDE", "MAX_PERIODS", "MIN_DURATION_S", "Limits", "check_brackets",
+           "check_ocp", "check_simulation", "hall_basis_size", "nlp_variables"]

@@ -58,6 +58,7 @@ KNOWN_FILES = frozenset({
     "trajectory.csv", "trajectory_fine.csv", "simulation.json", "solution.json", "FAILED",
     "motion.gif", MARKER, "snapshots.png", "path.png", "shape.png", "theta.png", "velocity.png",
     "motion.png", "inputs.png", "effort.png", "convergence.png", "warm_start.json",
+    "periodic.png", "periods.png", "periods.csv",
 })
 """Every file a result directory can hold (a directory of only these counts as ours)."""
 
@@ -311,7 +312,7 @@ def fine_refine(trajectory: Trajectory, fine: Trajectory) -> int:
 
 def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures: Figures,
                    failure: str | None, fine: Trajectory | None = None,
-                   point: dict | None = None) -> Path:
+                   point: dict | None = None, periods: Trajectory | None = None) -> Path:
     """Write a solve's result directory atomically; ``FAILED`` holds ``failure`` if any.
 
     Parameters
@@ -330,6 +331,10 @@ def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures:
     fine : Trajectory, optional
         The re-simulated motion on a grid ``fine_refine`` times finer, written as
         ``trajectory_fine.csv`` (inputs constant on each fine interval).
+    point : dict, optional
+        The winner's primal-dual point (``warm_start.json``).
+    periods : Trajectory, optional
+        A several-period re-simulation of a periodic gait (``periods.csv``, same columns).
     """
     rows = _solution_rows(trajectory)
     if fine is not None:
@@ -341,6 +346,8 @@ def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures:
                                           for key in ("w", "lam_x", "lam_g")})
         if fine is not None:
             write_csv(tmp / "trajectory_fine.csv", SOLUTION_COLUMNS, _solution_rows(fine))
+        if periods is not None:
+            write_csv(tmp / "periods.csv", SOLUTION_COLUMNS, _solution_rows(periods))
         summary["figures"] = [p.name for p in figures(tmp)]
         write_json(tmp / "solution.json", summary)
         if failure is not None:

@@ -20,7 +20,7 @@ from rollerblader_ocp.simulation import simulate_ode
 VERIFICATION_KEYS = {"max_node_state_error", "final_pose_error", "final_state_error",
                      "max_bound_violation", "max_constraint_residual",
                      "bounds_hold_between_nodes", "verified", "final_pose",
-                     "min_keep_out_clearance", "max_input_violation"}
+                     "min_keep_out_clearance", "max_input_violation", "periodic"}
 
 
 def tiny_problem(model: str = "full") -> OcpProblem:

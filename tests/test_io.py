@@ -40,7 +40,8 @@ def test_named_paper_problems_have_the_paper_values():
     r0, _, _ = fwd.gait.evaluate(0.0)
     assert r0 == pytest.approx([0.0, 0.1, 0.0, 0.1], abs=1e-15)  # paper's initial shape
     assert (fwd.g0, fwd.p0, fwd.duration) == ((0.0, 0.0, 0.0), 0.0, 1.0)
-    assert fwd.params.as_dict() == {"m": 2.0, "M": 25.0, "Ic": 20.0, "Ip": 10.0, "b": 0.05}
+    assert fwd.params.as_dict() == {"m": 2.0, "M": 25.0, "Ic": 20.0, "Ip": 10.0, "b": 0.05,
+                                    "c_roll": 0.0}  # the paper: frictionless
 
 
 @pytest.mark.parametrize(

@@ -126,7 +126,15 @@ class SteadyCycle:
         ``max(|p(T) - p(0)|, |xi(T) - xi(0)|)`` over the steady period.
     effort, effort_reduced : float
         ``int_0^T u^T W u dt`` over the steady period, by the full model's inverse
-        dynamics and by eq. (17) (two independent routes).
+        dynamics and by eq. (17) (two independent routes), with the default quadrature
+        (100 panels of 8 Gauss nodes).
+    effort_refined : float
+        The full-route effort with 4 times as many panels.
+    bounded : bool
+        The two quadratures agree to 1e-6 (relative).  They do not when the inputs that
+        drive the shape exactly are unbounded: with rolling resistance, a gait through
+        the singular set needs forces that grow like ``1 / |t - t*|`` near each singular
+        instant ``t*``, so its effort diverges (docs/ocp.md).
     """
 
     gait: str
@@ -138,13 +146,20 @@ class SteadyCycle:
     periodicity: float
     effort: float
     effort_reduced: float
+    effort_refined: float = math.nan
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the effort converges under quadrature refinement (1e-6 relative)."""
+        return abs(self.effort_refined - self.effort) <= 1e-6 * abs(self.effort)
 
     def as_dict(self) -> dict:
         """Plain dictionary for JSON."""
         return {"gait": self.gait, "period_s": self.period, "periods": self.periods,
                 "p0": self.p0, "xi0": list(self.xi0), "stride": list(self.stride),
                 "periodicity": self.periodicity, "effort": self.effort,
-                "effort_reduced": self.effort_reduced,
+                "effort_reduced": self.effort_reduced, "effort_refined": self.effort_refined,
+                "bounded": self.bounded,
                 "route_difference": abs(self.effort - self.effort_reduced)
                 / max(abs(self.effort), 1e-300)}
 
@@ -222,6 +237,7 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
         stride=relative_pose(sim.g[0], sim.g[-1]), periodicity=float(gap),
         effort=gait_effort(steady, weights, period),
         effort_reduced=gait_effort(steady, weights, period, route="reduced"),
+        effort_refined=gait_effort(steady, weights, period, panels=400),
     )
 
 

@@ -35,18 +35,44 @@ def straight_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray):
     tuple of numpy.ndarray
         ``X`` (len(t), nx) and ``U`` (len(t) - 1, 4).
     """
+    q, qdot = _straight(problem, t)
+    return _slaved(model, q, qdot), np.zeros((len(t) - 1, 4))
+
+
+def _straight(problem: OcpProblem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``q`` interpolated linearly between :func:`guess_endpoints`, at constant ``qdot``."""
     s = (t / problem.horizon)[:, None]
     q0, q1 = guess_endpoints(problem)
     q = (1 - s) * q0 + s * q1
-    qdot_const = (q1 - q0) / problem.horizon
-    X = np.empty((len(t), model.nx))
-    for k in range(len(t)):
-        qdot = qdot_const.copy()
+    return q, np.tile((q1 - q0) / problem.horizon, (len(t), 1))
+
+
+def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: GaitProblem):
+    """The gait's shape path with the straight guess's pose, velocities slaved, zero inputs.
+
+    Notes
+    -----
+    For a gait whose own displacement differs from the problem's (a shape cycle borrowed
+    from another gait), the pose moves at constant rate from the start to the target and the
+    shape and its rates follow the gait; ``d1dot, d2dot`` are then slaved to the skate
+    constraints, so that each node is a consistent state.
+    """
+    q, qdot = _straight(problem, t)
+    r, rdot, _ = gait.gait.evaluate(t)
+    q[:, 3:], qdot[:, 3:] = r, rdot
+    return _slaved(model, q, qdot), np.zeros((len(t) - 1, 4))
+
+
+def _slaved(model: ControlModel, q: np.ndarray, qdot_free: np.ndarray) -> np.ndarray:
+    """Model states of ``q`` with ``qdot_free``'s free velocities and d rates slaved."""
+    X = np.empty((len(q), model.nx))
+    for k in range(len(q)):
+        qdot = np.array(qdot_free[k], dtype=float)
         W = np.asarray(model.full.constraint_forms(q[k]), dtype=float)
         qdot[SLAVED] = 0.0  # slave d1dot, d2dot to the constraints (W's d-columns are +-1)
         qdot[SLAVED] = -np.array([W[i] @ qdot / W[i, j] for i, j in enumerate(SLAVED)])
         X[k] = model.encode_loose(q[k], qdot)
-    return X, np.zeros((len(t) - 1, 4))
+    return X
 
 
 def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: GaitProblem):

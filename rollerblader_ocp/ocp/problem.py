@@ -229,9 +229,11 @@ class Bounds:
 
 
 def is_guess(spec: object) -> bool:
-    """Whether ``spec`` names an initial guess: ``"straight"``, ``"gait:<name>"`` or
-    ``"result:<dir>"`` (a saved result, a warm start)."""
+    """Whether ``spec`` names an initial guess: ``"straight"``, ``"gait:<name>"``,
+    ``"shape:<name>"`` (a gait's shape path with the straight pose) or ``"result:<dir>"``
+    (a saved result, a warm start)."""
     return isinstance(spec, str) and (spec == "straight" or spec.startswith("gait:")
+                                      or (spec.startswith("shape:") and len(spec) > 6)
                                       or (spec.startswith("result:") and len(spec) > 7))
 
 
@@ -258,7 +260,8 @@ class OcpProblem:
     weights : tuple of float
         Diagonal of W in the effort ``int u^T W u dt``.
     guesses : tuple of str
-        Initial-guess candidates: ``"straight"`` or ``"gait:<name>"``.
+        Initial-guess candidates: ``"straight"``, ``"gait:<name>"``, ``"shape:<name>"`` or
+        ``"result:<dir>"``.
     ipopt : tuple of (str, value)
         Ipopt options passed through; only those of
         :data:`rollerblader_ocp.ocp.ipopt_options.ALLOWED` are accepted.
@@ -376,7 +379,8 @@ class OcpProblem:
             raise InputError("at least one initial guess is needed")
         for g in self.guesses:
             if not is_guess(g):
-                raise InputError(f"guess must be 'straight', 'gait:<name>' or 'result:<dir>', "
+                raise InputError(f"guess must be 'straight', 'gait:<name>', 'shape:<name>' or "
+                                 f"'result:<dir>', "
                                  f"got {shown(g)}")
 
     @property

@@ -11,11 +11,12 @@ import numpy as np
 
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.control_model import ControlModel, control_model
-from rollerblader_ocp.ocp.guess import gait_guess, straight_guess
+from rollerblader_ocp.ocp.guess import gait_guess, shape_guess, straight_guess
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
@@ -26,6 +27,13 @@ from rollerblader_ocp.trajectory import Trajectory
 
 BASELINE_NOTE = ("inputs that drive the gait's shape path exactly, over one cycle from its "
                  "start; the gait does not start or stop at rest")
+SINGULAR_TOL = 1e-6
+"""``|xi_Q|`` below which a node of a pinned baseline is on the singular set."""
+PINNED_NOTE = ("the gait driven exactly needs unbounded forces under rolling resistance "
+               "(its effort diverges near the singular instants), so the baseline is the "
+               "problem's own NLP with the gait's shapes imposed at the nodes off the singular "
+               "set: the cheapest steady cycle of this transcription through the gait's "
+               "shapes, under the same friction")
 STEADY_NOTE = ("inputs that drive the gait's shape path exactly over one period of its "
                "steady cycle, under the problem's rolling resistance (c_roll); effort by the "
                "full model's inverse dynamics, checked against eq. (17)")
@@ -99,29 +107,81 @@ def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
         if name not in warm:
             raise InputError(f"{problem.name}: guess {name!r}: the result was not loaded")
         return warm[name].nodes(model, t)
-    gait = name.removeprefix("gait:")
+    kind, gait = name.split(":", 1)
     if gait not in gaits:
         raise InputError(f"{problem.name}: guess {name!r}: gait {gait!r} was not loaded")
     try:
+        if kind == "shape":
+            return shape_guess(problem, model, t, gaits[gait])
         return gait_guess(problem, model, t, gaits[gait])
     except ComputationError as exc:
         raise ComputationError(f"key 'guess.candidates': guess {name!r}: {exc}") from None
 
 
-def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem]) -> dict | None:
+def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: ControlModel,
+              method, progress) -> dict | None:
     if problem.baseline is None:
         return None
     if problem.baseline not in gaits:
         raise InputError(f"{problem.name}: baseline gait {problem.baseline!r} was not loaded")
     gait = gaits[problem.baseline]
     if problem.periodic:  # like for like: the gait's steady cycle under the same friction
-        cycle = steady_cycle(replace(gait, params=problem.params), problem.horizon,
-                             problem.weights)
-        return {"gait": problem.baseline, "effort": cycle.effort, "duration_s": problem.horizon,
-                "note": STEADY_NOTE, "steady_cycle": cycle.as_dict()}
+        return _steady_baseline(problem, replace(gait, params=problem.params), model, method,
+                                progress)
     effort = gait_effort(gait, problem.weights, problem.horizon)
     return {"gait": problem.baseline, "effort": effort, "duration_s": problem.horizon,
             "note": BASELINE_NOTE}
+
+
+def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
+                     progress) -> dict:
+    """The gait's steady cycle: driven exactly if that effort is bounded, else pinned.
+
+    Notes
+    -----
+    The exactly driven cycle (:func:`steady_cycle`) is reported in any case.  When its
+    effort diverges (a gait through the singular set under rolling resistance), the
+    quoted baseline is the same NLP as the problem's with the gait's shapes imposed at
+    nodes ``0..N-1``: the cheapest steady cycle of this transcription that passes through
+    the gait's shapes, a feasible point of the problem, so the optimum can cost no more.
+    """
+    cycle = steady_cycle(gait, problem.horizon, problem.weights)
+    out = {"gait": gait.name, "duration_s": problem.horizon, "steady_cycle": cycle.as_dict()}
+    if cycle.bounded:
+        return {**out, "effort": cycle.effort, "kind": "exact drive", "note": STEADY_NOTE}
+    pinned = _pinned(problem, gait, cycle.p0, model, method, progress)
+    return {**out, "effort": pinned["effort"], "kind": "pinned at the nodes", "pinned": pinned,
+            "note": PINNED_NOTE}
+
+
+def _pinned(problem: OcpProblem, gait: GaitProblem, p0: float, model: ControlModel, method,
+            progress) -> dict:
+    """Minimum effort of the problem's NLP with the gait's shape fixed at nodes 0..N-1.
+
+    Nodes where the gait is on the singular set are left free: pinning the shape there, with
+    the body moving, asks for the unbounded forces of the exact drive (a force of order 1/h
+    on the adjacent intervals; Ipopt then does not converge)."""
+    ocp = build_ocp(problem, model)
+    t = method.grid(problem.horizon)
+    lb = np.tile(ocp.x_lb, (len(t), 1))
+    ub = np.tile(ocp.x_ub, (len(t), 1))
+    shape = model.layout.index("shape")
+    r = np.clip(gait.gait.evaluate(t)[0], ocp.x_lb[shape], ocp.x_ub[shape])  # round-off
+    measure = np.asarray(ReducedModel(model.full).singularity_measure.map(len(t))(r.T),
+                         dtype=float).ravel()
+    pinned = measure >= SINGULAR_TOL  # nodes on the singular set stay free (docs/ocp.md)
+    pinned[-1] = False  # node N follows by periodicity
+    for k in np.flatnonzero(pinned):
+        lb[k, shape] = ub[k, shape] = r[k]
+    nlp = method.build(replace(ocp, node_bounds=(lb, ub)), dict(problem.ipopt), progress)
+    X0, U0 = gait_guess(problem, model, t, gait)
+    res = nlp.solve(X0, U0)
+    ver = verify(problem, model, res.X, res.U, t=res.t)
+    return {"effort": res.cost if res.success else float("nan"), "status": res.status,
+            "iterations": res.iterations, "verified": ver.verified,
+            "pinned_nodes": int(pinned.sum()), "free_singular_nodes":
+            [int(k) for k in np.flatnonzero(~pinned[:-1])],
+            "periodic": ver.periodic, "final_state_error": ver.final_state_error}
 
 
 def solve(
@@ -197,6 +257,6 @@ def solve(
     return OcpSolution(
         name=problem.name, model=problem.model, trajectory=trajectory, X=res.X, winner=best,
         verification=ver, attempts=tuple(attempts), build_time_s=build_time,
-        baseline=_baseline(problem, gaits),
+        baseline=_baseline(problem, gaits, model, method, progress),
         obstacles=tuple((disk.center, disk.radius) for disk in problem.keep_out),
     )

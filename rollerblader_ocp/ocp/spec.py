@@ -13,6 +13,7 @@ from pathlib import Path
 from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
+from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import BODIES, KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
@@ -57,6 +58,14 @@ def _gait(table: Table, key: str, name: str, load_gait: GaitLoader) -> GaitProbl
     except InputError as exc:
         raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
             from None
+
+
+def _check_period(table: Table, key: str, gait: GaitProblem, period: float) -> None:
+    """A gait used for a steady cycle must have a shape that repeats after ``period``."""
+    try:
+        check_shape_period(gait, period)
+    except InputError as exc:
+        raise table.fail(key, f"a gait whose shape repeats after the period: {exc}") from None
 
 
 def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[float, ...]:
@@ -243,15 +252,16 @@ def _keep_out(root: Table) -> tuple[KeepOut, ...]:
 
 
 def _guesses(root: Table) -> tuple[str, ...]:
-    """``[guess] candidates``: ``"straight"``, ``"gait:<name>"`` or ``"result:<dir>"``."""
+    """``[guess] candidates``: ``"straight"``, ``"gait:<name>"``, ``"shape:<name>"`` or
+    ``"result:<dir>"``."""
     guess = root.table("guess", required=False)
     guesses = ("straight",)
     if guess is not None:
         guesses = guess.strings("candidates", guesses)
         for g in guesses:
             if not is_guess(g):
-                raise guess.fail("candidates", "entries 'straight', 'gait:<name>' or "
-                                 "'result:<dir>'", g)
+                raise guess.fail("candidates", "entries 'straight', 'gait:<name>', "
+                                 "'shape:<name>' or 'result:<dir>'", g)
         guess.finish()
     return guesses
 
@@ -302,11 +312,21 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
         raise ProblemFileError(str(exc)) from None
     root.finish()
     guess_table = Table(path, data.get("guess", {}), "guess.")
+    periodic = isinstance(start, PeriodicStart)
+    if periodic and settings["horizon_bounds"] is not None:
+        raise Table(path, data["ocp"], "ocp.").fail(
+            "horizon", "a fixed period T (a periodic problem has no free final time)",
+            data["ocp"].get("horizon"))
     for g in guesses:
-        if g.startswith("gait:"):  # fail early on an unknown gait
-            _gait(guess_table, "candidates", g.removeprefix("gait:"), load_gait)
+        if g.startswith(("gait:", "shape:")):  # fail early on an unknown gait
+            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait)
+            if periodic and g.startswith("gait:"):  # guessed from its steady cycle
+                _check_period(guess_table, "candidates", gait, settings["horizon"])
     if baseline is not None:
-        _gait(Table(path, data["ocp"], "ocp."), "baseline", baseline, load_gait)
+        ocp_table = Table(path, data["ocp"], "ocp.")
+        gait = _gait(ocp_table, "baseline", baseline, load_gait)
+        if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
+            _check_period(ocp_table, "baseline", gait, settings["horizon"])
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,

@@ -76,6 +76,9 @@ class Ocp:
     link : BoundaryLink, optional
         Equality constraints between the end states (periodicity), which also frees the
         entries of ``x0`` and ``xf`` it marks.
+    node_bounds : (lb, ub), optional
+        Per-node state bounds, two (N+1, nx) arrays intersected with ``x_lb``, ``x_ub``
+        (e.g. a shape path pinned at the nodes); applied before the fixed ends.
     """
 
     ode: ca.Function
@@ -91,6 +94,7 @@ class Ocp:
     path: tuple[PathConstraint, ...] = ()
     horizon_bounds: tuple[float, float] | None = None
     link: BoundaryLink | None = None
+    node_bounds: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def nx(self) -> int:
@@ -362,6 +366,9 @@ class IpoptNlp:
         w = ca.vertcat(ca.vec(parts.X), ca.vec(parts.U), parts.extra)
         lbx = np.tile(ocp.x_lb[:, None], (1, N + 1))
         ubx = np.tile(ocp.x_ub[:, None], (1, N + 1))
+        if ocp.node_bounds is not None:
+            lbx = np.maximum(lbx, np.asarray(ocp.node_bounds[0], dtype=float).T)
+            ubx = np.minimum(ubx, np.asarray(ocp.node_bounds[1], dtype=float).T)
         for k, x, free in ((0, ocp.x0, "start_free"), (N, ocp.xf, "end_free")):
             fixed = (np.ones(self.nx, dtype=bool) if ocp.link is None
                      else ~np.asarray(getattr(ocp.link, free), dtype=bool))

@@ -318,29 +318,37 @@ def solve_problem(
         warm = _warm_starts(ocp_problem.guesses)
         with io.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm)
-        reason = "solved and verified" if solution.ok else failure_reason(solution)
-        summary = {
-            **solution.summary(),
-            "problem_file": io.display_path(source.path),
-            **provenance(source),
-            "versions": results.software_versions(),
-            "result_dir": str(target),
-            "reason": reason,
-            "solver_messages": list(messages),
-        }
         motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                   if ocp_problem.periodic else None)
-        if motion is not None:
-            summary["periods"] = motion.summary()
+        summary = _solve_summary(solution, source, target, messages, motion)
         with console.captured():
             r = solution.winner.result
             results.write_solution(target, solution.trajectory, summary,
                                    _solution_figures(solution, animation, motion,
                                                      periods is not None),
-                                   None if solution.ok else reason, fine=solution.fine,
+                                   None if solution.ok else summary["reason"],
+                                   fine=solution.fine,
                                    point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
                                    periods=motion.optimum if periods and motion else None)
         return SolveReport(solution, summary, target)
+
+
+def _solve_summary(solution: OcpSolution, source: io.ProblemSource, target: Path, messages,
+                   motion) -> dict:
+    """``solution.json``: the solution, provenance, versions, reason and, for a periodic
+    problem, the several-period re-simulation's poses and efforts."""
+    summary = {
+        **solution.summary(),
+        "problem_file": io.display_path(source.path),
+        **provenance(source),
+        "versions": results.software_versions(),
+        "result_dir": str(target),
+        "reason": "solved and verified" if solution.ok else failure_reason(solution),
+        "solver_messages": list(messages),
+    }
+    if motion is not None:
+        summary["periods"] = motion.summary()
+    return summary
 
 
 COMPARISON_PERIODS = 3

@@ -126,20 +126,27 @@ class FullModel:
         for k, i in enumerate(SHAPE_INDEX):
             self.S[k, i] = 1.0
 
-        # Rolling resistance.  Skate i rolls along e_i = (cos phi_i, sin phi_i) and the
-        # ground pushes back at its contact point with F_i = -c_roll (sdot_i . e_i) e_i; the
-        # generalized force is Q_roll = sum_i (ds_i/dq)^T F_i (virtual work), linear in qdot.
+        self._rolling_resistance(phi1, phi2)
+
+    def _rolling_resistance(self, phi1: ca.SX, phi2: ca.SX) -> None:
+        """``Q_roll`` and the dissipated power ``D`` from the skate forces.
+
+        Skate i rolls along ``e_i = (cos phi_i, sin phi_i)`` and the ground pushes back at its
+        contact point with ``F_i = -c_roll (sdot_i . e_i) e_i``; the generalized force is
+        ``Q_roll = sum_i (ds_i/dq)^T F_i`` (virtual work), linear in qdot.
+        """
+        c_roll = self.params.c_roll
         self.e1 = ca.vertcat(ca.cos(phi1), ca.sin(phi1))
         self.e2 = ca.vertcat(ca.cos(phi2), ca.sin(phi2))
         self.roll_speeds = ca.vertcat(ca.dot(self.s1dot, self.e1), ca.dot(self.s2dot, self.e2))
         if self.params.frictionless:
             self.Q_roll = ca.SX.zeros(7)  # no term at all: the paper's model, bit for bit
         else:
-            F1 = -p.c_roll * self.roll_speeds[0] * self.e1
-            F2 = -p.c_roll * self.roll_speeds[1] * self.e2
+            F1 = -c_roll * self.roll_speeds[0] * self.e1
+            F2 = -c_roll * self.roll_speeds[1] * self.e2
             self.Q_roll = (ca.jtimes(self.s1, self.q, F1, True)
                            + ca.jtimes(self.s2, self.q, F2, True))
-        self.dissipation = p.c_roll * ca.sumsqr(self.roll_speeds)  # -Q_roll . qdot >= 0
+        self.dissipation = c_roll * ca.sumsqr(self.roll_speeds)  # -Q_roll . qdot >= 0
 
     def applied_forces(self, qdot: ca.SX) -> ca.SX:
         """``S^T u - c(q, qdot) + Q_roll(q, qdot)`` with ``qdot`` substituted.

@@ -124,11 +124,16 @@ class ReducedModel:
         # The dissipation term of eq. (16): Q~ at the identity with eq. (15) substituted,
         # linear in (rdot, p): G_roll = kappa_r . rdot + kappa_p p (both 0 for c_roll = 0).
         self.G_roll = ca.substitute(at_e(self.Q_tilde_expr), self.xi, self.xi_expr)
-        self.kappa_r = ca.jacobian(self.G_roll, self.rdot)
-        self.kappa_p = ca.jacobian(self.G_roll, self.p)
         self.sigma_rr = ca.hessian(G, self.rdot)[0]
         self.sigma_pr = ca.jacobian(ca.gradient(G, self.p), self.rdot)
         self.sigma_pp = 0.5 * ca.hessian(G, self.p)[0]
+        self.kappa_r = ca.jacobian(self.G_roll, self.rdot)
+        self.kappa_p = ca.jacobian(self.G_roll, self.p)
+        self._shape_equations(q, qdot)
+
+    def _shape_equations(self, q: ca.SX, qdot: ca.SX) -> None:
+        """Eq. (17): ``M~``, the velocity terms and the rolling resistance ``N_roll``."""
+        f = self.full
 
         # eq. (17): horizontal lifts H and vertical vector K as fields on Q.
         rq = q[list(SHAPE_INDEX)]

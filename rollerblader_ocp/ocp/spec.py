@@ -266,6 +266,26 @@ def _guesses(root: Table) -> tuple[str, ...]:
     return guesses
 
 
+def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...],
+                 periodic: bool, load_gait: GaitLoader) -> None:
+    """Fail early on an unknown gait in ``[guess]`` or ``[ocp] baseline``; for a periodic
+    problem (fixed period only), on a gait whose shape does not repeat after the period."""
+    ocp_table = Table(path, data["ocp"], "ocp.")
+    if periodic and settings["horizon_bounds"] is not None:
+        raise ocp_table.fail("horizon", "a fixed period T (a periodic problem has no free "
+                             "final time)", data["ocp"].get("horizon"))
+    guess_table = Table(path, data.get("guess", {}), "guess.")
+    for g in guesses:
+        if g.startswith(("gait:", "shape:")):
+            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait)
+            if periodic and g.startswith("gait:"):  # guessed from its steady cycle
+                _check_period(guess_table, "candidates", gait, settings["horizon"])
+    if settings["baseline"] is not None:
+        gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait)
+        if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
+            _check_period(ocp_table, "baseline", gait, settings["horizon"])
+
+
 def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> OcpProblem:
     """Build an :class:`OcpProblem` from a parsed OCP file.
 
@@ -291,7 +311,6 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
         raise ProblemFileError(f"{path}: not an optimal-control problem (no [ocp] table)")
     description = root.string("description", "")
     settings = _ocp_settings(root)
-    baseline = settings["baseline"]
     params = read_parameters(root)
     try:
         start = _start(root, load_gait)
@@ -311,22 +330,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader) -> Ocp
     except InputError as exc:
         raise ProblemFileError(str(exc)) from None
     root.finish()
-    guess_table = Table(path, data.get("guess", {}), "guess.")
-    periodic = isinstance(start, PeriodicStart)
-    if periodic and settings["horizon_bounds"] is not None:
-        raise Table(path, data["ocp"], "ocp.").fail(
-            "horizon", "a fixed period T (a periodic problem has no free final time)",
-            data["ocp"].get("horizon"))
-    for g in guesses:
-        if g.startswith(("gait:", "shape:")):  # fail early on an unknown gait
-            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait)
-            if periodic and g.startswith("gait:"):  # guessed from its steady cycle
-                _check_period(guess_table, "candidates", gait, settings["horizon"])
-    if baseline is not None:
-        ocp_table = Table(path, data["ocp"], "ocp.")
-        gait = _gait(ocp_table, "baseline", baseline, load_gait)
-        if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
-            _check_period(ocp_table, "baseline", gait, settings["horizon"])
+    _check_gaits(path, data, settings, guesses, isinstance(start, PeriodicStart), load_gait)
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,

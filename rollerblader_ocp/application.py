@@ -318,8 +318,9 @@ def solve_problem(
         warm = _warm_starts(ocp_problem.guesses)
         with io.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm)
-        motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
-                  if ocp_problem.periodic else None)
+        with console.captured():  # a failed optimum's re-simulation makes CasADi talk
+            motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
+                      if ocp_problem.periodic else None)
         summary = _solve_summary(solution, source, target, messages, motion)
         with console.captured():
             r = solution.winner.result

@@ -3,7 +3,9 @@
 Inside :func:`trapped`, both signals raise :class:`~rollerblader_ocp.errors.Interrupted`
 at the next Python bytecode, so the ``finally`` and ``except BaseException`` clauses of
 the result writer remove their temporary directory and leave the previous result as it
-was.  Two kinds of section change that:
+was.  A signal that arrives inside a long CasADi evaluation surfaces as CasADi's own
+``RuntimeError``; any error raised after a signal arrived leaves :func:`trapped` as
+:class:`~rollerblader_ocp.errors.Interrupted`.  Two kinds of section change that:
 
 * :func:`native` marks a call into compiled code that calls back into Python (Ipopt
   with its iteration callback).  An exception raised inside such a callback would be
@@ -60,6 +62,14 @@ def trapped() -> Iterator[None]:
         signal.signal(s, _handler)
     try:
         yield
+    except Exception:
+        # CasADi polls for signals inside its own long evaluations (a driven simulation's
+        # sweep, CVODES) and turns the handler's exception into a RuntimeError: once a
+        # signal has arrived, whatever error it caused is the interruption.
+        signum = _state["received"]
+        if signum is not None:
+            raise Interrupted(signum) from None
+        raise
     finally:
         for s, h in previous.items():
             signal.signal(s, h)

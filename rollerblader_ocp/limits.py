@@ -33,6 +33,8 @@ GAIT_STATE_STEPS_PER_SECOND = 2000
 """Steps per second of :func:`~rollerblader_ocp.simulation.gait_state` for gait boundaries."""
 MIN_STEPS_PER_PERIOD = 20
 """A gait period must span at least this many integration steps to be resolved."""
+STEADY_CYCLE_STEPS_PER_SECOND = 2000
+"""Steps per second of a gait's steady cycle (``ocp.baseline.steady_cycle``)."""
 MAX_PERIODS = 100
 """Most periods ``solve --periods K`` re-simulates (each is N x 10 CVODES intervals)."""
 MIN_DURATION_S = 1e-3
@@ -237,6 +239,14 @@ def _check_simulated_parts(problem: OcpProblem, limits: Limits, src: str) -> Non
             raise _refuse(src, "guess.candidates", "gait:...", limits.integration_steps,
                           "integration_steps",
                           f"the gait guess takes {steps} steps over {problem.horizon:g} s")
+    steady = problem.periodic and (problem.baseline is not None
+                                   or any(g.startswith("gait:") for g in problem.guesses))
+    if steady:  # a steady cycle integrates whole periods of a gait, period after period
+        steps = math.ceil(problem.horizon * STEADY_CYCLE_STEPS_PER_SECOND)
+        if steps > limits.integration_steps:
+            raise _refuse(src, "ocp.horizon", problem.horizon, limits.integration_steps,
+                          "integration_steps", f"a steady cycle of a gait takes {steps} "
+                          f"steps per period of {problem.horizon:g} s")
     for which in ("start", "end"):
         boundary = getattr(problem, which)
         time = getattr(boundary, "time", None)

@@ -73,3 +73,33 @@ def test_a_signal_during_ipopt_stops_the_solve_and_keeps_the_previous_result(
     assert "Traceback" not in rest
     assert (out / "solution.json").read_text() == '{"previous": true}'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary left
+
+
+def test_an_error_raised_after_a_signal_is_the_interruption():
+    # CasADi polls for signals inside its long evaluations and reports the handler's
+    # exception as a RuntimeError of its own; once a signal arrived, that is the interruption
+    with pytest.raises(Interrupted) as info, interrupts.trapped():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except Interrupted:
+            raise RuntimeError("Error in Function::call for 'sweep': KeyboardInterrupt") \
+                from None
+    assert info.value.exit_code == 130
+    with pytest.raises(RuntimeError), interrupts.trapped():  # no signal: the error itself
+        raise RuntimeError("a real failure")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_inside_a_long_casadi_sweep_exits_as_interrupted(tmp_path, signum):
+    # a driven simulation is one long CasADi call (the Gauss-Legendre sweep)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rollerblader_ocp.cli", "simulate", "paper_forward",
+         "--duration", "150", "--out", str(tmp_path / "res")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    time.sleep(4.0)  # well inside the sweep (150 000 steps take about 10 s)
+    proc.send_signal(signum)
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 128 + signum
+    assert err.strip() == "rollerblader-ocp: interrupted; nothing written"
+    assert not (tmp_path / "res").exists()

@@ -77,6 +77,8 @@ def edited(tmp_path: Path, old: str, new: str) -> Path:
     ('kind = "periodic"', 'kind = "periodic"\ngamma1 = 0.2', "unknown key 'start.gamma1'"),
     ("horizon = 1.0", "horizon = [0.5, 2.0]", "key 'ocp.horizon': expected a fixed period T"),
     ("horizon = 1.0", "horizon = 0.75", "has period 1 s, which does not divide the cycle's"),
+    ("horizon = 1.0", "horizon = 150.0", "a steady cycle of a gait takes 300000 steps"),
+    ('model = "full"', 'model = "reduced"', "is on the reduced model's singular set"),
 ])
 def test_bad_periodic_files_exit_2(tmp_path, capsys, old, new, fragment):
     path = edited(tmp_path, old, new)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.limits import STEADY_CYCLE_STEPS_PER_SECOND
 from rollerblader_ocp.model.full import FullModel
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.quadrature import gauss_panels
@@ -180,7 +181,7 @@ def _period_map(problem: GaitProblem, period: float, p0: float, steps: int):
 
 
 def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
-                 steps_per_second: int = 2000) -> SteadyCycle:
+                 steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND) -> SteadyCycle:
     """Drive ``problem``'s shape period after period until the motion is periodic.
 
     Parameters

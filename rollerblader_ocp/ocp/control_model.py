@@ -22,6 +22,8 @@ from rollerblader_ocp.ocp.transcription import BoundaryLink
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.se2 import body_to_world, world_velocity
 
+SINGULAR_GUESS_TOL = 1e-6
+"""``|xi_Q|`` below which a guess node is on the reduced model's singular set."""
 CONSTRAINT_TOL = 1e-8
 """Largest ``|W(q) qdot|`` accepted for a boundary state (eq. 6-7)."""
 
@@ -80,6 +82,10 @@ class ControlModel(ABC):
 
         The base model represents every configuration.
         """
+        return None
+
+    def check_guess(self, X: np.ndarray, t: np.ndarray, name: str) -> None:
+        """Raise :class:`InputError` if a node of the guess ``X`` cannot be represented."""
         return None
 
     @abstractmethod
@@ -183,6 +189,23 @@ class ReducedControlModel(ControlModel):
     def ode(self) -> ca.Function:
         """``(z, u) -> zdot``: :attr:`ReducedModel.ode`."""
         return self.reduced.ode
+
+    def check_guess(self, X: np.ndarray, t: np.ndarray, name: str) -> None:
+        """Refuse a guess with a node on the singular set, where the reduced ODE is 0/0.
+
+        A periodic problem's straight guess sits at the middle of the shape bounds, which
+        is ``gamma1 = gamma2 = 0`` for bounds symmetric about 0.
+        """
+        shapes = self.layout.take(np.asarray(X, dtype=float), "shape")
+        measure = np.asarray(self.reduced.singularity_measure.map(len(shapes))(shapes.T),
+                             dtype=float).ravel()
+        bad = np.flatnonzero(~(measure >= SINGULAR_GUESS_TOL))
+        if bad.size:
+            k = int(bad[0])
+            raise InputError(f"guess {name!r}: its node at t = {t[k]:.4g} s (shape "
+                             f"{tuple(round(float(v), 6) for v in shapes[k])}) is on the "
+                             "reduced model's singular set sin(gamma1) = sin(gamma2) = 0; use "
+                             "model = \"full\" or another guess")
 
     def check_representable(self, q: np.ndarray, which: str) -> None:
         """Refuse a shape on the singular set (InputError naming ``which``)."""

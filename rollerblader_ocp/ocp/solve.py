@@ -234,9 +234,13 @@ def solve(
     nlp = method.build(ocp, dict(problem.ipopt), progress)
     build_time = time.perf_counter() - start
     t = method.grid(problem.horizon)
-    attempts = []
-    for name in problem.guesses:
+    starts = []
+    for name in problem.guesses:  # every guess first: a bad one is refused before any solve
         X0, U0 = _guess(problem, model, t, name, gaits, warm or {})
+        model.check_guess(X0, t, name)
+        starts.append((name, X0, U0))
+    attempts = []
+    for name, X0, U0 in starts:
         report(f"{problem.name}: solving from guess {name!r}")
         point = (warm or {}).get(name)
         point = point.primal_dual(len(nlp.lbw), nlp.ng) if point is not None else None

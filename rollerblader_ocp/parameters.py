@@ -41,7 +41,7 @@ class Parameters:
     ------
     InputError
         If a mass, inertia or length is not a finite number in ``[MIN_PARAMETER,
-        MAX_MAGNITUDE]`` = ``[1e-12, 1e6]``, or ``c_roll`` is not in ``[0, 1e6]`` (SI
+        MAX_MAGNITUDE]`` = ``[1e-12, 1e6]``, or ``c_roll`` is neither 0 nor in that range (SI
         units; a ``ValueError``).
     """
 
@@ -62,6 +62,9 @@ class Parameters:
                 value = float(value)
             except OverflowError:
                 value = math.inf
+            if f.name in DISSIPATIVE and 0.0 < value < MIN_PARAMETER:
+                raise InputError(f"parameter {f.name!r} must be 0 or in [{MIN_PARAMETER:g}, "
+                                 f"{MAX_MAGNITUDE:g}] (SI units), got {shown(value)}")
             if not (math.isfinite(value) and lowest <= value <= MAX_MAGNITUDE):
                 raise InputError(f"parameter {f.name!r} must be finite and in "
                                  f"[{lowest:g}, {MAX_MAGNITUDE:g}] (SI units), "

@@ -193,6 +193,9 @@ def read_parameters(root: Table) -> Parameters:
     values = {k: table.number(k, getattr(defaults, k), lo=MIN_PARAMETER)
               for k in ("m", "M", "Ic", "Ip", "b")}
     values["c_roll"] = table.number("c_roll", defaults.c_roll, lo=0.0)  # N s/m
+    if 0.0 < values["c_roll"] < MIN_PARAMETER:
+        raise table.fail("c_roll", f"0 (frictionless) or a number >= {MIN_PARAMETER:g}",
+                         values["c_roll"])
     table.finish()
     return Parameters(**values)
 

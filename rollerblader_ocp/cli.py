@@ -154,9 +154,10 @@ def _cmd_solve(args, limits: Limits) -> int:
         print(f"  note: the shape leaves its bounds between nodes by up to "
               f"{v.max_bound_violation:.3g} (bounds hold at the nodes)")
     if solution.baseline is not None:
-        kind = solution.baseline.get("kind")
+        kind, effort = solution.baseline.get("kind"), solution.baseline["effort"]
         print(f"  baseline {solution.baseline['gait']}: effort "
-              f"{solution.baseline['effort']:.6g}" + (f" ({kind})" if kind else ""))
+              + ("not available" if effort is None else f"{effort:.6g}")
+              + (f" ({kind})" if kind else ""))
     if v.periodic is not None:
         print(f"  periodic to {v.periodic['periodicity_error']:.2e}; a second period with the "
               f"same controls strays by {v.periodic['second_period_deviation']:.2e}")

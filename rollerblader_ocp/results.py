@@ -542,8 +542,8 @@ def _read_obstacles(summary: dict, path: Path) -> tuple:
 def _valid_baseline(baseline: dict) -> bool:
     effort = baseline.get("effort")
     duration = baseline.get("duration_s")
-    numeric = (isinstance(effort, int | float) and not isinstance(effort, bool)
-               and math.isfinite(effort))
+    numeric = effort is None or (isinstance(effort, int | float)  # None: could not be computed
+                                 and not isinstance(effort, bool) and math.isfinite(effort))
     dur_ok = duration is None or (isinstance(duration, int | float)
                                   and not isinstance(duration, bool) and math.isfinite(duration))
     text_ok = all(isinstance(baseline.get(k, ""), str) for k in ("gait", "note"))

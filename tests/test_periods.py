@@ -293,3 +293,19 @@ def test_simulate_with_rolling_resistance_from_the_cli(tmp_path, capsys):
         assert main(["simulate", str(path), "--json", "--out", str(tmp_path / f"g{c:g}")]) == 0
         p_end = json.loads(capsys.readouterr().out)["p"]
         assert (p_end < 0.99) if decays else p_end == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_result_without_baseline_effort_reads_and_replots(tmp_path, capsys):
+    # a pinned baseline that was not solved and verified is written as effort null (no NaN)
+    import json
+    import shutil
+
+    target = tmp_path / "res"
+    shutil.copytree(ROOT / "results" / "periodic_forward", target)
+    path = target / "solution.json"
+    data = json.loads(path.read_text())
+    data["baseline"]["effort"] = None
+    path.write_text(json.dumps(data))
+    assert main(["plot", str(target), "--no-animation"]) == 0
+    assert (target / "effort.png").stat().st_size > 0
+    assert "Traceback" not in capsys.readouterr().err

@@ -150,8 +150,12 @@ def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel
     if cycle.bounded:
         return {**out, "effort": cycle.effort, "kind": "exact drive", "note": STEADY_NOTE}
     pinned = _pinned(problem, gait, cycle.p0, model, method, progress)
-    return {**out, "effort": pinned["effort"], "kind": "pinned at the nodes", "pinned": pinned,
-            "note": PINNED_NOTE}
+    effort = pinned["effort"] if pinned["verified"] else None  # no number that is not one
+    note = PINNED_NOTE if effort is not None else (
+        f"{PINNED_NOTE}; that NLP was not solved and verified ({pinned['status']}), so there "
+        "is no baseline effort")
+    return {**out, "effort": effort, "kind": "pinned at the nodes", "pinned": pinned,
+            "note": note}
 
 
 def _pinned(problem: OcpProblem, gait: GaitProblem, p0: float, model: ControlModel, method,
@@ -177,7 +181,7 @@ def _pinned(problem: OcpProblem, gait: GaitProblem, p0: float, model: ControlMod
     X0, U0 = gait_guess(problem, model, t, gait)
     res = nlp.solve(X0, U0)
     ver = verify(problem, model, res.X, res.U, t=res.t)
-    return {"effort": res.cost if res.success else float("nan"), "status": res.status,
+    return {"effort": res.cost if res.success else None, "status": res.status,
             "iterations": res.iterations, "verified": ver.verified,
             "pinned_nodes": int(pinned.sum()), "free_singular_nodes":
             [int(k) for k in np.flatnonzero(~pinned[:-1])],

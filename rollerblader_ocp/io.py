@@ -67,8 +67,9 @@ _TOKENS = re.compile(
 
 
 def _cut(text: str, limit: int = 80) -> str:
-    """``text`` for a message; a longer one is elided (see :func:`errors.shown`)."""
-    return text if len(text) <= limit else shown(text, limit)
+    """``text`` for a message; a longer one, or one with control characters (a terminal
+    escape), is shown as a cut repr (see :func:`errors.shown`)."""
+    return text if len(text) <= limit and text.isprintable() else shown(text, limit)
 
 
 @dataclass(frozen=True)

@@ -309,3 +309,10 @@ def test_a_result_without_baseline_effort_reads_and_replots(tmp_path, capsys):
     assert main(["plot", str(target), "--no-animation"]) == 0
     assert (target / "effort.png").stat().st_size > 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_a_terminal_escape_in_a_gait_name_is_never_echoed_raw(tmp_path, capsys):
+    assert main(["solve", "periodic_forward", "--guess", "shape:\x1b[31mRED",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\\x1b[31mRED" in err and err.count("\n") == 1

@@ -243,10 +243,34 @@ def _solution_figures(solution: OcpSolution, animation: bool, motion=None,
     return write
 
 
-def failure_reason(solution: OcpSolution) -> str:
-    """Why a solution is not ok: Ipopt did not converge, or the re-simulation misses."""
+def stiffness_hint(problem) -> str:
+    """Why a solve with strong rolling resistance may fail: the fixed RK4 step is unstable.
+
+    Notes
+    -----
+    A glide with parallel skates decays at ``2 c_roll / (M + 2 m)`` (docs/model.md); explicit
+    RK4 is stable only while the step times that rate stays below about 2.8, and the
+    skates' own motion decays faster still.
+    """
+    P = problem.params
+    rate = 2.0 * P.c_roll / (P.M + 2.0 * P.m)
+    h = problem.horizon / (problem.intervals * problem.steps_per_interval)
+    if problem.transcription != "multiple_shooting" or rate * h < 0.5:
+        return ""
+    return (f"; with c_roll = {P.c_roll:g} N s/m the dynamics are stiff (a glide decays at "
+            f"{rate:.3g} 1/s, and h = {h:.3g} s RK4 steps need h x rate well below 2.8): raise "
+            "ocp.steps_per_interval or use ocp.transcription = \"collocation\"")
+
+
+def failure_reason(solution: OcpSolution, problem=None) -> str:
+    """Why a solution is not ok: Ipopt did not converge, or the re-simulation misses.
+
+    With the ``problem``, a failure under strong rolling resistance says why it may happen
+    (:func:`stiffness_hint`).
+    """
     if not solution.success:
-        return f"Ipopt did not converge ({solution.status})"
+        hint = stiffness_hint(problem) if problem is not None else ""
+        return f"Ipopt did not converge ({solution.status}){hint}"
     v = solution.verification
     if v.min_keep_out_clearance is not None and v.min_keep_out_clearance < -KEEP_OUT_TOL:
         return (f"the re-simulation enters a keep-out disk by {-v.min_keep_out_clearance:.3g} m "
@@ -321,7 +345,7 @@ def solve_problem(
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
             motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                       if ocp_problem.periodic else None)
-        summary = _solve_summary(solution, source, target, messages, motion)
+        summary = _solve_summary(solution, ocp_problem, source, target, messages, motion)
         with console.captured():
             r = solution.winner.result
             results.write_solution(target, solution.trajectory, summary,
@@ -334,8 +358,8 @@ def solve_problem(
         return SolveReport(solution, summary, target)
 
 
-def _solve_summary(solution: OcpSolution, source: io.ProblemSource, target: Path, messages,
-                   motion) -> dict:
+def _solve_summary(solution: OcpSolution, problem, source: io.ProblemSource, target: Path,
+                   messages, motion) -> dict:
     """``solution.json``: the solution, provenance, versions, reason and, for a periodic
     problem, the several-period re-simulation's poses and efforts."""
     summary = {
@@ -344,7 +368,7 @@ def _solve_summary(solution: OcpSolution, source: io.ProblemSource, target: Path
         **provenance(source),
         "versions": results.software_versions(),
         "result_dir": str(target),
-        "reason": "solved and verified" if solution.ok else failure_reason(solution),
+        "reason": "solved and verified" if solution.ok else failure_reason(solution, problem),
         "solver_messages": list(messages),
     }
     if motion is not None:

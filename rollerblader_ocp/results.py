@@ -480,8 +480,8 @@ def read_solution(result_dir: Path) -> MotionRecord:
     baseline = summary.get("baseline")
     if baseline is not None and not (isinstance(baseline, dict)
                                      and _valid_baseline(baseline)):
-        raise InputError(f"{jpath}: key 'baseline': expected null or a table with a numeric "
-                         f"'effort', got {shown(baseline)}")
+        raise InputError(f"{jpath}: key 'baseline': expected null or a table with an "
+                         f"'effort' (a number, or null), got {shown(baseline)}")
     params = _parameters(summary, jpath)
     cpath = result_dir / "trajectory.csv"
     trajectory = _trajectory(cpath, _read_rows(cpath, nodes), FullModel(params))
@@ -542,8 +542,9 @@ def _read_obstacles(summary: dict, path: Path) -> tuple:
 def _valid_baseline(baseline: dict) -> bool:
     effort = baseline.get("effort")
     duration = baseline.get("duration_s")
-    numeric = effort is None or (isinstance(effort, int | float)  # None: could not be computed
-                                 and not isinstance(effort, bool) and math.isfinite(effort))
+    numeric = "effort" in baseline and (  # null: the baseline could not be computed
+        effort is None or (isinstance(effort, int | float) and not isinstance(effort, bool)
+                           and math.isfinite(effort)))
     dur_ok = duration is None or (isinstance(duration, int | float)
                                   and not isinstance(duration, bool) and math.isfinite(duration))
     text_ok = all(isinstance(baseline.get(k, ""), str) for k in ("gait", "note"))

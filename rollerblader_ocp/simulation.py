@@ -159,10 +159,14 @@ def simulate_gait(
     traj, res = np.asarray(traj, dtype=float), np.asarray(res, dtype=float).ravel()
     bad = np.flatnonzero(~(res < 1e-8) | ~np.isfinite(traj).all(axis=0))
     if bad.size:
+        k = int(bad[0])
+        p_before = float(traj[4, k - 1]) if k > 0 else float(problem.p0)
         raise SimulationError(
-            f"integration failed at t = {bad[0] * h:.6g} s (stage residual {res[bad[0]]:.3g}); "
-            "the shape path meets the singular set sin(gamma1) = sin(gamma2) = 0 with "
-            "p != 0 or with shape velocities the constraints cannot follow"
+            f"integration failed at t = {k * h:.6g} s (stage residual {res[k]:.3g}, "
+            f"p = {p_before:.3g} before that step); the shape path meets the singular set "
+            "sin(gamma1) = sin(gamma2) = 0 with p != 0 (also round-off in p, which grows at "
+            "each crossing of a long drive) or with shape velocities the constraints cannot "
+            "follow"
         )
     Ks = np.asarray(Ks, dtype=float).reshape(4, stages, n, order="F")
     zs = np.vstack([np.array([0.0, *problem.g0, problem.p0]), traj.T])
@@ -250,7 +254,12 @@ def simulate_full_prescribed_shape(
     return np.asarray(F(x0=ca.DM([*g0, *gdot0]))["xf"], dtype=float).ravel()
 
 
-def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12) -> np.ndarray:
+DIVERGED = 1e8
+"""A state entry beyond this magnitude ends :func:`simulate_ode` (the rest is NaN)."""
+
+
+def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12,
+                 max_steps: int = 200000) -> np.ndarray:
     """Integrate ``zdot = ode(z, u)`` with ``u`` piecewise constant, using CVODES.
 
     Parameters
@@ -265,22 +274,29 @@ def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12) -
         Final time [s].
     tol : float
         CVODES tolerances.
+    max_steps : int
+        CVODES's ``max_num_steps`` per interval.
 
     Returns
     -------
     numpy.ndarray
-        States at the N + 1 interval boundaries, shape (N + 1, nz).
+        States at the N + 1 interval boundaries, shape (N + 1, nz).  Once a state is not
+        finite or exceeds :data:`DIVERGED` in magnitude, the remaining rows are NaN.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     n = u.shape[0]
     z = ca.SX.sym("z", ode.size1_in(0))
     uu = ca.SX.sym("u", ode.size1_in(1))
     dae = {"x": z, "p": uu, "ode": ode(z, uu)}
-    opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
+    opts = {"abstol": tol, "reltol": tol, "max_num_steps": max_steps}
     F = ca.integrator("piecewise", "cvodes", dae, 0.0, duration / n, opts)
     out = [np.asarray(z0, dtype=float).ravel()]
     for k in range(n):
         out.append(np.asarray(F(x0=out[-1], p=u[k])["xf"], dtype=float).ravel())
+        if not (np.all(np.isfinite(out[-1])) and np.max(np.abs(out[-1])) <= DIVERGED):
+            # a motion that blew up: the remaining intervals would only cost time
+            out += [np.full_like(out[-1], np.nan)] * (n - k - 1)
+            break
     return np.vstack(out)
 
 

@@ -316,3 +316,25 @@ def test_a_terminal_escape_in_a_gait_name_is_never_echoed_raw(tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "\x1b" not in err and "\\x1b[31mRED" in err and err.count("\n") == 1
+
+
+def test_a_steady_cycle_stays_within_its_step_budget(monkeypatch):
+    from rollerblader_ocp.errors import ComputationError
+    from rollerblader_ocp.ocp import baseline
+
+    gait = Gait(Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
+                Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0))
+    monkeypatch.setattr(baseline, "STEADY_STEP_BUDGET", 2 * 2000)  # two periods of 2000 steps
+    with pytest.raises(ComputationError, match="within 2 periods of 1 s"):
+        steady_cycle(GaitProblem("asym", gait, 1.0, params=ROLL), 1.0)
+
+
+def test_strong_rolling_resistance_failure_says_why(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["solve", "periodic_forward", "--set", "parameters.c_roll=1e6", "--set",
+                 "ocp.intervals=10", "--set", 'guess.candidates=["straight"]', "--quiet",
+                 "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "the dynamics are stiff" in err and "steps_per_interval" in err
+    assert err.count("\n") == 1 and (out / "FAILED").is_file()
+    assert "not computed" in (out / "solution.json").read_text()  # no pinned NLP after that

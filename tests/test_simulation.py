@@ -208,3 +208,14 @@ def test_integrated_power_balance_with_rolling_resistance(full_roll):
     W_in, E_lost = traj[-1, 12], traj[-1, 13]
     assert energy(traj[-1]) - energy(traj[0]) == pytest.approx(W_in - E_lost, abs=1e-9)
     assert E_lost > 1e-2
+
+
+def test_a_diverging_motion_ends_the_re_simulation():
+    import casadi as ca
+
+    z, u = ca.SX.sym("z"), ca.SX.sym("u")
+    ode = ca.Function("grow", [z, u], [z * 40.0])  # e^(40 t): 1e8 is passed at t = 0.46 s
+    Z = simulate_ode(ode, [1.0], np.zeros((10, 1)), 1.0, tol=1e-8)
+    assert Z.shape == (11, 1)
+    assert np.isfinite(Z[:5]).all() and np.isnan(Z[6:]).all()
+    np.testing.assert_allclose(Z[1, 0], np.exp(4.0), rtol=1e-5)

@@ -103,6 +103,8 @@ STEADY_TOL = 1e-10
 """Periodicity demanded of a steady cycle: ``|p(T) - p(0)|`` and ``|xi(T) - xi(0)|``."""
 MAX_CYCLE_PERIODS = 60
 """Most periods integrated while looking for a steady cycle."""
+STEADY_STEP_BUDGET = 1_000_000
+"""Most driven-simulation steps spent on one steady cycle (all its periods together)."""
 
 
 @dataclass(frozen=True)
@@ -205,7 +207,8 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
     InputError
         If the shape path is not T-periodic.
     ComputationError
-        If no steady cycle is found to :data:`STEADY_TOL` within :data:`MAX_CYCLE_PERIODS`.
+        If no steady cycle is found to :data:`STEADY_TOL` within :data:`MAX_CYCLE_PERIODS`
+        periods, or within :data:`STEADY_STEP_BUDGET` steps in all.
 
     Notes
     -----
@@ -222,10 +225,12 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
     tol = STEADY_TOL
     p_prev, sim = problem.p0, _period_map(problem, period, problem.p0, steps_per_second)
     history = [(p_prev, float(sim.p[-1]))]
+    steps = max(1, math.ceil(period * steps_per_second))
+    most = max(2, min(MAX_CYCLE_PERIODS, STEADY_STEP_BUDGET // steps))
     while abs(sim.p[-1] - sim.p[0]) > tol or np.max(np.abs(sim.xi[-1] - sim.xi[0])) > tol:
-        if len(history) >= MAX_CYCLE_PERIODS:
+        if len(history) >= most:
             raise ComputationError(f"gait {problem.name!r}: no steady cycle to {tol:g} within "
-                                   f"{MAX_CYCLE_PERIODS} periods (|p(T) - p(0)| = "
+                                   f"{most} periods of {period:g} s (|p(T) - p(0)| = "
                                    f"{abs(sim.p[-1] - sim.p[0]):.3g})")
         p_next = _next_start(history)
         sim = _period_map(problem, period, p_next, steps_per_second)

@@ -10,7 +10,7 @@ from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.limits import MAX_PERIODS
 from rollerblader_ocp.ocp.baseline import SteadyCycle, gait_inputs, steady_cycle
 from rollerblader_ocp.ocp.control_model import ControlModel
-from rollerblader_ocp.ocp.verify import REFINE
+from rollerblader_ocp.ocp.verify import MAX_STEPS, REFINE
 from rollerblader_ocp.simulation import GaitProblem, simulate_gait, simulate_ode
 from rollerblader_ocp.trajectory import Trajectory
 
@@ -91,7 +91,8 @@ def repeated_optimum(model: ControlModel, z0: np.ndarray, U: np.ndarray, period:
     """
     U_fine = np.tile(np.repeat(np.asarray(U, dtype=float), REFINE, axis=0), (periods, 1))
     try:
-        Z = simulate_ode(model.ode, z0, U_fine, period * periods, tol=1e-10)
+        Z = simulate_ode(model.ode, z0, U_fine, period * periods, tol=1e-10,
+                         max_steps=MAX_STEPS)
     except RuntimeError as exc:
         raise ComputationError(f"re-simulating {periods} periods failed: {exc}") from None
     if not np.isfinite(Z).all():

@@ -119,7 +119,7 @@ def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
 
 
 def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: ControlModel,
-              method, progress) -> dict | None:
+              method, progress, solved: bool = True) -> dict | None:
     if problem.baseline is None:
         return None
     if problem.baseline not in gaits:
@@ -127,14 +127,14 @@ def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: Cont
     gait = gaits[problem.baseline]
     if problem.periodic:  # like for like: the gait's steady cycle under the same friction
         return _steady_baseline(problem, replace(gait, params=problem.params), model, method,
-                                progress)
+                                progress, solved)
     effort = gait_effort(gait, problem.weights, problem.horizon)
     return {"gait": problem.baseline, "effort": effort, "duration_s": problem.horizon,
             "note": BASELINE_NOTE}
 
 
 def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
-                     progress) -> dict:
+                     progress, solved: bool = True) -> dict:
     """The gait's steady cycle: driven exactly if that effort is bounded, else pinned.
 
     Notes
@@ -149,6 +149,10 @@ def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel
     out = {"gait": gait.name, "duration_s": problem.horizon, "steady_cycle": cycle.as_dict()}
     if cycle.bounded:
         return {**out, "effort": cycle.effort, "kind": "exact drive", "note": STEADY_NOTE}
+    if not solved:  # the pinned NLP is as hard as the problem: not tried after a failure
+        return {**out, "effort": None, "kind": "pinned at the nodes",
+                "note": f"{PINNED_NOTE}; not computed, because the problem itself was not "
+                        "solved"}
     pinned = _pinned(problem, gait, cycle.p0, model, method, progress)
     effort = pinned["effort"] if pinned["verified"] else None  # no number that is not one
     note = PINNED_NOTE if effort is not None else (
@@ -265,6 +269,6 @@ def solve(
     return OcpSolution(
         name=problem.name, model=problem.model, trajectory=trajectory, X=res.X, winner=best,
         verification=ver, attempts=tuple(attempts), build_time_s=build_time,
-        baseline=_baseline(problem, gaits, model, method, progress),
+        baseline=_baseline(problem, gaits, model, method, progress, best.result.success),
         obstacles=tuple((disk.center, disk.radius) for disk in problem.keep_out),
     )

@@ -20,6 +20,8 @@ KEEP_OUT_TOL = 1e-3
 INPUT_TOL = 1e-7
 REFINE = 10
 """Fine re-simulation intervals per shooting interval."""
+MAX_STEPS = 20000
+"""CVODES steps allowed per fine interval (a diverging motion stops there, unverified)."""
 
 
 def refined_grid(t: np.ndarray, refine: int = REFINE) -> np.ndarray:
@@ -139,7 +141,8 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     t = np.linspace(0.0, problem.horizon, len(U) + 1) if t is None else np.asarray(t, float)
     U_fine = np.repeat(U, refine, axis=0)
     try:
-        Z = simulate_ode(model.ode, X[0], U_fine, float(t[-1] - t[0]), tol=1e-10)
+        Z = simulate_ode(model.ode, X[0], U_fine, float(t[-1] - t[0]), tol=1e-10,
+                         max_steps=MAX_STEPS)
     except RuntimeError:  # CVODES gave up: the controls do not produce a usable motion
         inf = float("inf")
         return Verification(inf, inf, inf, inf, inf, False, False)
@@ -216,7 +219,7 @@ def _periodicity(problem: OcpProblem, model: ControlModel, Z: np.ndarray, U_fine
     pose = model.layout.index("pose")
     S1 = np.asarray(inv(Z.T), dtype=float).T
     try:
-        Z2 = simulate_ode(model.ode, Z[-1], U_fine, duration, tol=1e-10)
+        Z2 = simulate_ode(model.ode, Z[-1], U_fine, duration, tol=1e-10, max_steps=MAX_STEPS)
     except RuntimeError:
         Z2 = np.full_like(Z, np.nan)
     S2 = np.asarray(inv(Z2.T), dtype=float).T

@@ -232,7 +232,7 @@ def check_ocp(problem: OcpProblem, limits: Limits, source: str | os.PathLike) ->
 
 def _check_simulated_parts(problem: OcpProblem, limits: Limits, src: str) -> None:
     """The gait-guess simulation and the gait boundary states of ``problem``."""
-    if any(g.startswith(("gait:", "shape:")) for g in problem.guesses):
+    if any(g.startswith("gait:") for g in problem.guesses):  # shape: guesses simulate nothing
         rate = max(GAIT_GUESS_MIN_STEPS_PER_SECOND, 4 * (problem.intervals + 1))
         steps = math.ceil(problem.horizon * rate)
         if steps > limits.integration_steps:

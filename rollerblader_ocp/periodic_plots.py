@@ -159,7 +159,7 @@ def plot_periodic_comparison(motion: PeriodicMotion, name: str, ok: bool = True,
     lims = _limits(trajs)
     for ax, (traj, colour, label) in zip(axes[0], _motions(motion), strict=False):
         _plan(ax, traj, motion.periods, colour, label, lims)
-        what = "optimum" if label == "optimum" else f"baseline {motion.cycle.gait}"
+        what = "optimum" if label == "optimum" else f"baseline {motion.baseline_gait}"
         ax.set_title(f"{what}: {motion.periods} periods", fontsize="medium", color=colour)
     if motion.baseline is None:
         axes[0, 1].set_axis_off()

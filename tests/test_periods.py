@@ -177,7 +177,6 @@ def test_full_and_reduced_models_agree_on_a_periodic_problem(periodic_full):
 
 
 def test_repeated_periods_are_the_first_carried(periodic_full):
-    problem = small_periodic()
     model = control_model("full", ROLL)
     traj = repeated_optimum(model, periodic_full.X[0], periodic_full.U, 1.0, 2)
     n = (len(traj.t) - 1) // 2
@@ -186,7 +185,6 @@ def test_repeated_periods_are_the_first_carried(periodic_full):
     np.testing.assert_allclose(relative_pose(g0, g1), STRIDE, atol=1e-6)
     np.testing.assert_allclose(traj.shape[second], traj.shape[first], atol=1e-5)
     np.testing.assert_allclose(traj.pose[2 * n], compose(g1, STRIDE), atol=1e-5)
-    assert problem.periodic
 
 
 # ---------------------------------------------------------------- steady cycles

@@ -24,6 +24,9 @@ R_NAMES = R.names
 XI_NAMES = XI.names
 """Names of the body-velocity components (eq. 5)."""
 
+SINGULAR_TOL = 1e-6
+"""``|xi_Q|`` below which a shape counts as on the singular set (m/rad scale)."""
+
 
 class SingularConfigurationError(InputError):
     """Raised when the reduced model is evaluated on its singular set."""
@@ -365,7 +368,7 @@ class ReducedModel:
         """``(r) -> |xi_Q|``: zero exactly on the singular set sin(gamma1) = sin(gamma2) = 0."""
         return self._fn("singularity", [self.r], [ca.norm_2(self.a_e)], ["r"], ["measure"])
 
-    def check_regular(self, r, tol: float = 1e-6) -> None:
+    def check_regular(self, r, tol: float = SINGULAR_TOL) -> None:
         """Raise :class:`SingularConfigurationError` if ``r`` is within ``tol`` of the singular set.
 
         Parameters

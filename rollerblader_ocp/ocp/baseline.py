@@ -177,13 +177,12 @@ def check_shape_period(problem: GaitProblem, period: float) -> None:
 
 
 def _period_map(problem: GaitProblem, period: float, p0: float, steps: int):
-    sim = simulate_gait(replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=p0),
-                        steps_per_second=steps)
-    return sim
+    return simulate_gait(replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=p0),
+                         steps_per_second=steps)
 
 
-def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
-                 steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND) -> SteadyCycle:
+def steady_period(problem: GaitProblem, period: float,
+                  steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND):
     """Drive ``problem``'s shape period after period until the motion is periodic.
 
     Parameters
@@ -192,15 +191,15 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
         The gait, started at its ``p0`` (its parameters include ``c_roll``).
     period : float
         The cycle's period T [s]; every shape channel must repeat after T.
-    weights : array_like
-        Diagonal of W of the effort.
     steps_per_second : int
         Gauss-Legendre steps per second of the driven simulation.
 
     Returns
     -------
-    SteadyCycle
-        The steady period, its stride and its effort by two routes.
+    tuple
+        The steady period as a :class:`~rollerblader_ocp.simulation.SimulationResult`
+        (from the identity pose; its ``p[0]`` is the steady start momentum), and the number
+        of periods integrated to find it.
 
     Raises
     ------
@@ -223,8 +222,8 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
     """
     check_shape_period(problem, period)
     tol = STEADY_TOL
-    p_prev, sim = problem.p0, _period_map(problem, period, problem.p0, steps_per_second)
-    history = [(p_prev, float(sim.p[-1]))]
+    sim = _period_map(problem, period, problem.p0, steps_per_second)
+    history = [(problem.p0, float(sim.p[-1]))]
     steps = max(1, math.ceil(period * steps_per_second))
     most = max(2, min(MAX_CYCLE_PERIODS, STEADY_STEP_BUDGET // steps))
     while abs(sim.p[-1] - sim.p[0]) > tol or np.max(np.abs(sim.xi[-1] - sim.xi[0])) > tol:
@@ -235,10 +234,30 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
         p_next = _next_start(history)
         sim = _period_map(problem, period, p_next, steps_per_second)
         history.append((p_next, float(sim.p[-1])))
+    return sim, len(history)
+
+
+def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
+                 steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND) -> SteadyCycle:
+    """The steady period of a driven gait (:func:`steady_period`), its stride and effort.
+
+    Parameters
+    ----------
+    problem, period, steps_per_second
+        As for :func:`steady_period`.
+    weights : array_like
+        Diagonal of W of the effort.
+
+    Returns
+    -------
+    SteadyCycle
+        The steady period, its stride and its effort by two routes and two resolutions.
+    """
+    sim, periods = steady_period(problem, period, steps_per_second)
     steady = replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=float(sim.p[0]))
     gap = max(abs(sim.p[-1] - sim.p[0]), float(np.max(np.abs(sim.xi[-1] - sim.xi[0]))))
     return SteadyCycle(
-        gait=problem.name, period=period, periods=len(history), p0=float(sim.p[0]),
+        gait=problem.name, period=period, periods=periods, p0=float(sim.p[0]),
         xi0=tuple(float(v) for v in sim.xi[0]),
         stride=relative_pose(sim.g[0], sim.g[-1]), periodicity=float(gap),
         effort=gait_effort(steady, weights, period),
@@ -249,9 +268,11 @@ def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.
 
 def _next_start(history: list[tuple[float, float]]) -> float:
     """The next period's start momentum: the last end, or the secant fixed point."""
-    (p_a, f_a), (p_b, f_b) = (history[-2] if len(history) > 1 else (math.nan, math.nan)), \
-        history[-1]
-    slope = (f_b - f_a) / (p_b - p_a) if len(history) > 1 and p_b != p_a else math.nan
-    if not math.isfinite(slope) or abs(slope - 1.0) < 1e-12:
+    p_b, f_b = history[-1]
+    if len(history) < 2 or history[-2][0] == p_b:
         return f_b  # repeat: start the next period where this one ended
+    p_a, f_a = history[-2]
+    slope = (f_b - f_a) / (p_b - p_a)
+    if not math.isfinite(slope) or abs(slope - 1.0) < 1e-12:
+        return f_b
     return p_b + (f_b - p_b) / (1.0 - slope)  # fixed point of the secant line

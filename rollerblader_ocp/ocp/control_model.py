@@ -16,14 +16,12 @@ import numpy as np
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.layout import FULL_STATE, QDOT, REDUCED_STATE, Layout, Q
 from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.ocp.problem import BoundaryState
 from rollerblader_ocp.ocp.transcription import BoundaryLink
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.se2 import body_to_world, world_velocity
 
-SINGULAR_GUESS_TOL = 1e-6
-"""``|xi_Q|`` below which a guess node is on the reduced model's singular set."""
 CONSTRAINT_TOL = 1e-8
 """Largest ``|W(q) qdot|`` accepted for a boundary state (eq. 6-7)."""
 
@@ -199,7 +197,7 @@ class ReducedControlModel(ControlModel):
         shapes = self.layout.take(np.asarray(X, dtype=float), "shape")
         measure = np.asarray(self.reduced.singularity_measure.map(len(shapes))(shapes.T),
                              dtype=float).ravel()
-        bad = np.flatnonzero(~(measure >= SINGULAR_GUESS_TOL))
+        bad = np.flatnonzero(~(measure >= SINGULAR_TOL))
         if bad.size:
             k = int(bad[0])
             raise InputError(f"guess {name!r}: its node at t = {t[k]:.4g} s (shape "

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from rollerblader_ocp.layout import QDOT, Q
-from rollerblader_ocp.ocp.baseline import gait_inputs, steady_cycle
+from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.se2 import compose
@@ -86,8 +86,7 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: Ga
     p0 = gait.p0
     if problem.periodic:  # start on the gait's steady cycle under the same friction
         start = problem.start.pose
-        p0 = steady_cycle(replace(gait, params=problem.params), problem.horizon,
-                          problem.weights).p0
+        p0 = float(steady_period(replace(gait, params=problem.params), problem.horizon)[0].p[0])
     else:
         start = Q.take(problem.start.q, "pose")
     sim_problem = GaitProblem(gait.name, gait.gait, problem.horizon, tuple(start), p0,

@@ -8,7 +8,7 @@ import numpy as np
 
 from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.limits import MAX_PERIODS
-from rollerblader_ocp.ocp.baseline import SteadyCycle, gait_inputs, steady_cycle
+from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.verify import MAX_STEPS, REFINE
 from rollerblader_ocp.simulation import GaitProblem, simulate_gait, simulate_ode
@@ -32,8 +32,8 @@ class PeriodicMotion:
     baseline : Trajectory or None
         The baseline gait driven through K periods of its steady cycle, with the inputs
         that drive it at the interval midpoints; None without a baseline.
-    cycle : SteadyCycle or None
-        The baseline's steady cycle, driven exactly.
+    baseline_gait : str or None
+        The baseline gait's name.
     weights : tuple of float
         Diagonal of W, for the cumulative efforts.
     baseline_effort : float or None
@@ -47,7 +47,7 @@ class PeriodicMotion:
     periods: int
     optimum: Trajectory
     baseline: Trajectory | None
-    cycle: SteadyCycle | None
+    baseline_gait: str | None
     weights: tuple[float, ...]
     baseline_effort: float | None = None
     baseline_kind: str = "exact drive"
@@ -103,7 +103,7 @@ def repeated_optimum(model: ControlModel, z0: np.ndarray, U: np.ndarray, period:
     return Trajectory(t, q, qdot, U_fine, model.full)
 
 
-def gait_periods(gait: GaitProblem, cycle: SteadyCycle, pose0, periods: int) -> Trajectory:
+def gait_periods(gait: GaitProblem, period: float, pose0, periods: int) -> Trajectory:
     """``gait`` driven through ``periods`` periods of its steady cycle from ``pose0``.
 
     Notes
@@ -112,7 +112,8 @@ def gait_periods(gait: GaitProblem, cycle: SteadyCycle, pose0, periods: int) -> 
     route) at the midpoints of the simulation steps, which never fall on the singular
     instants of the paper's gaits; the figure's cumulative effort is their midpoint rule.
     """
-    problem = replace(gait, duration=cycle.period * periods, g0=tuple(pose0), p0=cycle.p0)
+    p0 = float(steady_period(gait, period)[0].p[0])
+    problem = replace(gait, duration=period * periods, g0=tuple(pose0), p0=p0)
     sim = simulate_gait(problem, steps_per_second=GAIT_STEPS_PER_SECOND)
     t = sim.t
     u = gait_inputs(problem, 0.5 * (t[:-1] + t[1:]))
@@ -148,11 +149,11 @@ def periodic_motion(model: ControlModel, z0: np.ndarray, U: np.ndarray, period: 
     """
     periods = check_periods(periods)
     optimum = repeated_optimum(model, z0, U, period, periods)
-    cycle = steady_cycle(gait, period, weights) if gait is not None else None
     report = baseline or {}
-    motion = gait_periods(gait, cycle, pose0, periods) if gait is not None else None
-    return PeriodicMotion(periods, optimum, motion, cycle, tuple(float(w) for w in weights),
-                          report.get("effort"), report.get("kind", "exact drive"))
+    motion = gait_periods(gait, period, pose0, periods) if gait is not None else None
+    return PeriodicMotion(periods, optimum, motion, gait.name if gait is not None else None,
+                          tuple(float(w) for w in weights), report.get("effort"),
+                          report.get("kind", "exact drive"))
 
 
 __all__ = ["PeriodicMotion", "check_periods", "gait_periods", "periodic_motion",

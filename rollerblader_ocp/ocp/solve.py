@@ -11,7 +11,7 @@ import numpy as np
 
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.constraint import KeepOut
@@ -27,8 +27,6 @@ from rollerblader_ocp.trajectory import Trajectory
 
 BASELINE_NOTE = ("inputs that drive the gait's shape path exactly, over one cycle from its "
                  "start; the gait does not start or stop at rest")
-SINGULAR_TOL = 1e-6
-"""``|xi_Q|`` below which a node of a pinned baseline is on the singular set."""
 PINNED_NOTE = ("the gait driven exactly needs unbounded forces under rolling resistance "
                "(its effort diverges near the singular instants), so the baseline is the "
                "problem's own NLP with the gait's shapes imposed at the nodes off the singular "
@@ -153,7 +151,7 @@ def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel
         return {**out, "effort": None, "kind": "pinned at the nodes",
                 "note": f"{PINNED_NOTE}; not computed, because the problem itself was not "
                         "solved"}
-    pinned = _pinned(problem, gait, cycle.p0, model, method, progress)
+    pinned = _pinned(problem, gait, model, method, progress)
     effort = pinned["effort"] if pinned["verified"] else None  # no number that is not one
     note = PINNED_NOTE if effort is not None else (
         f"{PINNED_NOTE}; that NLP was not solved and verified ({pinned['status']}), so there "
@@ -162,7 +160,7 @@ def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel
             "note": note}
 
 
-def _pinned(problem: OcpProblem, gait: GaitProblem, p0: float, model: ControlModel, method,
+def _pinned(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
             progress) -> dict:
     """Minimum effort of the problem's NLP with the gait's shape fixed at nodes 0..N-1.
 

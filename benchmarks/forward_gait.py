@@ -23,6 +23,7 @@ import numpy as np
 from rollerblader_ocp import io as rio
 from rollerblader_ocp.layout import FULL_STATE
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
+from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.guess import gait_guess
 from rollerblader_ocp.ocp.solve import build_ocp
@@ -40,10 +41,10 @@ def load():
     return problem, ocp, X0, U0, ipopt
 
 
-def run_ours(problem, ocp, X0, U0, ipopt, threads):
+def run_ours(problem, ocp, X0, U0, ipopt, threads, policy="never"):
     start = time.perf_counter()
-    nlp = MultipleShooting(problem.intervals, problem.steps_per_interval, threads).build(
-        ocp, dict(problem.ipopt))
+    nlp = MultipleShooting(problem.intervals, problem.steps_per_interval, threads,
+                           Evaluation(policy)).build(ocp, dict(problem.ipopt))
     res = nlp.solve(X0, U0)
     return time.perf_counter() - start, res.cost, res.iterations, res.status
 
@@ -80,12 +81,21 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--rockit-expand", action="store_true",
                         help="also run rockit with expand=True (SX expansion of its NLP)")
+    parser.add_argument("--compiled", action="store_true",
+                        help="also run the compiled library (cached; the first call compiles "
+                             "it, outside the timed rounds)")
     args = parser.parse_args()
     problem, ocp, X0, U0, ipopt = load()
     rows = []
+    if args.compiled:
+        compile_time = run_ours(problem, ocp, X0, U0, ipopt, 2, "always")[0]
+        print(f"compiled library ready after {compile_time:.1f} s (compiled now or cached)")
     for _ in range(args.repeat):
         rows.append(("rollerblader-ocp (2 threads)", *run_ours(problem, ocp, X0, U0, ipopt, 2)))
         rows.append(("rollerblader-ocp (serial)", *run_ours(problem, ocp, X0, U0, ipopt, 1)))
+        if args.compiled:
+            rows.append(("rollerblader-ocp (compiled)",
+                         *run_ours(problem, ocp, X0, U0, ipopt, 2, "always")))
         rows.append(("rockit (default)", *run_rockit(problem, ocp, X0, U0, ipopt, False)))
         if args.rockit_expand:
             rows.append(("rockit (expand=True)", *run_rockit(problem, ocp, X0, U0, ipopt, True)))
@@ -103,6 +113,13 @@ def main() -> None:
                   f"wall-time ratio rockit / ours = {wall / ours_t:.1f}")
     serial_t, _ = best["rollerblader-ocp (serial)"]
     print(f"ours serial / ours 2 threads = {serial_t / ours_t:.2f}")
+    if args.compiled:
+        lib_t, lib_c = best["rollerblader-ocp (compiled)"]
+        print(f"compiled: same cost {abs(lib_c - ours_c) <= 1e-9 * abs(ours_c)}; "
+              f"ours 2 threads / compiled = {ours_t / lib_t:.2f}")
+        for name, (wall, _cost) in best.items():
+            if name.startswith("rockit"):
+                print(f"{name}: wall-time ratio rockit / compiled = {wall / lib_t:.1f}")
 
 
 if __name__ == "__main__":

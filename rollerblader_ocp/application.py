@@ -324,7 +324,7 @@ def solve_problem(
     problem: str, *, out: Path | None = None, force: bool = False,
     progress: Callable[[str], None] | None = None, animation: bool = True,
     limits: Limits | None = None, overrides: Sequence[str] = (), guesses: Sequence[str] = (),
-    periods: int | None = None,
+    periods: int | None = None, jobs: int | None = None, compile_policy: str | None = None,
 ) -> SolveReport:
     """Solve an optimal-control file, verify the optimum and write its result directory.
 
@@ -353,6 +353,13 @@ def solve_problem(
         the film strip ``periods.png``); the comparison figure ``periodic.png`` shows
         ``periods`` periods (default :data:`COMPARISON_PERIODS`).  Refused for a problem
         that is not periodic.
+    jobs : int, optional
+        Candidate guesses solved at once (the CLI's ``--jobs``; default: the free cores
+        over the interval map's threads, see :func:`.ocp.pool.resolve_jobs`).
+    compile_policy : str, optional
+        ``"auto"``, ``"always"`` or ``"never"`` (the CLI's ``--compile``; default
+        ``$ROLLERBLADER_COMPILE``, else ``auto``): evaluate the NLP from a compiled, cached
+        library (:mod:`.ocp.compiled`).
 
     Returns
     -------
@@ -376,11 +383,13 @@ def solve_problem(
             check_ocp(ocp_problem, limits, source.path)
             periods = _check_periods(ocp_problem, periods, limits)
         target = _output(out, ocp_problem.name, force, "solution.json")
+        evaluation, jobs = _evaluation(compile_policy, jobs)
         from rollerblader_ocp.ocp.solve import solve
 
         warm = _warm_starts(ocp_problem.guesses)
         with io.attributed(source):
-            solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm)
+            solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm,
+                                         jobs=jobs, evaluation=evaluation)
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
             motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                       if ocp_problem.periodic else None)
@@ -487,14 +496,28 @@ def _warm_starts(guesses: Sequence[str]) -> dict:
     return warm
 
 
+def _evaluation(policy: str | None, jobs: int | None):
+    """The checked ``(Evaluation, jobs)`` of ``--compile`` and ``--jobs``."""
+    from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
+    from rollerblader_ocp.ocp.pool import MAX_JOBS
+
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)
+                             or not 1 <= jobs <= MAX_JOBS):
+        raise InputError(f"--jobs must be an integer from 1 to {MAX_JOBS}, got {shown(jobs)}")
+    try:
+        return Evaluation(default_policy() if policy is None else policy), jobs
+    except InputError as exc:
+        raise InputError(f"--{exc}") from None
+
+
 def _solved(
     solve: Callable[..., OcpSolution], ocp_problem, gaits: dict,
-    progress: Callable[[str], None] | None, path: Path, warm: dict,
+    progress: Callable[[str], None] | None, path: Path, warm: dict, **options,
 ) -> tuple[OcpSolution, console.Messages]:
     """``solve(...)`` with the solver's output captured; errors name ``path``."""
     try:
         with console.captured() as messages:
-            solution = solve(ocp_problem, gaits, progress=progress, warm=warm)
+            solution = solve(ocp_problem, gaits, progress=progress, warm=warm, **options)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     except ComputationError as exc:
@@ -505,7 +528,7 @@ def _solved(
 def run_sweep(sweep: str, *, out: Path | None = None, scheduler: str | None = None,
               workers: int | None = None, serial: bool = False, resume: bool = False,
               force: bool = False, progress: Callable[[str], None] | None = None,
-              limits: Limits | None = None):
+              limits: Limits | None = None, compile_policy: str | None = None):
     """Solve every point of a sweep and draw its figures (see :func:`.sweep.runner.run_sweep`).
 
     Returns
@@ -522,7 +545,7 @@ def run_sweep(sweep: str, *, out: Path | None = None, scheduler: str | None = No
     with interrupts.trapped():
         return run(sweep, out=out, scheduler=scheduler, workers=workers, serial=serial,
                    resume=resume, force=force, progress=progress, limits=limits,
-                   figures=figures)
+                   figures=figures, compile_policy=compile_policy)
 
 
 def plot_sweep(sweep_dir: Path) -> tuple[str, list[Path]]:

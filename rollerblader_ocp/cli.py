@@ -80,6 +80,10 @@ def _build_parser() -> argparse.ArgumentParser:
     sol.add_argument("--periods", type=int, metavar="K",
                      help="periodic problems: also write a K-period re-simulation "
                           "(periods.csv, periods.png)")
+    sol.add_argument("--jobs", type=int, metavar="K",
+                     help="candidate guesses solved at once in forked processes (default: "
+                          "free cores / map threads; 1 = one after another)")
+    _compile_option(sol)
     plot = sub.add_parser("plot", help="redraw the figures of a saved solve")
     plot.add_argument("result_dir", metavar="RESULT_DIR", type=Path)
     plot.add_argument("--no-animation", action="store_true", help="skip motion.gif")
@@ -137,7 +141,15 @@ def _geometry_parser(sub) -> None:
     swp.add_argument("--resume", action="store_true",
                      help="keep the points already solved and verified in --out")
     swp.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _compile_option(swp)
     _common(swp, "sweep directory (default results/sweeps/<name>)")
+
+
+def _compile_option(sub) -> None:
+    sub.add_argument("--compile", choices=("auto", "always", "never"), dest="compile_policy",
+                     help="evaluate the NLP from a compiled C library cached on disk: auto "
+                          "(default; compile when the same NLP is built a second time), "
+                          "always, never (docs/compiled.md)")
 
 
 def _progress(quiet: bool):
@@ -179,7 +191,8 @@ def _cmd_solve(args, limits: Limits) -> int:
     report = application.solve_problem(
         args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
         animation=not args.no_animation, limits=limits, overrides=args.overrides,
-        guesses=args.guesses, periods=args.periods)
+        guesses=args.guesses, periods=args.periods, jobs=args.jobs,
+        compile_policy=args.compile_policy)
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
     if not report.ok:
@@ -193,7 +206,7 @@ def _cmd_solve(args, limits: Limits) -> int:
                                   else "FAILED: " + report.reason))
     print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
           f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
-          f"guess {solution.guess!r}")
+          f"guess {solution.guess!r}; {solution.evaluation}")
     x, y, theta = v.final_pose
     print(f"  re-simulated final pose x = {x:.6g} m, y = {y:.6g} m, theta = {theta:.6g} rad;"
           f" error {v.final_state_error:.2e}")
@@ -229,7 +242,7 @@ def _cmd_sweep(args, limits: Limits) -> int:
     report = application.run_sweep(
         args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
         serial=args.serial, resume=args.resume, force=args.force,
-        progress=_progress(args.quiet), limits=limits)
+        progress=_progress(args.quiet), limits=limits, compile_policy=args.compile_policy)
     s = report.summary
     if args.json:
         print(json.dumps(s))

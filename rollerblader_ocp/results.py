@@ -24,7 +24,6 @@ import math
 import os
 import re
 import shutil
-import stat
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from io import StringIO
@@ -40,6 +39,7 @@ from rollerblader_ocp.model.geometry import ShapePath
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.parameters import DISSIPATIVE, Parameters
+from rollerblader_ocp.paths import refuse_system_path
 from rollerblader_ocp.simulation import SimulationResult
 from rollerblader_ocp.trajectory import Trajectory
 
@@ -153,7 +153,7 @@ def check_output(target: Path, *, force: bool = False, flag: str = "--out",
     if "\0" in str(target) or target.name in ("", ".", ".."):
         raise InputError(f"{flag} {shown(str(target))}: expected a new or replaceable "
                          "directory name, not the current or parent directory")
-    _refuse_system_path(target, flag)
+    refuse_system_path(target, flag)
     if any(len(os.fsencode(part)) > MAX_NAME_BYTES for part in target.parts):
         raise InputError(f"{flag} {shown(str(target), 80)}: a path component is longer than "
                          f"{MAX_NAME_BYTES} bytes")
@@ -182,30 +182,6 @@ def check_output(target: Path, *, force: bool = False, flag: str = "--out",
         raise InputError(f"{flag} {shown(str(target))}: cannot write in {shown(str(base))} "
                          f"({exc.strerror})") from None
     return target
-
-
-SYSTEM_DIRS = ("/dev", "/proc", "/sys", "/boot", "/etc")
-"""Directories a result is never written into, even with ``--force``."""
-
-
-def _refuse_system_path(target: Path, flag: str) -> None:
-    """Refuse, even with ``--force``, a device, FIFO or socket, or anything in a system
-    directory (``--out /dev/null --force`` once replaced the device by a directory)."""
-    try:
-        resolved = Path(os.path.abspath(target))
-    except (OSError, ValueError):
-        raise InputError(f"{flag} {shown(str(target))}: not a usable path") from None
-    if str(resolved) == "/" or any(str(resolved) == d or str(resolved).startswith(d + "/")
-                                   for d in SYSTEM_DIRS):
-        raise InputError(f"{flag} {shown(str(target))}: refusing to write in a system "
-                         "directory, even with --force")
-    try:
-        mode = os.lstat(target).st_mode
-    except OSError:
-        return
-    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode) or stat.S_ISLNK(mode)):
-        raise InputError(f"{flag} {shown(str(target))}: is a device, FIFO or socket; refusing "
-                         "to replace it, even with --force")
 
 
 def _is_our_report(path: Path) -> bool:

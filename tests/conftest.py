@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -18,6 +19,25 @@ def paper_gait(kind: str) -> Gait:
     d = Channel(0.125, 0.025, 1.0, PHASE_D)
     g1 = Channel(0.0, -0.8 if kind == "forward" else 0.8, 1.0, 0.0)
     return Gait(g1, d, Channel(0.0, 0.8, 1.0, 0.0), d)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _virtual_machine(tmp_path_factory):
+    """Every test evaluates in CasADi's virtual machine, with a cache of its own: compiling
+    the rollerblader's NLP takes minutes, and the user's cache is not the tests' business.
+    The tests of :mod:`rollerblader_ocp.ocp.compiled` ask for compilation explicitly."""
+    from rollerblader_ocp.cache import CACHE_ENV
+    from rollerblader_ocp.ocp.compiled import COMPILE_ENV
+
+    saved = {k: os.environ.get(k) for k in (CACHE_ENV, COMPILE_ENV)}
+    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("cache"))
+    os.environ[COMPILE_ENV] = "never"
+    yield
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 @pytest.fixture(scope="session")

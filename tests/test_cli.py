@@ -45,6 +45,11 @@ def test_simulate_rotary_duration_override(tmp_path, capsys):
          "--duration: expected a finite number > 0"),
         (["simulate"], "the following arguments are required"),
         (["frobnicate"], "invalid choice"),
+        (["solve", "forward_gait", "--jobs", "0"], "--jobs must be an integer from 1 to 64"),
+        (["solve", "forward_gait", "--jobs", "65"], "--jobs must be an integer from 1 to 64"),
+        (["solve", "forward_gait", "--jobs", "x"], "invalid int value: 'x'"),
+        (["solve", "forward_gait", "--compile", "sometimes"], "invalid choice: 'sometimes'"),
+        (["sweep", "friction", "--compile", "O3"], "invalid choice: 'O3'"),
     ],
 )
 def test_bad_input_exit_2_one_line(tmp_path, capsys, argv, fragment):
@@ -143,6 +148,7 @@ def test_solve_writes_verified_result(tmp_path, capsys):
     assert len(rows) == 11 and rows[-1][15:] == rows[-2][15:]  # last row repeats last control
     saved = json.loads((out / "solution.json").read_text())
     assert saved["cost"] == data["cost"] and not (out / "FAILED").exists()
+    assert saved["evaluation"] == "virtual machine" and saved["jobs"] == 1  # the tests' policy
     for fig in ("motion.png", "shape.png", "inputs.png", "effort.png"):
         assert (out / fig).stat().st_size > 0
     # plot redraws from the saved result

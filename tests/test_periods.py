@@ -134,9 +134,9 @@ def test_periodic_link_vanishes_exactly_on_carried_states(full_roll, rng):
         qdot = np.asarray(full_roll.distribution_basis(q), dtype=float) @ rng.normal(size=5)
         qN, qdotN = carried(q, qdot, (0.2, -0.1, 0.7))
         z0, zN = model.encode_loose(q, qdot), model.encode_loose(qN, qdotN)
-        assert np.max(np.abs(np.asarray(link.residual(z0, zN)))) < 1e-12
+        assert np.max(np.abs(np.asarray(link.residual(z0, zN, link.constants)))) < 1e-12
         zN[-1] += 1e-3  # a different rate (full) or momentum (reduced)
-        assert np.max(np.abs(np.asarray(link.residual(z0, zN)))) > 5e-4
+        assert np.max(np.abs(np.asarray(link.residual(z0, zN, link.constants)))) > 5e-4
         assert not link.start_free[model.layout.index("pose")].any()
         assert link.start_free.sum() == model.nx - 3 and link.end_free.all()
 

@@ -40,6 +40,8 @@ class DirectCollocation(Transcription):
         Collocation points per interval d (order 2d at the interval ends).
     threads : int
         Worker threads for the interval map.
+    evaluation : Evaluation, optional
+        Virtual machine or compiled library (:mod:`rollerblader_ocp.ocp.compiled`).
 
     Notes
     -----
@@ -47,30 +49,30 @@ class DirectCollocation(Transcription):
     collocation equations ``sum_r C[r, j] X_{k,r} = h f(X_{k,j}, U_k)`` and continuity
     ``sum_r D[r] X_{k,r} = X_{k+1}``.  The bounds apply at the nodes and at the
     collocation points.  Same :class:`Ocp`, same :class:`NlpResult` as
-    :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`; with a free final time
-    ``h = T / N`` is an input of the interval function.
+    :class:`~rollerblader_ocp.ocp.transcription.MultipleShooting`; ``h = T / N`` is an
+    input of the interval function (T is the NLP's parameter, or a variable when free).
     """
 
-    def __init__(self, intervals: int, degree: int = 3, threads: int = 2) -> None:
+    def __init__(self, intervals: int, degree: int = 3, threads: int = 2,
+                 evaluation=None) -> None:
         if degree < 1:
             raise InputError("degree must be >= 1")
-        super().__init__(intervals, threads)
+        super().__init__(intervals, threads, evaluation)
         self.degree = degree
 
-    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h) -> Dynamics:
+    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h: ca.MX) -> Dynamics:
         """Collocation equations and continuity; the collocation states as extra variables."""
         N, d, nx, nu = self.intervals, self.degree, ocp.nx, ocp.nu
         tau, C, D = collocation_coefficients(d)
         xk, xc, uk = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, d), ca.SX.sym("uk", nu)
-        hs = ca.SX.sym("h") if isinstance(h, ca.MX) else h
+        hs = ca.SX.sym("h")
         pts = ca.horzcat(xk, xc)
         resid = [ca.mtimes(pts, ca.DM(C[:, j])) - hs * ocp.ode(xc[:, j - 1], uk)
                  for j in range(1, d + 1)]
-        inputs = [xk, ca.vec(xc), uk] + ([hs] if isinstance(h, ca.MX) else [])
-        G = ca.Function("interval", inputs, [ca.vertcat(*resid), ca.mtimes(pts, ca.DM(D))])
+        G = ca.Function("interval", [xk, ca.vec(xc), uk, hs],
+                        [ca.vertcat(*resid), ca.mtimes(pts, ca.DM(D))])
         Xc = ca.MX.sym("Xc", nx * d, N)
-        args = [X[:, :N], Xc, U] + ([ca.repmat(h, 1, N)] if isinstance(h, ca.MX) else [])
-        coll, xend = mapped(G, N, self.threads)(*args)
+        coll, xend = mapped(G, N, self.threads)(X[:, :N], Xc, U, ca.repmat(h, 1, N))
 
         def extra_guess(X0: np.ndarray, U0: np.ndarray) -> np.ndarray:
             # collocation states interpolated linearly between the guessed nodes

@@ -112,22 +112,24 @@ class ControlModel(ABC):
         BoundaryLink
             The residual ``(g_N - g_0 * dg, s(z_N) - s(z_0))`` with ``s`` the invariant
             part (:meth:`invariant`); everything but the start pose is free at both ends.
+            ``dg`` is the residual's third input, the link's parameter (an NLP parameter,
+            so that one compiled NLP serves every stride).
 
         Notes
         -----
         ``g_0 * dg = (x_0 + R(theta_0) (dx, dy), theta_0 + dtheta)`` (eq. 1).
         """
-        z0, zN = ca.SX.sym("z0", self.nx), ca.SX.sym("zN", self.nx)
+        z0, zN, dg = ca.SX.sym("z0", self.nx), ca.SX.sym("zN", self.nx), ca.SX.sym("dg", 3)
         pose = self.layout.index("pose")
         g0, gN = z0[pose], zN[pose]
-        dg = ca.DM(list(displacement))
         target = ca.vertcat(g0[0:2] + ca.mtimes(body_to_world(g0[2])[0:2, 0:2], dg[0:2]),
                             g0[2] + dg[2])
         residual = ca.vertcat(gN - target, self.invariant(zN) - self.invariant(z0))
         start_free = np.ones(self.nx, dtype=bool)
         start_free[pose] = False
-        return BoundaryLink(ca.Function("periodicity", [z0, zN], [residual]), start_free,
-                            np.ones(self.nx, dtype=bool))
+        return BoundaryLink(ca.Function("periodicity", [z0, zN, dg], [residual]), start_free,
+                            np.ones(self.nx, dtype=bool),
+                            np.asarray(displacement, dtype=float).ravel())
 
     @abstractmethod
     def encode_loose(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:

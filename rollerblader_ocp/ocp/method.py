@@ -48,19 +48,23 @@ class MethodSpec:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InputError(f"{key} must be an integer >= 1, got {shown(value)}")
 
-    def build(self, threads: int | None = None):
+    def build(self, threads: int | None = None, evaluation=None):
         """The transcription strategy object (``MultipleShooting`` or ``DirectCollocation``).
 
-        ``threads`` (evaluating the intervals' ``map``) defaults to :func:`map_threads`.
+        ``threads`` (evaluating the intervals' ``map``) defaults to :func:`map_threads`;
+        ``evaluation`` (an :class:`~rollerblader_ocp.ocp.compiled.Evaluation`) to the
+        policy of :func:`~rollerblader_ocp.ocp.compiled.default_policy`.
         """
         from rollerblader_ocp.ocp.collocation import DirectCollocation
+        from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
         from rollerblader_ocp.ocp.transcription import MultipleShooting
 
         threads = map_threads() if threads is None else threads
-
+        evaluation = Evaluation(default_policy()) if evaluation is None else evaluation
         if self.transcription == "multiple_shooting":
-            return MultipleShooting(self.intervals, self.steps_per_interval, threads)
-        return DirectCollocation(self.intervals, self.collocation_degree, threads)
+            return MultipleShooting(self.intervals, self.steps_per_interval, threads,
+                                    evaluation)
+        return DirectCollocation(self.intervals, self.collocation_degree, threads, evaluation)
 
 
 def map_threads() -> int:

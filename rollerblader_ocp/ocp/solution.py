@@ -88,6 +88,11 @@ class OcpSolution:
         Time to transcribe the problem and create the solver [s].
     baseline : dict or None
         The effort of a reference gait (the paper's), with its description.
+    evaluation : str
+        How the NLP's functions were evaluated (virtual machine or compiled library,
+        :mod:`rollerblader_ocp.ocp.compiled`).
+    jobs : int
+        Candidate guesses solved at once (:mod:`rollerblader_ocp.ocp.pool`).
     """
 
     name: str
@@ -100,6 +105,8 @@ class OcpSolution:
     build_time_s: float
     baseline: dict | None = None
     obstacles: tuple[tuple[tuple[float, float], float], ...] = ()
+    evaluation: str = "virtual machine"
+    jobs: int = 1
 
     @property
     def cost(self) -> float:
@@ -188,6 +195,8 @@ class OcpSolution:
             "iterations": self.iterations,
             "wall_time_s": self.wall_time_s,
             "build_time_s": self.build_time_s,
+            "evaluation": self.evaluation,
+            "jobs": self.jobs,
             "final": {k: final[k] for k in ("x", "y", "theta")},
             "guess": self.guess,
             "verification": self.verification.as_dict(),

@@ -9,14 +9,16 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
+from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.control_model import ControlModel, control_model
 from rollerblader_ocp.ocp.guess import gait_guess, shape_guess, straight_guess
+from rollerblader_ocp.ocp.method import map_threads
+from rollerblader_ocp.ocp.pool import resolve_jobs, run_attempts
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
@@ -90,11 +92,6 @@ def _winner(attempts: list[Attempt]) -> Attempt:
     best = min(costs)
     return next(a for a, c in zip(group, costs, strict=True)
                 if c <= best + 1e-9 * abs(best) + 1e-12)
-
-
-def default_method(problem: OcpProblem):
-    """The transcription of the problem's method spec (``problem.method.build()``)."""
-    return problem.method.build()
 
 
 def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
@@ -179,7 +176,8 @@ def _pinned(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
     pinned[-1] = False  # node N follows by periodicity
     for k in np.flatnonzero(pinned):
         lb[k, shape] = ub[k, shape] = r[k]
-    nlp = method.build(replace(ocp, node_bounds=(lb, ub)), dict(problem.ipopt), progress)
+    nlp = method.build(replace(ocp, node_bounds=(lb, ub)), dict(problem.ipopt), progress,
+                       counted=False)  # a few iterations: never worth a compilation
     X0, U0 = gait_guess(problem, model, t, gait)
     res = nlp.solve(X0, U0)
     ver = verify(problem, model, res.X, res.U, t=res.t)
@@ -190,12 +188,52 @@ def _pinned(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
             "periodic": ver.periodic, "final_state_error": ver.final_state_error}
 
 
+def _attempt(problem: OcpProblem, model: ControlModel, nlp, start, warm, report,
+             tagged: bool) -> Attempt:
+    """Solve ``nlp`` from one guess ``(name, X0, U0)`` and re-simulate what it returns.
+
+    ``tagged`` (concurrent attempts) ends each iteration line with the guess's name."""
+    name, X0, U0 = start
+    if tagged and nlp.monitor.report is not None:
+        plain = nlp.monitor.report
+        nlp.monitor.report = lambda line: plain(f"{line}  [{name}]")
+    report(f"{problem.name}: solving from guess {name!r}")
+    point = (warm or {}).get(name)
+    point = point.primal_dual(len(nlp.lbw), nlp.ng) if point is not None else None
+    res = nlp.solve(X0, U0, warm=point)
+    finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
+    ver = verify(problem, model, res.X, res.U, t=res.t) if finite else None
+    report(f"{problem.name}: guess {name!r}: {res.status}, cost {res.cost:.6g}, "
+           f"{res.iterations} iterations, {res.wall_time_s:.2f} s")
+    return Attempt(name, res, ver)
+
+
+def _detached(a: Attempt) -> Attempt:
+    """``a`` with the fine re-simulation as plain arrays (CasADi objects do not pickle)."""
+    fine = a.verification.fine if a.verification is not None else None
+    if fine is None:
+        return a
+    arrays = (fine.t, fine.q, fine.qdot, fine.u)
+    return replace(a, verification=replace(a.verification, fine=arrays))
+
+
+def _attached(a: Attempt, model: ControlModel) -> Attempt:
+    """The inverse of :func:`_detached`: the fine re-simulation as a Trajectory again."""
+    fine = a.verification.fine if a.verification is not None else None
+    if not isinstance(fine, tuple):
+        return a
+    return replace(a, verification=replace(a.verification,
+                                           fine=Trajectory(*fine, model.full)))
+
+
 def solve(
     problem: OcpProblem,
     gaits: Mapping[str, GaitProblem] | None = None,
     progress: Callable[[str], None] | None = None,
     method=None,
     warm: Mapping[str, WarmStart] | None = None,
+    jobs: int | None = None,
+    evaluation: Evaluation | None = None,
 ) -> OcpSolution:
     """Solve ``problem`` from each of its initial guesses and keep the best verified optimum.
 
@@ -208,10 +246,20 @@ def solve(
     progress : callable, optional
         Receives short progress lines.
     method : transcription strategy, optional
-        Defaults to :func:`default_method`.
+        Defaults to the problem's method spec (``problem.method.build``).
     warm : mapping of str to WarmStart, optional
         The saved results that ``"result:<dir>"`` guesses refer to; a saved primal-dual
         point of the same NLP restarts Ipopt there.
+    jobs : int, optional
+        Candidate guesses solved at once, each in a forked process
+        (:mod:`rollerblader_ocp.ocp.pool`); 1 solves them one after another here.  The
+        default is the free cores over the interval map's threads
+        (:func:`~rollerblader_ocp.ocp.pool.resolve_jobs`).  With more than one, the interval
+        map gets ``map_threads() // jobs`` threads (at least 1), so that the processes
+        share the cores instead of oversubscribing them.
+    evaluation : Evaluation, optional
+        Virtual machine or compiled library for the default method (default: the policy
+        of ``$ROLLERBLADER_COMPILE``, else ``auto``; :mod:`rollerblader_ocp.ocp.compiled`).
 
     Returns
     -------
@@ -228,14 +276,19 @@ def solve(
     Notes
     -----
     The problem has several local optima, so every listed guess is solved and the
-    attempts are reported; ``OcpSolution.guess`` names the winner.
+    attempts are reported; ``OcpSolution.guess`` names the winner.  Each attempt is the
+    same computation in a child process as in this one, so ``jobs`` does not change the
+    winner or any of its numbers.
     """
     gaits = dict(gaits or {})
     report = progress or (lambda _line: None)
     problem = resolve_boundaries(problem)
     model = control_model(problem.model, problem.params)
     ocp = build_ocp(problem, model)
-    method = method if method is not None else default_method(problem)
+    jobs = resolve_jobs(jobs, len(problem.guesses), map_threads())
+    if method is None:
+        method = problem.method.build(threads=max(1, map_threads() // jobs),
+                                      evaluation=evaluation)
     start = time.perf_counter()
     nlp = method.build(ocp, dict(problem.ipopt), progress)
     build_time = time.perf_counter() - start
@@ -245,18 +298,11 @@ def solve(
         X0, U0 = _guess(problem, model, t, name, gaits, warm or {})
         model.check_guess(X0, t, name)
         starts.append((name, X0, U0))
-    attempts = []
-    for name, X0, U0 in starts:
-        report(f"{problem.name}: solving from guess {name!r}")
-        point = (warm or {}).get(name)
-        point = point.primal_dual(len(nlp.lbw), nlp.ng) if point is not None else None
-        res = nlp.solve(X0, U0, warm=point)
-        finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
-        ver = verify(problem, model, res.X, res.U, t=res.t) if finite else None
-        attempts.append(Attempt(name, res, ver))
-        report(f"{problem.name}: guess {name!r}: {res.status}, cost {res.cost:.6g}, "
-               f"{res.iterations} iterations, {res.wall_time_s:.2f} s")
-        interrupts.check()
+    def attempt(i: int) -> Attempt:  # without the model's Functions: it may be pickled
+        return _detached(_attempt(problem, model, nlp, starts[i], warm, report, jobs > 1))
+
+    attempts = [_attached(a, model) for a in
+                run_attempts([name for name, _, _ in starts], attempt, jobs)]
     best = _winner(attempts)
     res = best.result
     ver = best.verification
@@ -269,4 +315,5 @@ def solve(
         verification=ver, attempts=tuple(attempts), build_time_s=build_time,
         baseline=_baseline(problem, gaits, model, method, progress, best.result.success),
         obstacles=tuple((disk.center, disk.radius) for disk in problem.keep_out),
+        evaluation=nlp.evaluated, jobs=jobs,
     )

@@ -17,7 +17,8 @@ import numpy as np
 
 from rollerblader_ocp import interrupts
 from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.integrators import rk4, rk4_scaled
+from rollerblader_ocp.integrators import rk4_scaled
+from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.objective import Effort, Term
 
@@ -39,15 +40,18 @@ class PathConstraint:
 
 @dataclass(frozen=True)
 class BoundaryLink:
-    """Boundary conditions that tie the two ends together: ``residual(X_0, X_N) = 0``.
+    """Boundary conditions that tie the two ends together: ``residual(X_0, X_N, c) = 0``.
 
     ``start_free`` and ``end_free`` (boolean masks of length nx) mark the entries of
     ``x0`` and ``xf`` that are decision variables within the state bounds instead of fixed.
+    ``constants`` is the value of ``c`` (a periodic gait's displacement), which enters the
+    NLP as a parameter.
     """
 
     residual: ca.Function
     start_free: np.ndarray
     end_free: np.ndarray
+    constants: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)
@@ -215,12 +219,18 @@ class Transcription:
         Number of intervals N.
     threads : int
         Worker threads for the interval map.
+    evaluation : Evaluation, optional
+        How the NLP's functions are evaluated: CasADi's virtual machine (the default,
+        ``Evaluation("never")``) or a compiled library from the cache
+        (:mod:`rollerblader_ocp.ocp.compiled`).
     """
 
-    def __init__(self, intervals: int, threads: int = 2) -> None:
+    def __init__(self, intervals: int, threads: int = 2,
+                 evaluation: Evaluation | None = None) -> None:
         if intervals < 1 or threads < 1:
             raise InputError("intervals and threads must be >= 1")
         self.intervals, self.threads = intervals, threads
+        self.evaluation = evaluation or Evaluation("never")
 
     def grid(self, horizon: float) -> np.ndarray:
         """Node times ``t_0..t_N`` for horizon T."""
@@ -230,7 +240,8 @@ class Transcription:
         """The dynamics constraints for interval length ``h`` (a float, or MX for free T)."""
         raise NotImplementedError
 
-    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None) -> IpoptNlp:
+    def build(self, ocp: Ocp, ipopt: dict | None = None, progress=None,
+              counted: bool = True) -> IpoptNlp:
         """Transcribe ``ocp`` and create the Ipopt solver.
 
         Parameters
@@ -241,11 +252,14 @@ class Transcription:
             Ipopt options (without the ``ipopt.`` prefix), merged over the defaults.
         progress : callable, optional
             Called with one line of text every 20 iterations.
+        counted : bool
+            Whether this build counts towards compiling the NLP under the ``auto`` policy
+            (False for a short auxiliary solve of the same NLP, such as a pinned baseline).
         """
         N = self.intervals
         X = ca.MX.sym("X", ocp.nx, N + 1)
         U = ca.MX.sym("U", ocp.nu, N)
-        T = ca.MX.sym("T") if ocp.free_time else ocp.horizon
+        T = ca.MX.sym("T")  # a variable (free final time) or the NLP's parameter
         dyn = self.dynamics(ocp, X, U, T / N)
         values = [term.expression(T, X, U) for term in ocp.objective]
         f = values[0]
@@ -257,20 +271,24 @@ class Transcription:
             lbg.append(np.tile(pc.lb, N + 1))
             ubg.append(np.tile(pc.ub, N + 1))
         eq = dyn.g
-        if ocp.link is not None:  # periodicity: residual(X_0, X_N) = 0
-            eq = ca.vertcat(eq, ocp.link.residual(X[:, 0], X[:, N]))
+        c = ca.MX.sym("c", 0 if ocp.link is None else len(ocp.link.constants))
+        if ocp.link is not None:  # periodicity: residual(X_0, X_N, c) = 0
+            eq = ca.vertcat(eq, ocp.link.residual(X[:, 0], X[:, N], c))
         g = ca.vertcat(eq, *ineq)
         ng_eq = int(eq.numel())
         lbg = np.concatenate([np.zeros(ng_eq), *lbg])
         ubg = np.concatenate([np.zeros(ng_eq), *ubg])
         extra, lo, hi, guess = dyn.extra, dyn.extra_lb, dyn.extra_ub, dyn.extra_guess
+        constants = np.zeros(0) if ocp.link is None else ocp.link.constants
+        p, p_value = ca.vertcat(T, c), np.concatenate([[ocp.horizon], constants])
         if ocp.free_time:  # T goes last, guessed as the problem's horizon
             extra = ca.vertcat(extra, T)
             lo = np.append(lo, ocp.horizon_bounds[0])
             hi = np.append(hi, ocp.horizon_bounds[1])
             guess = _with_horizon(guess, ocp.horizon)
-        return IpoptNlp(ocp, self, NlpParts(X, U, extra, lo, hi, guess, f, g, lbg, ubg),
-                        ipopt or {}, progress)
+            p, p_value = c, constants
+        parts = NlpParts(X, U, extra, lo, hi, guess, f, g, lbg, ubg, p, p_value)
+        return IpoptNlp(ocp, self, parts, ipopt or {}, progress, self.evaluation, counted)
 
 
 def _with_horizon(guess, horizon: float):
@@ -304,26 +322,25 @@ class MultipleShooting(Transcription):
     input of ``F``.
     """
 
-    def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2) -> None:
+    def __init__(self, intervals: int, steps_per_interval: int, threads: int = 2,
+                 evaluation: Evaluation | None = None) -> None:
         if steps_per_interval < 1:
             raise InputError("steps_per_interval must be >= 1")
-        super().__init__(intervals, threads)
+        super().__init__(intervals, threads, evaluation)
         self.steps_per_interval = steps_per_interval
 
-    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h) -> Dynamics:
+    def dynamics(self, ocp: Ocp, X: ca.MX, U: ca.MX, h: ca.MX) -> Dynamics:
         """Continuity of M RK4 steps per interval."""
         N, M = self.intervals, self.steps_per_interval
-        if isinstance(h, ca.MX):
-            F = rk4_scaled(ocp.ode, M)
-            ends = mapped(F, N, self.threads)(X[:, :N], U, ca.repmat(h, 1, N))
-        else:
-            ends = mapped(rk4(ocp.ode, h, M), N, self.threads)(X[:, :N], U)
+        F = rk4_scaled(ocp.ode, M)
+        ends = mapped(F, N, self.threads)(X[:, :N], U, ca.repmat(h, 1, N))
         return Dynamics(ca.vec(ends - X[:, 1:]))
 
 
 @dataclass(frozen=True)
 class NlpParts:
-    """The pieces of a transcribed NLP: variables, objective, constraints with bounds."""
+    """The pieces of a transcribed NLP: variables, objective, constraints with bounds, and
+    the parameter ``p`` with its value (the horizon T when it is fixed)."""
 
     X: ca.MX
     U: ca.MX
@@ -335,6 +352,8 @@ class NlpParts:
     g: ca.MX
     lbg: np.ndarray
     ubg: np.ndarray
+    p: ca.MX = field(default_factory=lambda: ca.MX(0, 1))
+    p_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 class IpoptNlp:
@@ -356,10 +375,16 @@ class IpoptNlp:
         Ipopt options over :data:`DEFAULT_IPOPT`.
     progress : callable or None
         Progress reporter.
+    evaluation : Evaluation, optional
+        Virtual machine or compiled library (:mod:`rollerblader_ocp.ocp.compiled`);
+        :attr:`evaluated` says which one was used.
+    counted : bool
+        Whether this build counts towards compiling under ``auto``.
     """
 
     def __init__(self, ocp: Ocp, method: Transcription, parts: NlpParts, ipopt: dict,
-                 progress) -> None:
+                 progress, evaluation: Evaluation | None = None, counted: bool = True
+                 ) -> None:
         N = parts.U.shape[1]
         self.ocp, self.method, self.parts = ocp, method, parts
         self.N, self.nx, self.nu = N, ocp.nx, ocp.nu
@@ -381,8 +406,10 @@ class IpoptNlp:
         self.monitor = IterationMonitor(w.numel(), self.ng, parts.lbg, parts.ubg, progress,
                                         every=20)
         opts["iteration_callback"] = self.monitor
-        self.nlp, self.opts = {"x": w, "f": parts.f, "g": parts.g}, opts
-        self.solver = ca.nlpsol("rollerblader", "ipopt", self.nlp, opts)
+        self.nlp, self.opts = {"x": w, "p": parts.p, "f": parts.f, "g": parts.g}, opts
+        self.evaluation = evaluation or Evaluation("never")
+        self.solver, self.evaluated = self.evaluation.solver("rollerblader", self.nlp, opts,
+                                                             counted, progress)
         self._warm_solver = None
 
     def warm_solver(self):
@@ -394,8 +421,8 @@ class IpoptNlp:
         """
         if self._warm_solver is None:
             ipopt = {**self.opts["ipopt"], **WARM_START_IPOPT}
-            self._warm_solver = ca.nlpsol("rollerblader_warm", "ipopt", self.nlp,
-                                          {**self.opts, "ipopt": ipopt})
+            self._warm_solver, _ = self.evaluation.solver(
+                "rollerblader_warm", self.nlp, {**self.opts, "ipopt": ipopt}, counted=False)
         return self._warm_solver
 
     @property
@@ -429,8 +456,8 @@ class IpoptNlp:
         start = time.perf_counter()
         with interrupts.native():  # a signal stops Ipopt through the monitor, raises after
             try:
-                sol = solver(**args, lbx=self.lbw, ubx=self.ubw, lbg=self.parts.lbg,
-                             ubg=self.parts.ubg)
+                sol = solver(**args, p=self.parts.p_value, lbx=self.lbw, ubx=self.ubw,
+                             lbg=self.parts.lbg, ubg=self.parts.ubg)
             except RuntimeError as exc:  # raised inside CasADi/Ipopt (std::bad_alloc, ...)
                 raise ComputationError(f"Ipopt failed inside CasADi: {native_reason(exc)}") \
                     from None

@@ -33,6 +33,7 @@ class PointTask:
     base: str
     out: str
     limits: tuple[str, ...] = ()
+    compile_policy: str = "auto"
 
 
 def point_row(point: SweepPoint, **values) -> dict:
@@ -116,7 +117,8 @@ def solve_point(task: PointTask, warm_from: str | None = None) -> dict:
             for extra in tries:
                 report = application.solve_problem(
                     task.base, out=Path(task.out), progress=None, animation=False,
-                    limits=limits, overrides=[*task.point.overrides, *extra])
+                    limits=limits, overrides=[*task.point.overrides, *extra], jobs=1,
+                    compile_policy=task.compile_policy)
                 summary = report.summary
                 if report.ok:
                     break

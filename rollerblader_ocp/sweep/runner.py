@@ -10,6 +10,7 @@ from pathlib import Path
 from rollerblader_ocp import io, results
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.limits import Limits
+from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
 from rollerblader_ocp.sweep.engine import (
     COLUMNS,
     DaskExecutor,
@@ -89,6 +90,7 @@ def run_sweep(
     workers: int | None = None, serial: bool = False, resume: bool = False,
     force: bool = False, progress: Callable[[str], None] | None = None,
     limits: Limits | None = None, figures: Callable | None = None,
+    compile_policy: str | None = None,
 ) -> SweepReport:
     """Solve every point of a sweep file and write ``DIR/points/``, ``sweep.csv``, ``sweep.json``.
 
@@ -108,6 +110,10 @@ def run_sweep(
         Keep the points whose verified result (with the same overrides) exists.
     figures : callable, optional
         ``figures(directory, report) -> list of Path``, drawn at the end.
+    compile_policy : str, optional
+        Every point's ``--compile`` policy (default ``$ROLLERBLADER_COMPILE``, else ``auto``):
+        the points of one NLP share one compiled library, built once on this machine
+        (:mod:`rollerblader_ocp.ocp.compiled`).
 
     Raises
     ------
@@ -118,6 +124,7 @@ def run_sweep(
     import os
 
     limits = limits or Limits()
+    policy = Evaluation(default_policy() if compile_policy is None else compile_policy).policy
     spec, path, base = io.load_sweep(sweep, limits)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= limits.sweep_workers:
@@ -129,8 +136,8 @@ def run_sweep(
     if resume:
         rows.update({p.index: r for p in spec.points() if (r := _resumed(p, target))})
     todo = [[PointTask(p, base, str(target / results.SWEEP_POINTS / p.label),
-                       tuple(_limit_items(limits))) for p in chain if rows[p.index]["status"]
-             != "ok"] for chain in spec.chains()]
+                       tuple(_limit_items(limits)), policy) for p in chain
+             if rows[p.index]["status"] != "ok"] for chain in spec.chains()]
     todo = [c for c in todo if c]
     columns = (*(a.key for a in spec.axes), *COLUMNS)
     results.write_sweep_table(target, columns, [rows[k] for k in sorted(rows)])
@@ -155,6 +162,7 @@ def run_sweep(
     ordered = [rows[k] for k in sorted(rows)]
     summary = _summary(spec, path, base, executor.description, time.perf_counter() - start,
                        ordered, target)
+    summary["compile"] = policy
     results.write_sweep_summary(target, summary)
     report = SweepReport(spec, columns, ordered, target, summary)
     if figures is not None:

@@ -1,0 +1,220 @@
+"""Compiled NLP functions, cached on disk and shared by every solve of the same NLP.
+
+CasADi evaluates the NLP's functions (objective, constraints, their Jacobian and the Hessian
+of the Lagrangian) in its virtual machine. The same functions generated as C and compiled
+run several times faster (benchmarks/README.md), but compiling the rollerblader's
+per-interval Hessian takes the C compiler tens of seconds. That only pays back when the
+same NLP is solved again, as in a sweep, a continuation or a user's next run, so the
+library is kept in a cache (:mod:`rollerblader_ocp.cache`) under the SHA-256 of everything
+that determines it:
+
+* the NLP itself, as CasADi's serialization of ``(w, p) -> (f, g)``: the model and its
+  parameters, the transcription, N, M, the objective, the path constraints. The horizon T
+  is the NLP's parameter ``p``, not a constant, so every horizon shares one library;
+* the CasADi version, the compiler's identity and flags, and the Hessian option of Ipopt.
+
+Policies (``--compile``, ``$ROLLERBLADER_COMPILE``):
+
+``never``
+    always the virtual machine;
+``always``
+    use the library, compiling it now if it is not in the cache;
+``auto`` (default)
+    use the library if it is in the cache; compile it on the :data:`HOT_BUILDS`-th build
+    of the same NLP (the hot counter), which the break-even measured in benchmarks/README.md
+    justifies; otherwise the virtual machine. Without a C compiler, or while another process
+    compiles the same library, it evaluates in the virtual machine.
+
+Both routes evaluate the same expressions in the same order, so they return the same numbers.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+
+from rollerblader_ocp import cache
+from rollerblader_ocp.errors import ComputationError, InputError, shown
+
+COMPILE_ENV = "ROLLERBLADER_COMPILE"
+"""Environment variable with the default policy."""
+
+POLICIES = ("auto", "always", "never")
+
+HOT_BUILDS = 2
+"""``auto`` compiles when the same NLP is built for this many times without a library."""
+
+FLAGS = ("-O0",)
+"""C compiler optimisation flags (benchmarks/README.md: compile time against speed)."""
+
+_GENERATING = threading.Lock()
+"""Held while the working directory is the scratch directory (one process, many threads)."""
+
+_FLAG = re.compile(r"^-[A-Za-z0-9_=.,+-]{1,39}$")
+
+COMPILE_TIMEOUT_S = 1800.0
+"""A compilation still running after this long is stopped (then ``auto`` goes on in the
+virtual machine; ``always`` fails)."""
+
+
+def default_policy() -> str:
+    """``$ROLLERBLADER_COMPILE`` if it names a policy, else ``"auto"``."""
+    text = os.environ.get(COMPILE_ENV, "").strip().lower()
+    return text if text in POLICIES else "auto"
+
+
+@functools.cache
+def compiler() -> tuple[str, str] | None:
+    """The C compiler ``(path, identity)``: ``gcc`` or ``cc`` on the PATH, or None."""
+    for name in ("gcc", "cc"):
+        path = shutil.which(name)
+        if path is None:
+            continue
+        try:
+            out = subprocess.run([path, "--version"], capture_output=True, text=True,
+                                 timeout=30, stdin=subprocess.DEVNULL)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0:
+            return path, (out.stdout.splitlines() or [name])[0]
+    return None
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """How an NLP's functions are evaluated: the compile policy and the compiler flags.
+
+    Parameters
+    ----------
+    policy : str
+        ``"auto"``, ``"always"`` or ``"never"`` (module docstring).
+    flags : tuple of str
+        Flags for the C compiler.
+
+    Raises
+    ------
+    InputError
+        An unknown policy or a flag that is not a plain ``-`` option.
+    """
+
+    policy: str = "auto"
+    flags: tuple[str, ...] = FLAGS
+
+    def __post_init__(self) -> None:
+        if self.policy not in POLICIES:
+            raise InputError(f"compile must be one of {', '.join(POLICIES)}, "
+                             f"got {shown(self.policy)}")
+        for flag in self.flags:
+            if not isinstance(flag, str) or not _FLAG.match(flag):
+                raise InputError(f"not a compiler flag: {shown(flag)}")
+
+    def key(self, nlp: dict, ipopt: dict) -> str:
+        """The cache key of the NLP ``{"x", "p", "f", "g"}`` solved with ``ipopt`` options."""
+        found = compiler()
+        digest = hashlib.sha256()
+        for part in (ca.__version__, found[1] if found else "no compiler", " ".join(self.flags),
+                     str(ipopt.get("hessian_approximation", "exact")),
+                     ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()):
+            digest.update(part.encode())
+            digest.update(b"\0")
+        return digest.hexdigest()
+
+    def solver(self, name: str, nlp: dict, opts: dict, counted: bool = True,
+               progress: Callable[[str], None] | None = None) -> tuple[ca.Function, str]:
+        """An Ipopt ``nlpsol`` of ``nlp``, from the cached library where the policy says so.
+
+        ``counted = False`` (a second solver of an NLP already built, with other Ipopt
+        options) uses a cached library but neither counts nor compiles under ``auto``.
+        ``progress`` hears a line before a compilation starts.
+
+        Returns
+        -------
+        (casadi.Function, str)
+            The solver, and how it evaluates (``"compiled"``, ``"compiled now (... s)"``
+            or ``"virtual machine"``, with the reason).
+
+        Raises
+        ------
+        ComputationError
+            ``always``, and the library cannot be built or loaded.
+        """
+        if self.policy == "never":
+            return ca.nlpsol(name, "ipopt", nlp, opts), "virtual machine"
+        key = self.key(nlp, opts.get("ipopt", {}))
+        found = cache.library(key)
+        if found is not None:
+            solver = _load(name, found, opts, key)
+            if solver is not None:
+                return solver, f"compiled ({key[:12]})"
+        vm = ca.nlpsol(name, "ipopt", nlp, opts)
+        if self.policy == "auto" and (not counted or cache.sighted(key) < HOT_BUILDS):
+            return vm, "virtual machine (first build of this NLP)"
+        start = time.perf_counter()
+        if progress is not None:
+            progress(f"compiling the NLP's functions once (gcc {' '.join(self.flags)}, about a "
+                     f"minute); later builds load them from {cache.cache_dir()}")
+        built, why = self._compile(vm, key)
+        if built is not None:
+            solver = _load(name, built, opts, key)
+            if solver is not None:
+                return solver, f"compiled now ({key[:12]}, {time.perf_counter() - start:.0f} s)"
+            why = "the library did not load"
+        if self.policy == "always":
+            raise ComputationError(f"cannot compile the NLP: {why}")
+        return vm, f"virtual machine ({why})"
+
+    def _compile(self, vm: ca.Function, key: str):
+        """Generate and compile the library of ``vm``; ``(path, "")`` or ``(None, why)``."""
+        found = compiler()
+        if found is None:
+            return None, "no C compiler (gcc or cc) on the PATH"
+        with cache.compiling(key) as (scratch, why):
+            if scratch is None:
+                return None, why
+            source, library = scratch / "nlp.c", scratch / "nlp.so"
+            with _GENERATING:  # generate_dependencies writes into the working directory
+                try:
+                    cwd = os.getcwd()
+                except OSError:
+                    return None, "the working directory no longer exists"
+                try:
+                    os.chdir(scratch)
+                    vm.generate_dependencies(source.name)
+                finally:
+                    os.chdir(cwd)
+            command = [found[0], "-fPIC", "-shared", "-pthread", *self.flags, str(source),
+                       "-o", str(library), "-lm"]
+            try:
+                out = subprocess.run(command, capture_output=True, text=True,
+                                     timeout=COMPILE_TIMEOUT_S, stdin=subprocess.DEVNULL)
+            except subprocess.TimeoutExpired:
+                return None, f"the compiler ran over {COMPILE_TIMEOUT_S:.0f} s"
+            except OSError as exc:
+                return None, f"the compiler did not run ({exc.strerror})"
+            if out.returncode != 0:
+                tail = (out.stderr.strip().splitlines() or ["no message"])[-1]
+                return None, f"the compiler failed: {tail[:200]}"
+            return cache.install(library, key), ""
+
+
+def _load(name: str, library, opts: dict, key: str) -> ca.Function | None:
+    """``nlpsol`` from a compiled library; None (and the library discarded) if it fails."""
+    try:
+        return ca.nlpsol(name, "ipopt", str(library), opts)
+    except RuntimeError:
+        cache.discard(key)
+        return None
+
+
+__all__ = ["COMPILE_ENV", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS", "POLICIES", "Evaluation",
+           "compiler", "default_policy"]

@@ -1,0 +1,232 @@
+"""Compiled NLP libraries: the same numbers as the virtual machine, one library per NLP
+whatever its horizon or stride, the hot counter, and a cache that cannot hurt.
+
+A unicycle (3 states, 2 inputs, N = 20) keeps each compilation near a second.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rollerblader_ocp import cache
+from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.ocp import compiled
+from rollerblader_ocp.ocp.compiled import Evaluation
+from rollerblader_ocp.ocp.transcription import BoundaryLink, MultipleShooting, Ocp
+
+pytestmark = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")
+
+N = 20
+
+
+def unicycle(horizon: float = 2.0, target=(1.0, 0.5, 0.0), weights=(1.0, 1.0), link=None):
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
+    ode = ca.Function("ode", [x, u], [ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]),
+                                                 u[1])])
+    inf = np.full(3, np.inf)
+    return Ocp(ode, horizon, np.zeros(3), np.asarray(target, dtype=float), -inf, inf,
+               np.full(2, -5.0), np.full(2, 5.0), np.asarray(weights), link=link)
+
+
+def solved(ocp: Ocp, policy: str, threads: int = 1):
+    nlp = MultipleShooting(N, 2, threads, Evaluation(policy)).build(ocp)
+    res = nlp.solve(np.full((N + 1, 3), 0.01), np.full((N, 2), 0.1))
+    return nlp, res
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_compiled_library_gives_the_virtual_machines_numbers(fresh_cache):
+    vm_nlp, vm = solved(unicycle(), "never")
+    for threads in (1, 2):  # a threaded map compiles to threaded C
+        nlp, lib = solved(unicycle(), "always", threads)
+        assert nlp.evaluated.startswith("compiled")
+        assert vm_nlp.evaluated == "virtual machine"
+        assert lib.success and lib.iterations == vm.iterations
+        assert lib.cost == pytest.approx(vm.cost, rel=1e-13)
+        np.testing.assert_allclose(lib.X, vm.X, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(lib.lam_g, vm.lam_g, rtol=1e-9, atol=1e-12)
+
+
+def test_auto_compiles_on_the_second_build_and_reuses_the_library(fresh_cache):
+    ocp = unicycle()
+    first, _ = solved(ocp, "auto")
+    assert first.evaluated == "virtual machine (first build of this NLP)"
+    second, res = solved(ocp, "auto")
+    assert second.evaluated.startswith("compiled now")
+    third, again = solved(ocp, "auto")
+    assert third.evaluated.startswith("compiled (")
+    assert again.cost == res.cost
+    assert len(list(fresh_cache.glob("*.so"))) == 1
+    assert not list(fresh_cache.glob("*.seen"))  # the counter goes once the library exists
+    assert not list(fresh_cache.glob(".tmp-*"))  # no scratch left behind
+
+
+def test_one_library_serves_every_horizon_and_stride():
+    ev = Evaluation("auto")
+
+    def key(ocp):
+        nlp = MultipleShooting(N, 2, 1, Evaluation("never")).build(ocp)
+        return ev.key(nlp.nlp, {})
+
+    x0, xN = ca.SX.sym("x0", 3), ca.SX.sym("xN", 3)
+    c = ca.SX.sym("c", 2)
+    res = ca.Function("link", [x0, xN, c], [xN[:2] - x0[:2] - c])
+
+    def linked(dx, horizon=2.0):
+        return unicycle(horizon, link=BoundaryLink(res, np.ones(3, bool), np.ones(3, bool),
+                                                   np.array([dx, 0.0])))
+
+    assert key(unicycle(2.0)) == key(unicycle(3.5))
+    assert key(linked(0.2)) == key(linked(0.7, 1.5))
+    assert key(unicycle(weights=(1.0, 2.0))) != key(unicycle())
+    assert Evaluation("auto", ("-O2",)).key(
+        MultipleShooting(N, 2, 1).build(unicycle()).nlp, {}) != key(unicycle())
+    assert key(unicycle()) != ev.key(MultipleShooting(N + 1, 2, 1).build(unicycle()).nlp, {})
+
+
+def test_the_parameters_reach_the_compiled_library(fresh_cache):
+    """A library compiled at one horizon and stride solves another exactly as the VM."""
+    x0, xN = ca.SX.sym("x0", 3), ca.SX.sym("xN", 3)
+    c = ca.SX.sym("c", 1)
+    res = ca.Function("link", [x0, xN, c], [xN[0] - x0[0] - c])
+    free = np.array([False, False, False])
+
+    def linked(dx, horizon):
+        return unicycle(horizon, target=(0.0, 0.5, 0.0),
+                        link=BoundaryLink(res, free, np.array([True, False, False]),
+                                          np.array([dx])))
+
+    solved(linked(0.3, 2.0), "always")
+    nlp, lib = solved(linked(0.9, 3.0), "always")
+    assert nlp.evaluated.startswith("compiled (")
+    _, vm = solved(linked(0.9, 3.0), "never")
+    assert lib.X[-1, 0] == pytest.approx(0.9, abs=1e-9)  # the stride of this NLP, not 0.3
+    assert lib.cost == pytest.approx(vm.cost, rel=1e-12)
+
+
+def test_the_key_is_the_same_in_another_process():
+    code = ("import casadi as ca, numpy as np\n"
+            "from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp\n"
+            "from rollerblader_ocp.ocp.compiled import Evaluation\n"
+            "x, u = ca.SX.sym('x', 3), ca.SX.sym('u', 2)\n"
+            "ode = ca.Function('ode', [x, u], [ca.vertcat(u[0] * ca.cos(x[2]), "
+            "u[0] * ca.sin(x[2]), u[1])])\n"
+            "inf = np.full(3, np.inf)\n"
+            "ocp = Ocp(ode, 2.0, np.zeros(3), np.array([1.0, 0.5, 0.0]), -inf, inf, "
+            "np.full(2, -5.0), np.full(2, 5.0), np.array([1.0, 1.0]))\n"
+            f"nlp = MultipleShooting({N}, 2, 1).build(ocp)\n"
+            "print(Evaluation('auto').key(nlp.nlp, {}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    nlp = MultipleShooting(N, 2, 1).build(unicycle())
+    assert out.stdout.strip() == Evaluation("auto").key(nlp.nlp, {})
+
+
+def test_a_corrupt_or_foreign_library_is_never_loaded(fresh_cache):
+    nlp = MultipleShooting(N, 2, 1).build(unicycle())
+    key = Evaluation("auto").key(nlp.nlp, nlp.opts["ipopt"])
+    fresh_cache.mkdir()
+    garbage = fresh_cache / f"{key}.so"
+    garbage.write_bytes(b"not a library")
+    os.chmod(garbage, 0o644)
+    again, res = solved(unicycle(), "always")  # discarded, compiled again
+    assert again.evaluated.startswith("compiled now") and res.success
+    os.chmod(garbage, 0o666)  # others may write it: ignored
+    assert cache.library(key) is None
+
+
+def test_without_a_compiler_auto_falls_back_and_always_fails(fresh_cache, monkeypatch):
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    solved(unicycle(), "auto")
+    nlp, res = solved(unicycle(), "auto")
+    assert nlp.evaluated == "virtual machine (no C compiler (gcc or cc) on the PATH)"
+    assert res.success
+    with pytest.raises(ComputationError, match="no C compiler"):
+        solved(unicycle(), "always")
+
+
+def test_a_library_being_compiled_elsewhere_is_not_waited_for(fresh_cache):
+    nlp = MultipleShooting(N, 2, 1).build(unicycle())
+    key = Evaluation("auto").key(nlp.nlp, nlp.opts["ipopt"])
+    fresh_cache.mkdir()
+    with open(fresh_cache / f"{key}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        solved(unicycle(), "auto")
+        other, res = solved(unicycle(), "auto")
+    assert other.evaluated.startswith("virtual machine (another process is compiling")
+    assert res.success and cache.library(key) is None
+
+
+def test_a_failing_compiler_leaves_nothing(fresh_cache):
+    bad = Evaluation("always", ("-fno-such-flag-anywhere",))
+    with pytest.raises(ComputationError, match="compiler failed"):
+        MultipleShooting(N, 2, 1, bad).build(unicycle())
+    assert not list(fresh_cache.glob("*.so")) and not list(fresh_cache.glob(".tmp-*"))
+
+
+@pytest.mark.parametrize("policy", ["sometimes", "", "ALWAYS"])
+def test_unknown_policy_is_refused(policy):
+    with pytest.raises(InputError, match="compile must be one of auto, always, never"):
+        Evaluation(policy)
+
+
+@pytest.mark.parametrize("flag", ["O1", "-O1; rm -rf /", "x" * 50])
+def test_flags_must_be_plain_options(flag):
+    with pytest.raises(InputError, match="not a compiler flag"):
+        Evaluation("always", (flag,))
+
+
+@pytest.mark.parametrize("path", ["/dev/null", "/proc/self", "/etc/rollerblader"])
+def test_cache_in_a_system_directory_is_refused(monkeypatch, path):
+    monkeypatch.setenv(cache.CACHE_ENV, path)
+    with pytest.raises(InputError, match="system directory|device"):
+        cache.cache_dir()
+
+
+def test_the_environment_sets_the_default_policy(monkeypatch):
+    monkeypatch.setenv(compiled.COMPILE_ENV, "always")
+    assert compiled.default_policy() == "always"
+    monkeypatch.setenv(compiled.COMPILE_ENV, "bogus")
+    assert compiled.default_policy() == "auto"
+
+
+def test_ctrl_c_during_compilation_leaves_no_library(fresh_cache, monkeypatch):
+    from rollerblader_ocp.errors import Interrupted
+
+    def interrupted(*args, **kwargs):
+        raise Interrupted()
+
+    monkeypatch.setattr(compiled.subprocess, "run", interrupted)
+    monkeypatch.setattr(compiled, "compiler", lambda: ("/usr/bin/gcc", "gcc (test)"))
+    cwd = os.getcwd()
+    with pytest.raises(Interrupted):
+        MultipleShooting(N, 2, 1, Evaluation("always")).build(unicycle())
+    assert os.getcwd() == cwd
+    assert not list(fresh_cache.glob("*.so")) and not list(fresh_cache.glob(".tmp-*"))
+    lock = next(fresh_cache.glob("*.lock"))
+    with open(lock, "a") as fh:  # released
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv(cache.CACHE_ENV, str(blocker))
+    solved(unicycle(), "auto")
+    nlp, res = solved(unicycle(), "auto")  # the counter cannot be kept either: never hot
+    assert nlp.evaluated == "virtual machine (first build of this NLP)" and res.success
+    with pytest.raises(ComputationError, match="is not writable"):
+        solved(unicycle(), "always")
+    assert blocker.read_text() == "not a directory"

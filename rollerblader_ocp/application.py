@@ -505,9 +505,14 @@ def _evaluation(policy: str | None, jobs: int | None):
                              or not 1 <= jobs <= MAX_JOBS):
         raise InputError(f"--jobs must be an integer from 1 to {MAX_JOBS}, got {shown(jobs)}")
     try:
-        return Evaluation(default_policy() if policy is None else policy), jobs
+        evaluation = Evaluation(default_policy() if policy is None else policy)
     except InputError as exc:
         raise InputError(f"--{exc}") from None
+    if evaluation.policy != "never":
+        from rollerblader_ocp.cache import cache_dir
+
+        cache_dir()  # a refused $ROLLERBLADER_CACHE is said before anything is built
+    return evaluation, jobs
 
 
 def _solved(

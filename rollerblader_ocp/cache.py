@@ -5,6 +5,9 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
 
 * ``<key>.so`` - the compiled library, installed by an atomic rename, so a reader never
   sees half of one;
+* ``<key>.json`` - its manifest: size and SHA-256 of the library, checked before every load
+  (loading a truncated library kills the process with a bus error), and the compiler;
+* ``<key>.failed`` - why compiling it failed, so that ``auto`` does not try again;
 * ``<key>.seen`` - one byte per time the NLP was built without a library (the hot counter
   of the ``auto`` policy);
 * ``<key>.lock`` - held (``flock``) by the one process compiling the library; another
@@ -19,6 +22,8 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
+import json
 import os
 import re
 import shutil
@@ -63,11 +68,56 @@ def _entry(key: str, suffix: str) -> Path:
     return cache_dir() / f"{key}{suffix}"
 
 
+def _open(path: Path, flags: int) -> int:
+    """``os.open`` that never blocks on a FIFO and never follows a symlink; the descriptor of
+    a regular file, else OSError."""
+    fd = os.open(path, flags | os.O_NONBLOCK | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0),
+                 0o644)
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OSError(f"{path} is not a regular file")
+    return fd
+
+
+def _read(path: Path, limit: int = 65536) -> str | None:
+    """The text of a small regular file, or None."""
+    try:
+        fd = _open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    with os.fdopen(fd, "rb") as fh:
+        return fh.read(limit).decode("utf-8", "replace")
+
+
+def _write(path: Path, text: str) -> None:
+    """Write a small file through a temporary sibling and a rename (OSError on failure)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _digest(path: Path) -> tuple[int, str]:
+    digest, size = hashlib.sha256(), 0
+    fd = _open(path, os.O_RDONLY)
+    with os.fdopen(fd, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+            size += len(block)
+    return size, digest.hexdigest()
+
+
 def library(key: str) -> Path | None:
     """The installed library of ``key``, or None.
 
     A library is loaded into the process, so one that is not a regular file owned by this
-    user, or that others may write, is ignored (and replaced when compiled again).
+    user, that others may write, or that does not match its manifest (size and SHA-256) is
+    ignored, and replaced when compiled again.
     """
     path = _entry(key, ".so")
     try:
@@ -75,6 +125,14 @@ def library(key: str) -> Path | None:
     except OSError:
         return None
     if not stat.S_ISREG(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o022:
+        return None
+    try:
+        manifest = json.loads(_read(_entry(key, ".json")) or "null")
+        if not isinstance(manifest, dict):
+            return None
+        if (manifest.get("size"), manifest.get("sha256")) != _digest(path):
+            return None
+    except (OSError, ValueError):
         return None
     return path
 
@@ -94,13 +152,25 @@ def sighted(key: str) -> int:
     included (0 if the cache cannot be written)."""
     try:
         _ensure()
-        path = _entry(key, ".seen")
-        with path.open("ab") as fh:
-            if fh.tell() < MAX_SIGHTINGS:
-                fh.write(b".")
-            return fh.tell()
+        fd = _open(_entry(key, ".seen"), os.O_WRONLY | os.O_APPEND | os.O_CREAT)
     except OSError:
         return 0
+    with os.fdopen(fd, "ab") as fh:
+        if fh.tell() < MAX_SIGHTINGS:
+            fh.write(b".")
+        return fh.tell()
+
+
+def failed(key: str) -> str | None:
+    """Why compiling ``key`` failed before, or None."""
+    text = _read(_entry(key, ".failed"), 400)
+    return text.strip() if text else None
+
+
+def record_failure(key: str, why: str) -> None:
+    """Remember that compiling ``key`` failed (best effort)."""
+    with contextlib.suppress(OSError):
+        _write(_entry(key, ".failed"), why[:300] + "\n")
 
 
 @contextlib.contextmanager
@@ -112,13 +182,13 @@ def compiling(key: str) -> Iterator[tuple[Path | None, str]]:
     """
     try:
         directory = _ensure()
-        lock = _entry(key, ".lock").open("a")
+        fd = _open(_entry(key, ".lock"), os.O_RDWR | os.O_CREAT)
     except OSError as exc:
         yield None, f"the cache {cache_dir()} is not writable ({exc.strerror or exc})"
         return
     try:
         try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             yield None, "another process is compiling it"
             return
@@ -129,24 +199,35 @@ def compiling(key: str) -> Iterator[tuple[Path | None, str]]:
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
     finally:
-        lock.close()
+        os.close(fd)
 
 
-def install(built: Path, key: str) -> Path:
-    """Move the compiled library ``built`` into the cache as ``<key>.so`` (atomic rename)."""
-    target = _entry(key, ".so")
-    with interrupts.deferred():
-        os.replace(built, target)
-    with contextlib.suppress(OSError):
-        _entry(key, ".seen").unlink()
-    return target
+def install(built: Path, key: str, compiler: str) -> tuple[Path | None, str]:
+    """Move the compiled library ``built`` into the cache as ``<key>.so`` with its manifest;
+    ``(path, "")``, or ``(None, why)`` if the cache refuses it."""
+    target, manifest = _entry(key, ".so"), _entry(key, ".json")
+    try:
+        size, sha256 = _digest(built)
+        with interrupts.deferred():
+            _write(manifest, json.dumps({"size": size, "sha256": sha256,
+                                         "compiler": compiler}) + "\n")
+            os.replace(built, target)
+    except OSError as exc:
+        return None, f"cannot install the library in the cache ({exc.strerror or exc})"
+    for stale in (".seen", ".failed"):
+        with contextlib.suppress(OSError):
+            _entry(key, stale).unlink()
+    return target, ""
 
 
 def discard(key: str) -> None:
-    """Remove the library of ``key`` (one that fails to load)."""
-    with contextlib.suppress(OSError):
-        _entry(key, ".so").unlink()
+    """Remove the library of ``key`` and its manifest (one that fails to load)."""
+    for suffix in (".so", ".json"):
+        with contextlib.suppress(OSError):
+            path = _entry(key, suffix)
+            if path.is_file() or path.is_symlink():
+                path.unlink()
 
 
-__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "install",
-           "library", "sighted"]
+__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "failed",
+           "install", "library", "record_failure", "sighted"]

@@ -278,3 +278,14 @@ def test_a_value_error_from_a_bug_is_not_reported_as_bad_input(monkeypatch, caps
     monkeypatch.setattr(application, "list_problems", broken)
     assert main(["list"]) == 3
     assert "internal error" in capsys.readouterr().err
+
+
+def test_a_refused_cache_is_said_before_anything_is_built(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROLLERBLADER_CACHE", "//etc/rollerblader")
+    for argv in (["solve", "forward_gait", "--compile", "auto"],
+                 ["sweep", "friction", "--compile", "always"]):
+        assert main([*argv, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert err == ("rollerblader-ocp: error: $ROLLERBLADER_CACHE '//etc/rollerblader': "
+                       "refusing to write in a system directory, even with --force\n")
+    assert not (tmp_path / "x").exists()

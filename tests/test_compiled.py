@@ -10,6 +10,7 @@ import fcntl
 import os
 import subprocess
 import sys
+import time
 
 import casadi as ca
 import numpy as np
@@ -188,9 +189,11 @@ def test_flags_must_be_plain_options(flag):
         Evaluation("always", (flag,))
 
 
-@pytest.mark.parametrize("path", ["/dev/null", "/proc/self", "/etc/rollerblader"])
-def test_cache_in_a_system_directory_is_refused(monkeypatch, path):
-    monkeypatch.setenv(cache.CACHE_ENV, path)
+@pytest.mark.parametrize("path", ["/dev/null", "/proc/self", "/etc/rollerblader",
+                                  "//etc/rollerblader", "///sys/x", "LINK/rollerblader"])
+def test_cache_in_a_system_directory_is_refused(monkeypatch, tmp_path, path):
+    (tmp_path / "LINK").symlink_to("/etc")  # a symlink into a system directory
+    monkeypatch.setenv(cache.CACHE_ENV, path.replace("LINK", str(tmp_path / "LINK")))
     with pytest.raises(InputError, match="system directory|device"):
         cache.cache_dir()
 
@@ -202,22 +205,91 @@ def test_the_environment_sets_the_default_policy(monkeypatch):
     assert compiled.default_policy() == "auto"
 
 
-def test_ctrl_c_during_compilation_leaves_no_library(fresh_cache, monkeypatch):
+def test_ctrl_c_during_compilation_kills_the_whole_compiler(fresh_cache, tmp_path,
+                                                            monkeypatch):
+    """The compiler's own children (cc1, as) die with it, and nothing is left behind."""
+    import signal
+    import threading
+
+    from rollerblader_ocp import interrupts
     from rollerblader_ocp.errors import Interrupted
 
-    def interrupted(*args, **kwargs):
-        raise Interrupted()
-
-    monkeypatch.setattr(compiled.subprocess, "run", interrupted)
-    monkeypatch.setattr(compiled, "compiler", lambda: ("/usr/bin/gcc", "gcc (test)"))
+    pid_file = tmp_path / "grandchild.pid"
+    fake = tmp_path / "fakecc"
+    fake.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(compiled, "compiler", lambda: (str(fake), "fake cc"))
     cwd = os.getcwd()
-    with pytest.raises(Interrupted):
+    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    with pytest.raises(Interrupted), interrupts.trapped():
+        timer.start()
         MultipleShooting(N, 2, 1, Evaluation("always")).build(unicycle())
+    assert time.perf_counter() - start < 20
     assert os.getcwd() == cwd
+    grandchild = int(pid_file.read_text())
+    time.sleep(0.2)
+    assert not os.path.exists(f"/proc/{grandchild}") or "Z" in open(
+        f"/proc/{grandchild}/stat").read().split()[2]
     assert not list(fresh_cache.glob("*.so")) and not list(fresh_cache.glob(".tmp-*"))
     lock = next(fresh_cache.glob("*.lock"))
     with open(lock, "a") as fh:  # released
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def key_of(ocp) -> str:
+    nlp = MultipleShooting(N, 2, 1).build(ocp)
+    return Evaluation("auto").key(nlp.nlp, nlp.opts["ipopt"])
+
+
+def test_a_truncated_library_is_never_loaded(fresh_cache):
+    """Loading a truncated library would kill the process (SIGBUS): its manifest catches it."""
+    solved(unicycle(), "always")
+    key = key_of(unicycle())
+    library = fresh_cache / f"{key}.so"
+    assert cache.library(key) == library
+    size = library.stat().st_size
+    os.truncate(library, size // 2)
+    assert cache.library(key) is None
+    nlp, res = solved(unicycle(), "always")  # compiled again, whole
+    assert nlp.evaluated.startswith("compiled now") and res.success
+    assert library.stat().st_size == size and cache.library(key) == library
+
+
+@pytest.mark.parametrize("suffix", [".seen", ".lock", ".failed", ".json"])
+def test_a_fifo_in_the_cache_never_blocks(fresh_cache, suffix):
+    key = key_of(unicycle())
+    fresh_cache.mkdir()
+    os.mkfifo(fresh_cache / f"{key}{suffix}")
+    start = time.perf_counter()
+    for policy in ("auto", "auto", "always"):
+        try:
+            nlp, res = solved(unicycle(), policy)
+            assert res.success
+        except ComputationError as exc:  # always, with the lock a FIFO: one clear reason
+            assert suffix == ".lock" and "not a regular file" in str(exc)
+    assert time.perf_counter() - start < 60
+
+
+def test_a_directory_in_place_of_the_library_is_a_computation_failure(fresh_cache):
+    key = key_of(unicycle())
+    (fresh_cache / f"{key}.so").mkdir(parents=True)
+    solved(unicycle(), "auto")
+    nlp, res = solved(unicycle(), "auto")  # compiles, cannot install: goes on
+    assert nlp.evaluated.startswith("virtual machine (cannot install") and res.success
+    with pytest.raises(ComputationError, match="cannot install the library"):
+        solved(unicycle(), "always")
+    assert (fresh_cache / f"{key}.so").is_dir()  # not the tool's to delete
+
+
+def test_a_failed_compilation_is_not_retried_by_auto(fresh_cache, monkeypatch):
+    bad = Evaluation("auto", ("-fno-such-flag-anywhere",))
+    for _ in range(2):
+        nlp = MultipleShooting(N, 2, 1, bad).build(unicycle())
+    assert nlp.evaluated.startswith("virtual machine (the compiler failed")
+    monkeypatch.setattr(compiled, "compiler", lambda: pytest.fail("compiled again"))
+    again = MultipleShooting(N, 2, 1, bad).build(unicycle())
+    assert again.evaluated.startswith("virtual machine (compiling failed before: the compiler")
 
 
 def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, monkeypatch):
@@ -226,7 +298,7 @@ def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, mon
     monkeypatch.setenv(cache.CACHE_ENV, str(blocker))
     solved(unicycle(), "auto")
     nlp, res = solved(unicycle(), "auto")  # the counter cannot be kept either: never hot
-    assert nlp.evaluated == "virtual machine (first build of this NLP)" and res.success
+    assert nlp.evaluated == "virtual machine (the cache cannot be written)" and res.success
     with pytest.raises(ComputationError, match="is not writable"):
         solved(unicycle(), "always")
     assert blocker.read_text() == "not a directory"

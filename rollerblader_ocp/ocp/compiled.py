@@ -11,7 +11,10 @@ that determines it:
 * the NLP itself, as CasADi's serialization of ``(w, p) -> (f, g)``: the model and its
   parameters, the transcription, N, M, the objective, the path constraints. The horizon T
   is the NLP's parameter ``p``, not a constant, so every horizon shares one library;
-* the CasADi version, the compiler's identity and flags, and the Hessian option of Ipopt.
+* the CasADi version, the machine's architecture, the compiler flags and the Hessian option
+  of Ipopt. The compiler's identity is recorded in the library's manifest, not in the key:
+  any build of the same C code computes the same numbers, and a library stays usable on a
+  machine without a compiler.
 
 Policies (``--compile``, ``$ROLLERBLADER_COMPILE``):
 
@@ -30,11 +33,14 @@ Both routes evaluate the same expressions in the same order, so they return the 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
+import platform
 import re
 import shutil
+import signal
 import subprocess
 import threading
 import time
@@ -120,9 +126,8 @@ class Evaluation:
 
     def key(self, nlp: dict, ipopt: dict) -> str:
         """The cache key of the NLP ``{"x", "p", "f", "g"}`` solved with ``ipopt`` options."""
-        found = compiler()
         digest = hashlib.sha256()
-        for part in (ca.__version__, found[1] if found else "no compiler", " ".join(self.flags),
+        for part in (ca.__version__, platform.machine(), " ".join(self.flags),
                      str(ipopt.get("hessian_approximation", "exact")),
                      ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()):
             digest.update(part.encode())
@@ -157,8 +162,15 @@ class Evaluation:
             if solver is not None:
                 return solver, f"compiled ({key[:12]})"
         vm = ca.nlpsol(name, "ipopt", nlp, opts)
-        if self.policy == "auto" and (not counted or cache.sighted(key) < HOT_BUILDS):
-            return vm, "virtual machine (first build of this NLP)"
+        if self.policy == "auto" and (before := cache.failed(key)):
+            return vm, f"virtual machine (compiling failed before: {before[:200]})"
+        if self.policy == "auto":
+            builds = cache.sighted(key) if counted else -1
+            if builds == 0:
+                return vm, "virtual machine (the cache cannot be written)"
+            if builds < HOT_BUILDS:
+                return vm, ("virtual machine (first build of this NLP)" if builds == 1
+                            else "virtual machine (no library yet)")
         start = time.perf_counter()
         if progress is not None:
             progress(f"compiling the NLP's functions once (gcc {' '.join(self.flags)}, about a "
@@ -174,7 +186,9 @@ class Evaluation:
         return vm, f"virtual machine ({why})"
 
     def _compile(self, vm: ca.Function, key: str):
-        """Generate and compile the library of ``vm``; ``(path, "")`` or ``(None, why)``."""
+        """Generate and compile the library of ``vm``; ``(path, "")`` or ``(None, why)``.
+
+        A failure of the compiler itself is remembered (``auto`` does not try again)."""
         found = compiler()
         if found is None:
             return None, "no C compiler (gcc or cc) on the PATH"
@@ -192,19 +206,45 @@ class Evaluation:
                     vm.generate_dependencies(source.name)
                 finally:
                     os.chdir(cwd)
-            command = [found[0], "-fPIC", "-shared", "-pthread", *self.flags, str(source),
-                       "-o", str(library), "-lm"]
-            try:
-                out = subprocess.run(command, capture_output=True, text=True,
-                                     timeout=COMPILE_TIMEOUT_S, stdin=subprocess.DEVNULL)
-            except subprocess.TimeoutExpired:
-                return None, f"the compiler ran over {COMPILE_TIMEOUT_S:.0f} s"
-            except OSError as exc:
-                return None, f"the compiler did not run ({exc.strerror})"
-            if out.returncode != 0:
-                tail = (out.stderr.strip().splitlines() or ["no message"])[-1]
-                return None, f"the compiler failed: {tail[:200]}"
-            return cache.install(library, key), ""
+            command = [found[0], "-pipe", "-fPIC", "-shared", "-pthread", *self.flags,
+                       str(source), "-o", str(library), "-lm"]
+            failure = _run_compiler(command, scratch)
+            if failure:
+                cache.record_failure(key, failure)
+                return None, failure
+            return cache.install(library, key, found[1])
+
+
+def _run_compiler(command: list[str], scratch) -> str:
+    """Run the compiler in its own process group (all of it is killed if this process is
+    interrupted or the time runs out), temporary files in ``scratch``; "" or why it failed."""
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    try:
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                stdin=subprocess.DEVNULL, text=True, env=env,
+                                start_new_session=True)
+    except OSError as exc:
+        return f"the compiler did not run ({exc.strerror})"
+    try:
+        _, err = proc.communicate(timeout=COMPILE_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        return f"the compiler ran over {COMPILE_TIMEOUT_S:.0f} s"
+    except BaseException:
+        _kill(proc)
+        raise
+    if proc.returncode != 0:
+        tail = (err.strip().splitlines() or ["no message"])[-1]
+        return f"the compiler failed: {tail[:200]}"
+    return ""
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    """Kill the compiler and everything it started (cc1, as, ld)."""
+    with contextlib.suppress(OSError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        proc.wait(timeout=30)
 
 
 def _load(name: str, library, opts: dict, key: str) -> ca.Function | None:

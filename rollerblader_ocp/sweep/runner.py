@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp import io, results
+from rollerblader_ocp.cache import cache_dir
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.limits import Limits
 from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
@@ -124,7 +125,12 @@ def run_sweep(
     import os
 
     limits = limits or Limits()
-    policy = Evaluation(default_policy() if compile_policy is None else compile_policy).policy
+    try:
+        policy = Evaluation(default_policy() if compile_policy is None else compile_policy).policy
+    except InputError as exc:
+        raise InputError(f"--{exc}") from None
+    if policy != "never":
+        cache_dir()  # a refused $ROLLERBLADER_CACHE is said before any point runs
     spec, path, base = io.load_sweep(sweep, limits)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= limits.sweep_workers:

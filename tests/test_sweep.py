@@ -238,3 +238,22 @@ def test_figures_for_every_kind_of_sweep(tmp_path):
     names = [p.name for p in write_sweep_figures(tmp_path, summary, rows)]
     assert names == ["cost_samples.png", "pareto.png"]
     assert all((tmp_path / n).stat().st_size > 10_000 for n in names)
+
+
+def test_continuation_warm_starts_even_when_the_sweep_sets_the_guesses(tmp_path):
+    """The sweep's own ``guess.candidates`` gives way to the neighbour's result (it once made
+    every warm start an override conflict, and the point failed)."""
+    from rollerblader_ocp.sweep.runner import run_sweep
+
+    plain = tiny(tmp_path)
+    chained = tmp_path / "chained.toml"
+    chained.write_text("continuation = true\n" + plain.read_text())
+    cold = run_sweep(str(plain), out=tmp_path / "cold", serial=True)
+    warm = run_sweep(str(chained), out=tmp_path / "warm", serial=True)
+    assert [r["status"] for r in warm.rows] == ["ok"] * 3
+    assert [r["warm_start"] for r in warm.rows] == [False, True, True]
+    assert all(str(r["guess"]).startswith("result:") for r in warm.rows[1:])
+    for a, b in zip(cold.rows, warm.rows, strict=True):
+        assert float(b["cost"]) == pytest.approx(float(a["cost"]), rel=1e-6)
+    assert sum(int(r["iterations"]) for r in warm.rows[1:]) < sum(
+        int(r["iterations"]) for r in cold.rows[1:])

@@ -110,15 +110,20 @@ def solve_point(task: PointTask, warm_from: str | None = None) -> dict:
 
     start = time.perf_counter()
     limits = Limits().with_overrides(task.limits)
-    tries = ([[f'guess.candidates=["result:{warm_from}"]'], []] if warm_from else [[]])
+    tries = _tries(task.point.overrides, warm_from)
     summary = None
     try:
         with _single_threaded():
-            for extra in tries:
-                report = application.solve_problem(
-                    task.base, out=Path(task.out), progress=None, animation=False,
-                    limits=limits, overrides=[*task.point.overrides, *extra], jobs=1,
-                    compile_policy=task.compile_policy)
+            for k, overrides in enumerate(tries):
+                try:
+                    report = application.solve_problem(
+                        task.base, out=Path(task.out), progress=None, animation=False,
+                        limits=limits, overrides=overrides, jobs=1,
+                        compile_policy=task.compile_policy)
+                except (InputError, ComputationError):
+                    if k + 1 < len(tries):  # the warm start failed: the listed guesses
+                        continue
+                    raise
                 summary = report.summary
                 if report.ok:
                     break
@@ -133,6 +138,16 @@ def solve_point(task: PointTask, warm_from: str | None = None) -> dict:
         return point_row(task.point, status="crashed", verified=False,
                          wall_time_s=round(time.perf_counter() - start, 3), reason=last)
     return summary_row(task.point, summary, time.perf_counter() - start)
+
+
+def _tries(overrides: Sequence[str], warm_from: str | None) -> list[list[str]]:
+    """The override lists to try in turn: from the neighbour's result alone (replacing any
+    ``guess.candidates`` of the sweep's own), then the point as it is."""
+    own = list(overrides)
+    if not warm_from:
+        return [own]
+    others = [o for o in own if o.split("=", 1)[0].strip() != "guess.candidates"]
+    return [[*others, f'guess.candidates=["result:{warm_from}"]'], own]
 
 
 def solve_chain(tasks: Sequence[PointTask]) -> list[dict]:

@@ -302,3 +302,19 @@ def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, mon
     with pytest.raises(ComputationError, match="is not writable"):
         solved(unicycle(), "always")
     assert blocker.read_text() == "not a directory"
+
+
+def test_the_compiler_runs_under_a_memory_limit(fresh_cache, monkeypatch):
+    """gcc at -O1 on a large NLP grew past 20 GB and was OOM-killed; under the limit it fails
+    with its own message and auto goes on in the virtual machine."""
+    monkeypatch.setattr(compiled, "compile_memory_kb", lambda: 4 * 1024)  # 4 MB: too little
+    solved(unicycle(), "auto")
+    nlp, res = solved(unicycle(), "auto")
+    assert nlp.evaluated.startswith("virtual machine (the compiler failed") and res.success
+    assert not list(fresh_cache.glob("*.so"))
+
+
+def test_the_memory_limit_is_a_share_of_the_machine():
+    total_kb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 1024
+    assert compiled.compile_memory_kb() == pytest.approx(
+        max(1 << 20, total_kb * compiled.COMPILE_MEMORY_SHARE), rel=1e-6)

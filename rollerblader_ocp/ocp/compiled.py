@@ -68,6 +68,10 @@ _GENERATING = threading.Lock()
 
 _FLAG = re.compile(r"^-[A-Za-z0-9_=.,+-]{1,39}$")
 
+COMPILE_MEMORY_SHARE = 0.4
+"""The share of physical memory the compiler may use (two workers compiling at once stay
+below the machine's memory)."""
+
 COMPILE_TIMEOUT_S = 1800.0
 """A compilation still running after this long is stopped (then ``auto`` goes on in the
 virtual machine; ``always`` fails)."""
@@ -215,12 +219,25 @@ class Evaluation:
             return cache.install(library, key, found[1])
 
 
+def compile_memory_kb() -> int:
+    """The compiler's address-space limit [KiB]: :data:`COMPILE_MEMORY_SHARE` of the physical
+    memory (gcc at ``-O1`` on a large NLP grows past 20 GB and meets the OOM killer)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (OSError, ValueError):
+        total = 8 << 30
+    return max(1 << 20, int(total * COMPILE_MEMORY_SHARE) >> 10)
+
+
 def _run_compiler(command: list[str], scratch) -> str:
     """Run the compiler in its own process group (all of it is killed if this process is
-    interrupted or the time runs out), temporary files in ``scratch``; "" or why it failed."""
+    interrupted or the time runs out), within :func:`compile_memory_kb` of address space,
+    temporary files in ``scratch``; "" or why it failed."""
     env = {**os.environ, "TMPDIR": str(scratch)}
+    limited = ["/bin/sh", "-c", 'ulimit -v "$1" || exit 97; shift; exec "$@"', "sh",
+               str(compile_memory_kb()), *command]  # ulimit is inherited by cc1, as and ld
     try:
-        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        proc = subprocess.Popen(limited, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 stdin=subprocess.DEVNULL, text=True, env=env,
                                 start_new_session=True)
     except OSError as exc:
@@ -234,8 +251,9 @@ def _run_compiler(command: list[str], scratch) -> str:
         _kill(proc)
         raise
     if proc.returncode != 0:
-        tail = (err.strip().splitlines() or ["no message"])[-1]
-        return f"the compiler failed: {tail[:200]}"
+        lines = err.strip().splitlines() or ["no message"]
+        said = next((ln for ln in lines if "error" in ln.lower()), lines[-1])
+        return f"the compiler failed (exit {proc.returncode}): {said.strip()[:200]}"
     return ""
 
 
@@ -256,5 +274,5 @@ def _load(name: str, library, opts: dict, key: str) -> ca.Function | None:
         return None
 
 
-__all__ = ["COMPILE_ENV", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS", "POLICIES", "Evaluation",
-           "compiler", "default_policy"]
+__all__ = ["COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS",
+           "POLICIES", "Evaluation", "compile_memory_kb", "compiler", "default_policy"]

@@ -68,9 +68,10 @@ _GENERATING = threading.Lock()
 
 _FLAG = re.compile(r"^-[A-Za-z0-9_=.,+-]{1,39}$")
 
-COMPILE_MEMORY_SHARE = 0.4
-"""The share of physical memory the compiler may use (two workers compiling at once stay
-below the machine's memory)."""
+COMPILE_MEMORY_SHARE = 0.6
+"""The share of physical memory the compiler may use (address space, ``ulimit -v``; gcc
+reserves more than it touches: the reduced model's NLP with M = 4 needs over 9.4 GB at
+``-O0``)."""
 
 COMPILE_TIMEOUT_S = 1800.0
 """A compilation still running after this long is stopped (then ``auto`` goes on in the

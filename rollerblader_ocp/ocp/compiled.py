@@ -222,7 +222,8 @@ class Evaluation:
 
 def compile_memory_kb() -> int:
     """The compiler's address-space limit [KiB]: :data:`COMPILE_MEMORY_SHARE` of the physical
-    memory (gcc at ``-O1`` on a large NLP grows past 20 GB and meets the OOM killer)."""
+    memory (gcc at ``-O1`` on the reduced model's NLP with M = 4 reached 23.7 GB and was
+    killed by the kernel's OOM killer)."""
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (OSError, ValueError):

@@ -498,21 +498,15 @@ def _warm_starts(guesses: Sequence[str]) -> dict:
 
 def _evaluation(policy: str | None, jobs: int | None):
     """The checked ``(Evaluation, jobs)`` of ``--compile`` and ``--jobs``."""
-    from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
-    from rollerblader_ocp.ocp.pool import MAX_JOBS
+    from rollerblader_ocp.ocp.compiled import evaluation_for
+    from rollerblader_ocp.ocp.pool import check_jobs
 
-    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)
-                             or not 1 <= jobs <= MAX_JOBS):
-        raise InputError(f"--jobs must be an integer from 1 to {MAX_JOBS}, got {shown(jobs)}")
-    try:
-        evaluation = Evaluation(default_policy() if policy is None else policy)
-    except InputError as exc:
-        raise InputError(f"--{exc}") from None
-    if evaluation.policy != "never":
-        from rollerblader_ocp.cache import cache_dir
-
-        cache_dir()  # a refused $ROLLERBLADER_CACHE is said before anything is built
-    return evaluation, jobs
+    if jobs is not None:
+        try:
+            check_jobs(jobs)
+        except InputError as exc:
+            raise InputError(f"--{exc}") from None
+    return evaluation_for(policy), jobs
 
 
 def _solved(

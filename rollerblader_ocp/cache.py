@@ -90,16 +90,11 @@ def _read(path: Path, limit: int = 65536) -> str | None:
 
 
 def _write(path: Path, text: str) -> None:
-    """Write a small file through a temporary sibling and a rename (OSError on failure)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """:func:`rollerblader_ocp.results.write_text_atomic` (imported here: ``results`` imports
+    the OCP layer, which imports this module)."""
+    from rollerblader_ocp.results import write_text_atomic
+
+    write_text_atomic(path, text)
 
 
 def _digest(path: Path) -> tuple[int, str]:

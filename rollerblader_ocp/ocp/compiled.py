@@ -84,6 +84,24 @@ def default_policy() -> str:
     return text if text in POLICIES else "auto"
 
 
+def evaluation_for(policy: str | None) -> Evaluation:
+    """The :class:`Evaluation` of a ``--compile`` value (None: :func:`default_policy`).
+
+    Raises
+    ------
+    InputError
+        An unknown policy (``--compile must be one of ...``), or a ``$ROLLERBLADER_CACHE``
+        that is refused, said before anything is built.
+    """
+    try:
+        evaluation = Evaluation(default_policy() if policy is None else policy)
+    except InputError as exc:
+        raise InputError(f"--{exc}") from None
+    if evaluation.policy != "never":
+        cache.cache_dir()
+    return evaluation
+
+
 @functools.cache
 def compiler() -> tuple[str, str] | None:
     """The C compiler ``(path, identity)``: ``gcc`` or ``cc`` on the PATH, or None."""
@@ -277,4 +295,5 @@ def _load(name: str, library, opts: dict, key: str) -> ca.Function | None:
 
 
 __all__ = ["COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS",
-           "POLICIES", "Evaluation", "compile_memory_kb", "compiler", "default_policy"]
+           "POLICIES", "Evaluation", "compile_memory_kb", "compiler", "default_policy",
+           "evaluation_for"]

@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import wait
 
 from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import ComputationError, InputError, Interrupted
+from rollerblader_ocp.errors import ComputationError, InputError, Interrupted, shown
 
 MAX_JOBS = 64
 """The most candidate processes one solve may run at once."""
@@ -67,9 +67,14 @@ def resolve_jobs(jobs: int | None, candidates: int, threads: int = 1) -> int:
     """
     if jobs is None:
         jobs = min(MAX_JOBS, max(1, free_cores() // max(1, threads)))
+    return max(1, min(check_jobs(jobs), candidates))
+
+
+def check_jobs(jobs: int) -> int:
+    """``jobs`` if it is an integer from 1 to :data:`MAX_JOBS`, else InputError."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
-        raise InputError(f"jobs must be an integer from 1 to {MAX_JOBS}, got {jobs!r}")
-    return max(1, min(jobs, candidates))
+        raise InputError(f"jobs must be an integer from 1 to {MAX_JOBS}, got {shown(jobs)}")
+    return jobs
 
 
 def run_attempts(names: Sequence[str], attempt: Callable[[int], object], jobs: int) -> list:
@@ -171,4 +176,5 @@ def _stop(child) -> None:
         child.join()
 
 
-__all__ = ["MAX_JOBS", "available_cores", "free_cores", "resolve_jobs", "run_attempts"]
+__all__ = ["MAX_JOBS", "available_cores", "check_jobs", "free_cores", "resolve_jobs",
+           "run_attempts"]

@@ -8,10 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp import io, results
-from rollerblader_ocp.cache import cache_dir
 from rollerblader_ocp.errors import InputError
 from rollerblader_ocp.limits import Limits
-from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
+from rollerblader_ocp.ocp.compiled import evaluation_for
 from rollerblader_ocp.sweep.engine import (
     COLUMNS,
     DaskExecutor,
@@ -125,12 +124,7 @@ def run_sweep(
     import os
 
     limits = limits or Limits()
-    try:
-        policy = Evaluation(default_policy() if compile_policy is None else compile_policy).policy
-    except InputError as exc:
-        raise InputError(f"--{exc}") from None
-    if policy != "never":
-        cache_dir()  # a refused $ROLLERBLADER_CACHE is said before any point runs
+    policy = evaluation_for(compile_policy).policy  # refused before any point runs
     spec, path, base = io.load_sweep(sweep, limits)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= limits.sweep_workers:

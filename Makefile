@@ -19,6 +19,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q
 
 OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_cycle \

@@ -19,8 +19,8 @@ import numpy as np
 
 from rollerblader_ocp.controllability import check
 from rollerblader_ocp.controllability.hall import hall_basis
-from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
 from rollerblader_ocp.controllability.system import BracketEvaluator
+from rollerblader_ocp.paper.controllability import equilibrium, full_system
 
 
 def naive_values(system, x0, max_degree):

@@ -20,8 +20,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.layout import FULL_STATE
+from rollerblader_ocp.core.layout import FULL_STATE
+from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.control_model import control_model

@@ -41,8 +41,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.paper.parameters import Parameters
 
 NX, NU = 12, 4
 SHAPE0 = np.array([0.0, 0.1, 0.0, 0.1])  # gamma1, d1, gamma2, d2

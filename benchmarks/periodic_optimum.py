@@ -58,8 +58,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.paper.parameters import Parameters
 
 NX, NU = 12, 4
 C_ROLL = 10.0

@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from rollerblader_ocp.sweep.runner import run_sweep
+from rollerblader_ocp.app.sweep_runner import run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 

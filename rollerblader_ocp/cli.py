@@ -1,9 +1,9 @@
 """Command-line interface: ``rollerblader-ocp {list,simulate,solve,plot,controllability,...}``.
 
-The CLI parses the arguments, calls one function of :mod:`rollerblader_ocp.application`,
+The CLI parses the arguments, calls one function of :mod:`rollerblader_ocp.app.application`,
 prints, and maps error classes to exit codes: 0 success; 1 the computation failed
-(:class:`~rollerblader_ocp.errors.ComputationError`; a failed solve is kept and marked);
-2 bad input (:class:`~rollerblader_ocp.errors.InputError`); 3 a bug (anything else; the
+(:class:`~rollerblader_ocp.core.errors.ComputationError`; a failed solve is kept and marked);
+2 bad input (:class:`~rollerblader_ocp.core.errors.InputError`); 3 a bug (anything else; the
 traceback only with ``--debug``); 130 / 143 interrupted by SIGINT / SIGTERM (nothing
 written).  Every message is one line on stderr.
 """
@@ -19,8 +19,9 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from rollerblader_ocp import __version__, interrupts
-from rollerblader_ocp.errors import (
+from rollerblader_ocp import __version__
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import (
     EXIT_BAD_INPUT,
     EXIT_BUG,
     EXIT_FAILED,
@@ -30,7 +31,7 @@ from rollerblader_ocp.errors import (
     Interrupted,
     shown,
 )
-from rollerblader_ocp.limits import Limits
+from rollerblader_ocp.core.limits import Limits
 
 PROG = "rollerblader-ocp"
 
@@ -168,20 +169,20 @@ def _progress(quiet: bool):
 
 
 def _cmd_list(args, limits: Limits) -> int:
-    from rollerblader_ocp import application  # numerics load here, with signals trapped
+    from rollerblader_ocp.app import listing  # numerics load here, with signals trapped
 
-    for name, description in application.list_problems():
+    for name, description in listing.list_problems():
         print(f"{name:22s} {description}")
     return EXIT_OK
 
 
 def _cmd_robots(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import listing
 
     if args.robot is not None:
-        _print_robot(application.robot_capabilities(args.robot, limits))
+        _print_robot(listing.robot_capabilities(args.robot, limits))
         return EXIT_OK
-    for item in application.list_robots(limits):
+    for item in listing.list_robots(limits):
         if isinstance(item, tuple):
             print(f"{item[0]:18s} (unusable: {_one_line(item[1])})")
             continue
@@ -215,11 +216,11 @@ def _print_robot(c) -> None:
 
 
 def _cmd_simulate(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import simulate
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration: expected a finite number > 0, got {args.duration!r}")
-    report = application.simulate_problem(
+    report = simulate.simulate_problem(
         args.problem, duration=args.duration, out=args.out, force=args.force,
         steps_per_second=args.steps_per_second, limits=limits, overrides=args.overrides)
     s = report.summary
@@ -236,9 +237,9 @@ def _cmd_simulate(args, limits: Limits) -> int:
 
 
 def _cmd_solve(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import solve
 
-    report = application.solve_problem(
+    report = solve.solve_problem(
         args.problem, out=args.out, force=args.force, progress=_progress(args.quiet),
         animation=not args.no_animation, limits=limits, overrides=args.overrides,
         guesses=args.guesses, periods=args.periods, jobs=args.jobs,
@@ -276,20 +277,20 @@ def _cmd_solve(args, limits: Limits) -> int:
 
 
 def _cmd_plot(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import plot
 
-    name, paths = application.plot_result(args.result_dir, animation=not args.no_animation)
+    name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation)
     name = "".join(c if c.isprintable() else "?" for c in name)[:100]  # read from a file
     print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK
 
 
 def _cmd_sweep(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import sweep
 
     if args.scheduler is not None and args.serial:
         raise InputError("--scheduler and --serial exclude each other")
-    report = application.run_sweep(
+    report = sweep.run_sweep(
         args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
         serial=args.serial, resume=args.resume, force=args.force,
         progress=_progress(args.quiet), limits=limits, compile_policy=args.compile_policy)
@@ -320,18 +321,18 @@ def _numbers(text: str, count: int | None, flag: str) -> list[float]:
 
 
 def _cmd_controllability(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import controllability
 
     if args.robot is not None and args.robot != "rollerblader":
         shapes = [_numbers(s, None, "--shape") for s in (args.shape or [])] or None
         velocity = _numbers(args.velocity, None, "--velocity") if args.velocity else None
-        report = application.controllability_report(
+        report = controllability.controllability_report(
             shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
             limits=limits, robot=args.robot)
     else:
         shapes = [_numbers(s, 4, "--shape") for s in (args.shape or ["0,0.1,0,0.1"])]
         velocity = _numbers(args.velocity, 5, "--velocity") if args.velocity else None
-        report = application.controllability_report(
+        report = controllability.controllability_report(
             shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
             limits=limits)
     if args.json:
@@ -374,12 +375,12 @@ def _interval(text: str, flag: str) -> tuple[float, float]:
 
 
 def _cmd_geometry(args, limits: Limits) -> int:
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import geometry
 
     axes = [a.strip() for a in args.axes.split(",")]
     loop = None if args.loop is None else _numbers(args.loop, len(args.loop.split(",")),
                                                    "--loop")
-    report = application.geometry_report(
+    report = geometry.geometry_report(
         axes, fixed=_assignments(args.fix, "--fix", _number),
         ranges=_assignments(args.range, "--range", _interval), grid=args.grid,
         mask_radius=args.mask, loop=loop, result_dirs=args.results, out=args.out,

@@ -8,8 +8,9 @@ import os
 import numpy as np
 import pytest
 
-from rollerblader_ocp.gait import Channel, Gait
-from rollerblader_ocp.model import FullModel, ReducedModel
+from rollerblader_ocp.model import ReducedModel
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.paper.oracle import FullModel
 
 PHASE_D = 3 * math.pi / 2
 
@@ -26,7 +27,7 @@ def _virtual_machine(tmp_path_factory):
     """Every test evaluates in CasADi's virtual machine, with a cache of its own: compiling
     the rollerblader's NLP takes minutes, and the user's cache is not the tests' business.
     The tests of :mod:`rollerblader_ocp.ocp.compiled` ask for compilation explicitly."""
-    from rollerblader_ocp.cache import CACHE_ENV
+    from rollerblader_ocp.files.cache import CACHE_ENV
     from rollerblader_ocp.ocp.compiled import COMPILE_ENV
 
     saved = {k: os.environ.get(k) for k in (CACHE_ENV, COMPILE_ENV)}
@@ -84,7 +85,7 @@ C_ROLL = 10.0
 
 @pytest.fixture(scope="session")
 def full_roll() -> FullModel:
-    from rollerblader_ocp.parameters import Parameters
+    from rollerblader_ocp.paper.parameters import Parameters
 
     return FullModel(Parameters(c_roll=C_ROLL))
 

@@ -7,15 +7,16 @@ import time
 
 import pytest
 
-from rollerblader_ocp import application, results
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.limits import Limits
+from rollerblader_ocp.app import controllability, simulate, solve
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.results import directory as results
 from tests.test_cli import write_small
 
 
 def test_solve_problem_reports_provenance_and_writes_a_marked_result(tmp_path):
     lines = []
-    report = application.solve_problem(str(write_small(tmp_path)), out=tmp_path / "res",
+    report = solve.solve_problem(str(write_small(tmp_path)), out=tmp_path / "res",
                                        progress=lines.append, animation=False)
     s = report.summary
     assert report.ok and report.reason == "solved and verified"
@@ -30,9 +31,9 @@ def test_solve_problem_reports_provenance_and_writes_a_marked_result(tmp_path):
 
 
 def test_resolving_is_byte_identical(tmp_path):
-    a = application.solve_problem(str(write_small(tmp_path)), out=tmp_path / "a",
+    a = solve.solve_problem(str(write_small(tmp_path)), out=tmp_path / "a",
                                   animation=False)
-    b = application.solve_problem(str(write_small(tmp_path)), out=tmp_path / "b",
+    b = solve.solve_problem(str(write_small(tmp_path)), out=tmp_path / "b",
                                   animation=False)
     assert (a.result_dir / "trajectory.csv").read_bytes() == \
         (b.result_dir / "trajectory.csv").read_bytes()
@@ -47,10 +48,10 @@ def test_a_foreign_out_directory_is_refused_before_solving(tmp_path):
     lines = []
     start = time.perf_counter()
     with pytest.raises(InputError, match="did not write; refusing"):
-        application.solve_problem(str(write_small(tmp_path)), out=out, progress=lines.append)
+        solve.solve_problem(str(write_small(tmp_path)), out=out, progress=lines.append)
     assert time.perf_counter() - start < 5.0 and lines == []  # nothing was computed
     assert (out / "chapter1.tex").read_text() == "precious"
-    report = application.solve_problem(str(write_small(tmp_path)), out=out, force=True,
+    report = solve.solve_problem(str(write_small(tmp_path)), out=out, force=True,
                                        animation=False)
     assert report.ok and not (out / "chapter1.tex").exists()
 
@@ -59,17 +60,17 @@ def test_limits_are_checked_before_anything_is_built(tmp_path):
     path = write_small(tmp_path)
     path.write_text(path.read_text().replace("intervals = 10", "intervals = 100000"))
     with pytest.raises(InputError, match=r"intervals.*--limit intervals="):
-        application.solve_problem(str(path), out=tmp_path / "x")
+        solve.solve_problem(str(path), out=tmp_path / "x")
     assert not (tmp_path / "x").exists()
     with pytest.raises(InputError, match="--limit"):
-        application.controllability_report([[0.0, 0.1, 0.0, 0.1]], degree=7)
+        controllability.controllability_report([[0.0, 0.1, 0.0, 0.1]], degree=7)
     raised = Limits().with_overrides(["intervals=200000", "integration_steps=1000000",
                                       "nlp_variables=10000000"])
     assert raised.intervals == 200000
 
 
 def test_simulate_problem_matches_the_closed_form(tmp_path):
-    report = application.simulate_problem("paper_forward", out=tmp_path / "pf", duration=0.5)
+    report = simulate.simulate_problem("paper_forward", out=tmp_path / "pf", duration=0.5)
     s = report.summary
     assert s["closed_form_error"] < 1e-8
     assert s["x"] == pytest.approx(report.result.trajectory.final()["x"], rel=1e-15)

@@ -8,7 +8,7 @@ import pytest
 
 from rollerblader_ocp.controllability import ControlAffineSystem, check
 from rollerblader_ocp.controllability.hall import degrees, hall_basis, witt_multidegree
-from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+from rollerblader_ocp.paper.controllability import equilibrium, full_system
 
 
 def affine(xdot_of, n, m):

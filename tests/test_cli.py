@@ -255,12 +255,12 @@ def test_controllability_bad_input(tmp_path, capsys, argv, fragment):
 
 
 def test_a_bug_exits_3_with_one_line_and_the_traceback_on_request(monkeypatch, capsys):
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import listing
 
     def broken():
         raise KeyError("oops")  # not an InputError or ComputationError: a bug
 
-    monkeypatch.setattr(application, "list_problems", broken)
+    monkeypatch.setattr(listing, "list_problems", broken)
     assert main(["list"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "internal error" in err and "KeyError" in err
@@ -270,12 +270,12 @@ def test_a_bug_exits_3_with_one_line_and_the_traceback_on_request(monkeypatch, c
 
 
 def test_a_value_error_from_a_bug_is_not_reported_as_bad_input(monkeypatch, capsys):
-    from rollerblader_ocp import application
+    from rollerblader_ocp.app import listing
 
     def broken():
         raise ValueError("math domain error")  # a plain ValueError is a bug, not exit 2
 
-    monkeypatch.setattr(application, "list_problems", broken)
+    monkeypatch.setattr(listing, "list_problems", broken)
     assert main(["list"]) == 3
     assert "internal error" in capsys.readouterr().err
 

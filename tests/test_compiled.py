@@ -16,8 +16,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp import cache
-from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.files import cache
 from rollerblader_ocp.ocp import compiled
 from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.transcription import BoundaryLink, MultipleShooting, Ocp
@@ -211,8 +211,8 @@ def test_ctrl_c_during_compilation_kills_the_whole_compiler(fresh_cache, tmp_pat
     import signal
     import threading
 
-    from rollerblader_ocp import interrupts
-    from rollerblader_ocp.errors import Interrupted
+    from rollerblader_ocp.core import interrupts
+    from rollerblader_ocp.core.errors import Interrupted
 
     pid_file = tmp_path / "grandchild.pid"
     fake = tmp_path / "fakecc"

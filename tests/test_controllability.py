@@ -114,7 +114,7 @@ def test_non_affine_dynamics_are_refused():
 
 # ---------------------------------------------------------------- the rollerblader
 def test_rollerblader_two_posings_agree_at_a_generic_shape():
-    from rollerblader_ocp.controllability.rollerblader import (
+    from rollerblader_ocp.paper.controllability import (
         equilibrium,
         full_system,
         reduced_system,
@@ -128,13 +128,14 @@ def test_rollerblader_two_posings_agree_at_a_generic_shape():
 
 def test_reduced_bad_brackets_are_momentum_build_up():
     # [f_i,[f0,f_i]] = -(sigma_rr)_ii d/dp at rest: an independent closed form from eq. (16)
-    from rollerblader_ocp.controllability.rollerblader import equilibrium, reduced_system
     from rollerblader_ocp.model import ReducedModel
+    from rollerblader_ocp.paper.controllability import equilibrium, reduced_system
+    from rollerblader_ocp.paper.model import paper_model
 
     shape = (0.3, 0.11, -0.5, 0.13)
     ev = BracketEvaluator(reduced_system())
     V = ev.values([(i, (0, i)) for i in range(1, 5)], equilibrium(shape))
-    sigma_rr = np.asarray(ReducedModel().sigma(shape)[0], dtype=float)
+    sigma_rr = np.asarray(ReducedModel(paper_model()).sigma(shape)[0], dtype=float)
     expected = np.zeros((12, 4))
     expected[11] = -np.diag(sigma_rr)
     np.testing.assert_allclose(V, expected, atol=1e-10)
@@ -143,7 +144,7 @@ def test_reduced_bad_brackets_are_momentum_build_up():
 def test_paper_start_needs_degree_6():
     # on the singular set the constraints force d1dot + d2dot = 0 to first order: that
     # direction is missing up to degree 5 and appears at degree 6
-    from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+    from rollerblader_ocp.paper.controllability import equilibrium, full_system
 
     res = check(full_system(), equilibrium((0, 0.1, 0, 0.1)), 5, thetas=(0.0,), scales=(1.0,))
     assert res.rank_by_degree == [3, 6, 8, 11, 11]
@@ -153,7 +154,7 @@ def test_paper_start_needs_degree_6():
 
 @pytest.mark.slow
 def test_paper_start_is_stlc_at_degree_6():
-    from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+    from rollerblader_ocp.paper.controllability import equilibrium, full_system
 
     res = check(full_system(), equilibrium((0, 0.1, 0, 0.1)), 6, thetas=(0.0,), scales=(1.0,))
     assert res.rank_by_degree[-1] == 12 and res.verdict == "STLC"
@@ -161,7 +162,7 @@ def test_paper_start_is_stlc_at_degree_6():
 
 
 def test_overflowing_velocity_is_not_an_equilibrium():
-    from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system
+    from rollerblader_ocp.paper.controllability import equilibrium, full_system
 
     x0 = equilibrium((0.3, 0.11, -0.5, 0.13))
     x0[7] = 1e308  # the drift overflows to inf / nan: no equilibrium, not "at rest"

@@ -7,15 +7,19 @@ import json
 import numpy as np
 import pytest
 
-from rollerblader_ocp import results
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.figures.solution import (
+    plot_motion,
+    plot_shape_history,
+    write_solution_figures,
+)
+from rollerblader_ocp.motion.simulation import simulate_ode
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.verify import REFINE, refined_grid, verify
-from rollerblader_ocp.ocp_plots import plot_motion, plot_shape_history, write_solution_figures
-from rollerblader_ocp.simulation import simulate_ode
+from rollerblader_ocp.results import directory as results
 
 VERIFICATION_KEYS = {"max_node_state_error", "final_pose_error", "final_state_error",
                      "max_bound_violation", "max_constraint_residual",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
-from rollerblader_ocp.limits import Limits
+from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.ocp.ipopt_options import ALLOWED, REFUSED
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import random_q
 
-from rollerblader_ocp.model import printed
+from rollerblader_ocp.paper import printed
 
 
 def ev(fun, *args):
@@ -140,8 +140,9 @@ def test_printed_p_prime_omits_the_skates(reduced, full, rng):
 
 def test_p_prime_with_massless_skates_matches_print(rng):
     # With m -> 0 the printed p' is right: the discrepancy is exactly the skate terms.
-    from rollerblader_ocp.model import FullModel, ReducedModel
-    from rollerblader_ocp.parameters import Parameters
+    from rollerblader_ocp.model import ReducedModel
+    from rollerblader_ocp.paper.oracle import FullModel
+    from rollerblader_ocp.paper.parameters import Parameters
 
     params = Parameters(m=1e-12)
     red = ReducedModel(FullModel(params))

@@ -20,14 +20,7 @@ import numpy as np
 import pytest
 
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.holonomy import (
-    ShapeLoop,
-    curvature_flux,
-    driven_holonomy,
-    kinematic_holonomy,
-    momentum_leading_order,
-)
+from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.model.geometry import (
     ShapeSlice,
     SliceGeometry,
@@ -37,7 +30,14 @@ from rollerblader_ocp.model.geometry import (
     se2_log,
     singular_distance,
 )
-from rollerblader_ocp.results import read_shape_path
+from rollerblader_ocp.motion.holonomy import (
+    ShapeLoop,
+    curvature_flux,
+    driven_holonomy,
+    kinematic_holonomy,
+    momentum_leading_order,
+)
+from rollerblader_ocp.results.directory import read_shape_path
 
 ROOT = Path(__file__).resolve().parent.parent
 CENTRE = (0.5, -0.4)

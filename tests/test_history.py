@@ -9,15 +9,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp import results
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.figures.solution import plot_convergence, write_solution_figures
+from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
-from rollerblader_ocp.ocp_plots import plot_convergence, write_solution_figures
-from rollerblader_ocp.trajectory import Trajectory
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.results import directory as results
 from tests.test_cli import write_small
 
 FIELDS = ("objective", "inf_pr", "inf_du", "alpha_pr", "mu")

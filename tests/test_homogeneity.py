@@ -8,9 +8,9 @@ import pytest
 
 from rollerblader_ocp.controllability import ControlAffineSystem
 from rollerblader_ocp.controllability.homogeneity import homogeneity
-from rollerblader_ocp.controllability.rollerblader import equilibrium, full_system, reduced_system
 from rollerblader_ocp.controllability.system import BracketEvaluator
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.paper.controllability import equilibrium, full_system, reduced_system
+from rollerblader_ocp.paper.parameters import Parameters
 
 
 def affine(xdot_of, n, m):

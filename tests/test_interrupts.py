@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import Interrupted
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import Interrupted
 
 ROOT = Path(__file__).resolve().parent.parent
 

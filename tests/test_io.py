@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp import results
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.files import locations, reader
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.results import directory as results
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -122,15 +123,15 @@ def test_fifo_problem_file_is_refused_at_once(tmp_path):
     start = time.monotonic()
     text = refused(rio.resolve, str(fifo))
     assert str(fifo) in text and "not a regular file (a FIFO)" in text
-    text = refused(rio.read_bounded_text, fifo, 100, "solution file")
+    text = refused(reader.read_bounded_text, fifo, 100, "solution file")
     assert "solution file is not a regular file" in text
     assert time.monotonic() - start < 1.0
 
 
 def test_directories_and_devices_are_refused(tmp_path):
-    assert "(a directory)" in refused(rio.read_bounded_text, tmp_path, 100, "problem file")
-    assert "(a device)" in refused(rio.read_bounded_text, "/dev/zero", 100, "problem file")
-    assert "cannot read" in refused(rio.read_bounded_text, tmp_path / "none", 100, "file")
+    assert "(a directory)" in refused(reader.read_bounded_text, tmp_path, 100, "problem file")
+    assert "(a device)" in refused(reader.read_bounded_text, "/dev/zero", 100, "problem file")
+    assert "cannot read" in refused(reader.read_bounded_text, tmp_path / "none", 100, "file")
 
 
 def test_oversized_file_is_refused_naming_the_limit(tmp_path):
@@ -139,11 +140,11 @@ def test_oversized_file_is_refused_naming_the_limit(tmp_path):
     text = refused(rio.resolve, str(big))
     assert isinstance(_error(rio.resolve, str(big)), rio.ProblemFileError)
     assert str(big) in text and "1048576 bytes" in text and "--limit file_bytes=N" in text
-    assert rio.read_bounded_text(big, 3 << 20, "file").startswith("# padding")
+    assert reader.read_bounded_text(big, 3 << 20, "file").startswith("# padding")
     exact = tmp_path / "exact.txt"
     exact.write_bytes(b"x" * 100)
-    assert rio.read_bounded_text(exact, 100, "file") == "x" * 100
-    assert "larger than 99 bytes" in refused(rio.read_bounded_text, exact, 99, "file")
+    assert reader.read_bounded_text(exact, 100, "file") == "x" * 100
+    assert "larger than 99 bytes" in refused(reader.read_bounded_text, exact, 99, "file")
 
 
 def test_non_utf8_file_is_refused(tmp_path):
@@ -181,21 +182,21 @@ def test_nesting_scan_skips_strings_and_comments():
     brackets = "[" * 100
     text = (f'a = "{brackets}\\" {brackets}"\nb = \'{brackets}\'\n# {brackets}\n'
             f'c = """\n{brackets}\n"""\nd = \'\'\'{brackets}\'\'\'\ne = [[1], [2]]\n')
-    rio.check_nesting(text, 2, "t.toml")
-    assert "line 8" in refused(rio.check_nesting, text, 1, "t.toml")  # e = [[1], ...]
-    rio.check_nesting(json.dumps({"k": ["]]]" + brackets, {"x": [1]}]}), 4, "s.json")
-    assert "s.json" in refused(rio.check_nesting, "[" * 33 + "]" * 33, 32, "s.json")
-    rio.check_nesting("[" * 32 + "]" * 32, 32, "s.json")
+    reader.check_nesting(text, 2, "t.toml")
+    assert "line 8" in refused(reader.check_nesting, text, 1, "t.toml")  # e = [[1], ...]
+    reader.check_nesting(json.dumps({"k": ["]]]" + brackets, {"x": [1]}]}), 4, "s.json")
+    assert "s.json" in refused(reader.check_nesting, "[" * 33 + "]" * 33, 32, "s.json")
+    reader.check_nesting("[" * 32 + "]" * 32, 32, "s.json")
 
 
 def test_problems_env_must_be_a_directory(tmp_path, monkeypatch):
-    monkeypatch.setenv(rio.PROBLEMS_ENV, str(tmp_path / "missing"))
+    monkeypatch.setenv(locations.PROBLEMS_ENV, str(tmp_path / "missing"))
     text = refused(rio.resolve, "paper_forward")
     assert text == f"ROLLERBLADER_PROBLEMS={tmp_path / 'missing'}: not a directory"
     afile = tmp_path / "file"
     afile.write_text("")
-    monkeypatch.setenv(rio.PROBLEMS_ENV, str(afile))
-    assert "not a directory" in refused(rio.named_problems)
+    monkeypatch.setenv(locations.PROBLEMS_ENV, str(afile))
+    assert "not a directory" in refused(locations.named_problems)
 
 
 @pytest.mark.parametrize("name", ["x" * 300, "x" * 101, "a b", "caf\u00e9", "semi;colon"])

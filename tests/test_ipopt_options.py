@@ -9,8 +9,8 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.ocp.ipopt_options import ALLOWED, REFUSED, check_ipopt_options, check_option
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
 

@@ -14,14 +14,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.gait import Channel
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.quadrature import gauss_panels
+from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.velocities import body_constraints
-from rollerblader_ocp.quadrature import gauss_panels
-from rollerblader_ocp.robot_simulation import RobotGait, RobotSimulationProblem, simulate_robot
+from rollerblader_ocp.motion.gait import Channel
+from rollerblader_ocp.motion.robot_simulation import (
+    RobotGait,
+    RobotSimulationProblem,
+    simulate_robot,
+)
+from rollerblader_ocp.robot import registry
 
 ROOT = Path(__file__).resolve().parent.parent
 A, W = 0.2, 0.12  # robots/roller_walker_4.toml: hips at (+-a, +-w)
@@ -30,7 +35,7 @@ ZERO = ((0.6, -0.8), (0.6, 0.8), (-0.6, -0.8), (-0.6, 0.8))  # legs' directions 
 
 
 def walker() -> MechanicalModel:
-    return MechanicalModel(rio.load_robot("roller_walker_4"))
+    return MechanicalModel(registry.load_robot("roller_walker_4"))
 
 
 def leg(i: int, gamma: float) -> np.ndarray:
@@ -130,7 +135,7 @@ def test_the_multiplier_equations_with_d1_free_follow_the_kinematic_route():
 
 
 def test_an_asymmetric_gait_turns_the_platform_and_every_skate_still_rolls():
-    robot = rio.load_robot("roller_walker_4")
+    robot = registry.load_robot("roller_walker_4")
     channels = (Channel(0.0, 0.3, 1.0, 0.0), Channel(0.1, 0.2, 1.0, 1.0),
                 Channel(0.15, 0.03, 1.0, 0.5), Channel(0.0, 0.25, 0.8, 2.0),
                 Channel(0.15, 0.04, 1.0, 2.5), Channel(-0.1, 0.2, 1.0, 0.3),
@@ -186,9 +191,9 @@ def test_legs_whose_lines_meet_in_one_point_are_refused_with_the_shape():
     # at gamma = +-0.38686 every leg points at the platform's centre (atan(w/a) = 0.5404
     # from the body's x axis, 0.9273 - 0.5404 = 0.3869 from its zero direction): the four
     # skates would let it turn about that point, so the shape does not fix the motion
-    from rollerblader_ocp.errors import ComputationError
+    from rollerblader_ocp.core.errors import ComputationError
 
-    robot = rio.load_robot("roller_walker_4")
+    robot = registry.load_robot("roller_walker_4")
     g = math.atan2(0.8, 0.6) - math.atan2(W, A)  # 0.38686 rad
     channels = (Channel(g, 0.0, 1.0, 0.0), Channel(-g, 0.0, 1.0, 0.0),
                 Channel(0.15, 0.04, 1.0, -math.pi / 2), Channel(-g, 0.0, 1.0, 0.0),

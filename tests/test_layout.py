@@ -6,15 +6,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp import se2
-from rollerblader_ocp.errors import (
+from rollerblader_ocp.core import se2
+from rollerblader_ocp.core.errors import (
     ComputationError,
     InputError,
     Interrupted,
     shown,
 )
-from rollerblader_ocp.layout import FULL_STATE, QDOT, REDUCED_STATE, Layout, Q, U
-from rollerblader_ocp.model.full import SLAVED_INDEX
+from rollerblader_ocp.core.layout import FULL_STATE, QDOT, REDUCED_STATE, Layout, Q, U
+from rollerblader_ocp.paper.oracle import SLAVED_INDEX
 
 
 def test_layout_groups_match_the_model(full):

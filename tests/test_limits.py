@@ -8,18 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.controllability.hall import hall_basis
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.limits import (
-    Limits,
-    check_brackets,
-    check_ocp,
-    check_simulation,
-    hall_basis_size,
-    nlp_variables,
-)
+from rollerblader_ocp.controllability.hall import check_brackets, hall_basis, hall_basis_size
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.motion.duration import check_simulation
 from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem
+from rollerblader_ocp.ocp.size import check_ocp, nlp_variables
 from tests.conftest import with_method
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 from conftest import random_q
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.io import load_robot
-from rollerblader_ocp.layout import FULL_STATE, REDUCED_STATE, Q, U, V
-from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import FULL_STATE, REDUCED_STATE, Q, U, V
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.paper import paper_model
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.ocp.control_model import FullControlModel
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.paper.model import paper_model
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import load_robot
 
 ROUND_OFF = 1e-12
 """Relative agreement of two derivations of the same expression."""

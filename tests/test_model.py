@@ -8,8 +8,8 @@ import pytest
 from conftest import random_q
 
 from rollerblader_ocp.model import SingularConfigurationError
-from rollerblader_ocp.model.full import group_action
 from rollerblader_ocp.model.reduced import reconstruct
+from rollerblader_ocp.paper.oracle import group_action
 
 
 def ev(fun, *args) -> np.ndarray:

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.ocp.collocation import DirectCollocation
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Time
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp

@@ -8,15 +8,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.integrators import rk4
+from rollerblader_ocp.core.integrators import rk4
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.baseline import gait_effort, gait_inputs
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
 from rollerblader_ocp.ocp.verify import verify
-from rollerblader_ocp.simulation import GaitProblem
 from tests.conftest import with_method
 
 
@@ -176,7 +176,7 @@ def test_gait_problem_dataclass_is_frozen():
 def test_frictionless_robot_coasts_at_zero_effort(full):
     # Why every shipped gait problem is rest to rest: with the legs at gamma = 0 the robot can
     # glide along x with u = 0, so a "periodic gait" with a free initial velocity costs nothing.
-    from rollerblader_ocp.simulation import simulate_ode
+    from rollerblader_ocp.motion.simulation import simulate_ode
 
     z0 = np.array([0, 0, 0, 0, 0.1, 0, 0.1, 0.207443, 0, 0, 0, 0])
     traj = simulate_ode(full.ode, z0, np.zeros((1, 4)), 1.0)

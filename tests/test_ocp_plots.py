@@ -1,4 +1,4 @@
-"""Tests of the figures and animation of an optimal motion (rollerblader_ocp.ocp_plots)."""
+"""Tests of the figures and animation of an optimal motion (rollerblader_ocp.figures.solution)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,9 @@ import pytest
 from matplotlib.patches import StepPatch
 from PIL import Image
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.figure import robot_extent
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.ocp.solution import MotionRecord
-from rollerblader_ocp.ocp.verify import REFINE, refined_grid
-from rollerblader_ocp.ocp_plots import (
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.figures.figure import robot_extent
+from rollerblader_ocp.figures.solution import (
     MAX_FRAMES,
     N_SNAPSHOTS,
     fine_motion,
@@ -29,8 +26,11 @@ from rollerblader_ocp.ocp_plots import (
     write_animation,
     write_solution_figures,
 )
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.trajectory import Trajectory
+from rollerblader_ocp.motion.trajectory import Trajectory
+from rollerblader_ocp.ocp.solution import MotionRecord
+from rollerblader_ocp.ocp.verify import REFINE, refined_grid
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.paper.parameters import Parameters
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 FIGURES = ["motion.png", "shape.png", "inputs.png", "effort.png", "convergence.png",

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from rollerblader_ocp import application
-from rollerblader_ocp import io as rio
+from rollerblader_ocp.app import simulate
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.inputs import problem_file as rio
 from tests.test_cli import write_small
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -254,11 +254,11 @@ def test_simulate_with_overrides_and_without(tmp_path, capsys):
     assert json.loads((tmp_path / "half" / "simulation.json").read_text())["overrides"] == \
         {"simulation.duration": 0.5}
     # --duration is applied after the overrides
-    report = application.simulate_problem("paper_forward", duration=0.25,
+    report = simulate.simulate_problem("paper_forward", duration=0.25,
                                           overrides=["simulation.duration=0.5"],
                                           out=tmp_path / "quarter")
     assert report.result.t[-1] == pytest.approx(0.25)
-    plain = application.simulate_problem("paper_forward", duration=0.25, out=tmp_path / "p")
+    plain = simulate.simulate_problem("paper_forward", duration=0.25, out=tmp_path / "p")
     s = plain.summary
     assert s["problem_sha256"] == s["problem_file_sha256"] == file_sha(FORWARD)
     assert s["overrides"] == {}

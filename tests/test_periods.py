@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from conftest import C_ROLL, paper_gait, with_method
 
-from rollerblader_ocp import io as rio
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.gait import Channel, Gait
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.se2 import compose, relative_pose
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_cycle
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.periods import check_periods, repeated_optimum
@@ -26,9 +28,7 @@ from rollerblader_ocp.ocp.problem import (
 )
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.verify import carried
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.se2 import compose, relative_pose
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.paper.parameters import Parameters
 
 ROOT = Path(__file__).resolve().parent.parent
 ROLL = Parameters(c_roll=C_ROLL)
@@ -248,7 +248,7 @@ def test_divergence_coefficient_closed_form():
 def test_committed_periodic_results_resimulate_periodic(name, stride, full_roll):
     # the acceptance test: trajectory.csv re-simulated from its first row with the
     # friction law is periodic to 2e-3 and reaches the stride (CVODES, the CSV's inputs)
-    from rollerblader_ocp.simulation import simulate_ode
+    from rollerblader_ocp.motion.simulation import simulate_ode
 
     path = ROOT / "results" / name / "trajectory.csv"
     header = path.read_text().splitlines()[0].split(",")
@@ -317,7 +317,7 @@ def test_a_terminal_escape_in_a_gait_name_is_never_echoed_raw(tmp_path, capsys):
 
 
 def test_a_steady_cycle_stays_within_its_step_budget(monkeypatch):
-    from rollerblader_ocp.errors import ComputationError
+    from rollerblader_ocp.core.errors import ComputationError
     from rollerblader_ocp.ocp import baseline
 
     gait = Gait(Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),

@@ -11,12 +11,9 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.figure import GEOMETRY_KEYS, configuration, draw_robot, robot_extent
-from rollerblader_ocp.gait import Channel, Gait
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.plots import (
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.figures.figure import GEOMETRY_KEYS, configuration, draw_robot, robot_extent
+from rollerblader_ocp.figures.simulation import (
     FIGURE_NAMES,
     PAPER_FORWARD_TIMES,
     PAPER_ROTARY_TIMES,
@@ -25,8 +22,11 @@ from rollerblader_ocp.plots import (
     snapshot_times,
     write_simulation_figures,
 )
-from rollerblader_ocp.simulation import GaitProblem, SimulationResult, simulate_gait
-from rollerblader_ocp.trajectory import Trajectory, robot_geometry
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import GaitProblem, SimulationResult, simulate_gait
+from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.paper.parameters import Parameters
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 D = Channel(0.125, 0.025, 1.0, 3.0 * math.pi / 2.0)

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollerblader_ocp import io
-from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.limits import Limits
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.inputs import problem_file as io
 from rollerblader_ocp.ocp import pool
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.solve import solve

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollerblader_ocp import results
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.model.full import FullModel
-from rollerblader_ocp.trajectory import Trajectory
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.motion.trajectory import Trajectory
+from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.results import directory as results
 
 
 def write_result(target, text="first"):

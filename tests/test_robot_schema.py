@@ -12,12 +12,11 @@ import pytest
 from conftest import three_skate_text
 
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.io import load_robot
+from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.robot_schema import robot_description
-from rollerblader_ocp.schema import ProblemFileError
+from rollerblader_ocp.robot.registry import load_robot
+from rollerblader_ocp.robot.schema import robot_description
 
 ROOT = Path(__file__).resolve().parent.parent
 SLEIGH = (ROOT / "robots" / "chaplygin_sleigh.toml").read_text()

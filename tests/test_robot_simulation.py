@@ -11,11 +11,15 @@ import pytest
 from conftest import three_skate_text
 
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.gait import Channel
-from rollerblader_ocp.io import load_robot
-from rollerblader_ocp.quadrature import gauss_panels
-from rollerblader_ocp.robot_simulation import RobotGait, RobotSimulationProblem, simulate_robot
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.quadrature import gauss_panels
+from rollerblader_ocp.motion.gait import Channel
+from rollerblader_ocp.motion.robot_simulation import (
+    RobotGait,
+    RobotSimulationProblem,
+    simulate_robot,
+)
+from rollerblader_ocp.robot.registry import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 A_PSI, A_PHI = 1.0, 0.5
@@ -107,7 +111,7 @@ def test_three_skates_move_kinematically_and_the_full_route_agrees():
 
     from rollerblader_ocp.model.kinematic import KinematicModel
     from rollerblader_ocp.model.mechanics import MechanicalModel
-    from rollerblader_ocp.robot_schema import robot_description
+    from rollerblader_ocp.robot.schema import robot_description
 
     robot = robot_description("tri", Path("tri.toml"), tomllib.loads(three_skate_text()))
     gait = RobotGait(robot.coordinates, (Channel(0.0, 0.4, 1.0, 0.0),

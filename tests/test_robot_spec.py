@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollerblader_ocp import io
 from rollerblader_ocp.cli import main
+from rollerblader_ocp.core.errors import ProblemFileError
+from rollerblader_ocp.inputs import problem_file as io
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.problem import RobotState
 from rollerblader_ocp.ocp.solve import solve
-from rollerblader_ocp.results import read_solution
-from rollerblader_ocp.schema import ProblemFileError
+from rollerblader_ocp.results.directory import read_solution
 
 ROOT = Path(__file__).resolve().parent.parent
 SNAKE = (ROOT / "problems" / "snakeboard_forward.toml").read_text()

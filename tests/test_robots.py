@@ -15,11 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.gait import Channel
+from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.velocities import body_constraints
-from rollerblader_ocp.robot_simulation import RobotGait, RobotSimulationProblem, simulate_robot
+from rollerblader_ocp.motion.gait import Channel
+from rollerblader_ocp.motion.robot_simulation import (
+    RobotGait,
+    RobotSimulationProblem,
+    simulate_robot,
+)
+from rollerblader_ocp.robot import registry
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -91,7 +96,7 @@ def test_a_mirror_symmetric_stroke_keeps_the_free_cart_straight():
 def test_the_three_skates_constraints_are_the_hand_derived_ones():
     # hip i at 0.1 m, angle a_i = 0, 120, 240 deg, leg along (cos(a_i + gamma_i), ...), the
     # skate L along it rolling along the leg: no foot velocity across the leg
-    model = MechanicalModel(rio.load_robot("three_skate"))
+    model = MechanicalModel(registry.load_robot("three_skate"))
     L = dict(model.robot.parameters)["L"]
     Wb = body_constraints(model.W, model.q, 3)
     rng = np.random.default_rng(1)
@@ -146,7 +151,7 @@ def _racer_coefficients(phi, m1, I1, m2, I2, d1, d2):
 def test_the_roller_racers_momentum_equation_against_the_kkt_accelerations():
     # p' from the full model's KKT accelerations (any torque) equals b p phidot + c phidot^2:
     # no p^2 term and no torque term (eq. 16's form for this robot)
-    robot = rio.load_robot("roller_racer")
+    robot = registry.load_robot("roller_racer")
     values = dict(robot.parameters)
     pv = [values[k] for k in ("m1", "I1", "m2", "I2", "d1", "d2")]
     d1, d2 = pv[4], pv[5]
@@ -178,7 +183,7 @@ def test_the_described_roller_racer_can_never_return_to_rest():
     # values c > 0 on the whole joint range (c(0) = (I1 d2 - I2 d1)/(d1 + d2)^2 > 0), so w
     # only grows from 0: no rest-to-rest motion exists.  A heavier rear platform
     # (I2 d1 > I1 d2, problems/roller_racer_forward.toml) makes c(0) < 0, and it does.
-    values = dict(rio.load_robot("roller_racer").parameters)
+    values = dict(registry.load_robot("roller_racer").parameters)
     pv = [values[k] for k in ("m1", "I1", "m2", "I2", "d1", "d2")]
     I1, I2, d1, d2 = pv[1], pv[3], pv[4], pv[5]
     cs = [_racer_coefficients(phi, *pv)[3] for phi in np.linspace(-1.2, 1.2, 241)]
@@ -187,7 +192,7 @@ def test_the_described_roller_racer_can_never_return_to_rest():
     # the reduced model's eq. (16) at phi = 0 (its p is -D times ours): sigma_rr = -2 D c(0)
     from rollerblader_ocp.model.reduced import ReducedModel
 
-    reduced = ReducedModel(MechanicalModel(rio.load_robot("roller_racer")))
+    reduced = ReducedModel(MechanicalModel(registry.load_robot("roller_racer")))
     sigma_rr = float(reduced.sigma([0.0])[0])
     assert abs(sigma_rr + 2.0 * (d1 + d2) * _racer_coefficients(0.0, *pv)[3]) < 1e-12
     heavier = [*pv[:3], 0.1, *pv[4:]]
@@ -203,9 +208,9 @@ def test_the_three_skate_optimum_is_unstable_and_verified_by_the_strict_resimula
     # runs agree far better than 1e-10 does with either, and the strict one hits the target
     import json
 
+    from rollerblader_ocp.motion.simulation import simulate_ode
     from rollerblader_ocp.ocp.control_model import control_model
-    from rollerblader_ocp.parameters import Parameters
-    from rollerblader_ocp.simulation import simulate_ode
+    from rollerblader_ocp.paper.parameters import Parameters
 
     directory = ROOT / "results" / "three_skate_forward"
     summary = json.loads((directory / "solution.json").read_text())
@@ -215,7 +220,7 @@ def test_the_three_skate_optimum_is_unstable_and_verified_by_the_strict_resimula
     q0 = np.array([data[n][0] for n in names[1:7]])
     qdot0 = np.array([data[n][0] for n in names[7:13]])
     U = np.column_stack([data[n][:-1] for n in names[13:16]])
-    model = control_model("full", Parameters(), rio.load_robot("three_skate"))
+    model = control_model("full", Parameters(), registry.load_robot("three_skate"))
     z0 = model.encode_loose(q0, qdot0)
     ends = {tol: simulate_ode(model.ode, z0, U, 4.0, tol=tol)[-1] for tol in (1e-10, 1e-12, 1e-13)}
     strict = float(np.max(np.abs(ends[1e-12] - ends[1e-13])))
@@ -286,7 +291,7 @@ def test_the_roller_racer_by_newton_euler_matches_the_builders_lagrangian():
     # bodies' force and moment balances, at random constrained states, with and without
     # rolling resistance (agreement 5e-14; a 1 mm change of d1 in the reference alone opens
     # a 4e-3 gap)
-    base = rio.load_robot("roller_racer")
+    base = registry.load_robot("roller_racer")
     rng = np.random.default_rng(0)
     for c_roll in (0.0, 0.7):
         robot = base.with_parameters({"c_roll": c_roll})

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollerblader_ocp import io as rio
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.gait import Channel, Gait
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import gait_state
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.problem import BoundaryState, Bounds, GaitBoundary, OcpProblem
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.simulation import gait_state
+from rollerblader_ocp.paper.parameters import Parameters
 
 ROOT = Path(__file__).resolve().parent.parent
 

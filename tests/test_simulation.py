@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from conftest import C_ROLL, paper_gait
 
-from rollerblader_ocp.gait import Channel, Gait, closed_form_pose
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.simulation import (
+from rollerblader_ocp.motion.gait import Channel, Gait, closed_form_pose
+from rollerblader_ocp.motion.simulation import (
     GaitProblem,
     consistent_group_velocity,
     simulate_full_prescribed_shape,
     simulate_gait,
     simulate_ode,
 )
+from rollerblader_ocp.paper.parameters import Parameters
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.io import parse_override
-from rollerblader_ocp.sweep.spec import parse_sweep, toml_value
-from rollerblader_ocp.sweep_plots import pareto_front
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.figures.sweep import pareto_front
+from rollerblader_ocp.inputs.problem_file import parse_override
+from rollerblader_ocp.inputs.sweep_file import parse_sweep, toml_value
 
 ROOT = Path(__file__).resolve().parent.parent
 FORWARD = ROOT / "problems" / "forward_gait.toml"
@@ -199,9 +199,9 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 
 
 def test_named_sweeps_parse_and_their_points_load():
-    from rollerblader_ocp import io
-    from rollerblader_ocp.limits import Limits
-    from rollerblader_ocp.sweep.runner import check_points
+    from rollerblader_ocp.app.sweep_runner import check_points
+    from rollerblader_ocp.core.limits import Limits
+    from rollerblader_ocp.inputs import problem_file as io
 
     for name, size in (("stride_period", 25), ("friction", 8)):
         spec, _, base = io.load_sweep(name)
@@ -216,7 +216,8 @@ def test_subprocess_help_and_exit_code():
 
 
 def test_the_core_solve_does_not_import_dask():
-    code = ("import sys; from rollerblader_ocp import application, cli; "
+    code = ("import sys; from rollerblader_ocp import cli; "
+            "from rollerblader_ocp.app import solve as solve_command; "
             "from rollerblader_ocp.ocp import solve; "
             "print(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules))")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -225,7 +226,7 @@ def test_the_core_solve_does_not_import_dask():
 
 
 def test_figures_for_every_kind_of_sweep(tmp_path):
-    from rollerblader_ocp.sweep_plots import write_sweep_figures
+    from rollerblader_ocp.figures.sweep import write_sweep_figures
 
     rng = np.random.default_rng(0)
     rows = [{"end.dx": float(a), "ocp.horizon": float(t), "status": "ok" if k else "failed",
@@ -243,7 +244,7 @@ def test_figures_for_every_kind_of_sweep(tmp_path):
 def test_continuation_warm_starts_even_when_the_sweep_sets_the_guesses(tmp_path):
     """The sweep's own ``guess.candidates`` gives way to the neighbour's result (it once made
     every warm start an override conflict, and the point failed)."""
-    from rollerblader_ocp.sweep.runner import run_sweep
+    from rollerblader_ocp.app.sweep_runner import run_sweep
 
     plain = tiny(tmp_path)
     chained = tmp_path / "chained.toml"

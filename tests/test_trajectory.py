@@ -6,10 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import FULL_STATE, Q
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait, simulate_ode
-from rollerblader_ocp.trajectory import Trajectory
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import FULL_STATE, Q
+from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait, simulate_ode
+from rollerblader_ocp.motion.trajectory import Trajectory
 from tests.conftest import paper_gait, random_q
 
 

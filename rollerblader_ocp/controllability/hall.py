@@ -8,7 +8,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.limits import FLAG, Limits
 
 Bracket = int | tuple
 
@@ -132,5 +133,55 @@ def _mobius(n: int) -> int:
     return -result if n > 1 else result
 
 
-__all__ = ["Bracket", "degree", "degrees", "hall_basis", "leaves", "name", "relabel",
-           "witt_dimension", "witt_multidegree"]
+
+def hall_basis_size(generators: int, degree: int, stop: int | None = None) -> int:
+    """Brackets of degree 1 to ``degree`` in the Hall basis on ``generators`` letters.
+
+    Parameters
+    ----------
+    generators, degree : int
+        Number of vector fields and largest bracket degree K.
+    stop : int, optional
+        Stop counting once the total exceeds ``stop`` (the result is then > ``stop``).
+
+    Returns
+    -------
+    int
+        ``sum(witt_dimension(generators, k) for k in 1..degree)``.
+    """
+    if generators <= 1:
+        return max(generators, 0) if degree >= 1 else 0
+    total = 0
+    for k in range(1, degree + 1):
+        total += witt_dimension(generators, k)
+        if stop is not None and total > stop:
+            break
+    return total
+
+
+def check_brackets(generators: int, degree: int, limits: Limits) -> None:
+    """Refuse a controllability check whose Hall basis exceeds ``limits.brackets``.
+
+    Parameters
+    ----------
+    generators : int
+        Number of vector fields (drift and inputs).
+    degree : int
+        Largest bracket degree K (the ``--degree`` flag).
+    limits : Limits
+        The limits.
+
+    Raises
+    ------
+    InputError
+        When the basis up to ``degree`` has more than ``limits.brackets`` elements.
+    """
+    size = hall_basis_size(generators, degree, stop=limits.brackets)
+    if size > limits.brackets:
+        raise InputError(
+            f"--degree {degree}: the Hall basis on {generators} generators has more than "
+            f"{limits.brackets} brackets, the limit (raise it with {FLAG} brackets=N)")
+
+
+__all__ = ["Bracket", "check_brackets", "degree", "degrees", "hall_basis", "hall_basis_size",
+           "leaves", "name", "relabel", "witt_dimension", "witt_multidegree"]

@@ -5,18 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from rollerblader_ocp.controllability.hall import degree, hall_basis, name
-from rollerblader_ocp.controllability.rollerblader import (
+from rollerblader_ocp.controllability.stlc import check
+from rollerblader_ocp.controllability.system import BracketEvaluator
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import FULL_STATE, REDUCED_STATE
+from rollerblader_ocp.model.reduced import R_NAMES, ReducedModel
+from rollerblader_ocp.paper.controllability import (
     equilibrium,
     full_system,
     reduced_system,
 )
-from rollerblader_ocp.controllability.stlc import check
-from rollerblader_ocp.controllability.system import BracketEvaluator
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import FULL_STATE, REDUCED_STATE
-from rollerblader_ocp.model.paper import paper_model
-from rollerblader_ocp.model.reduced import R_NAMES, ReducedModel
-from rollerblader_ocp.parameters import Parameters
+from rollerblader_ocp.paper.model import paper_model
+from rollerblader_ocp.paper.parameters import Parameters
 
 GROUP = ("x", "y", "theta")
 

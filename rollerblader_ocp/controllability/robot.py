@@ -9,12 +9,12 @@ import numpy as np
 from rollerblader_ocp.controllability.report import group_reading
 from rollerblader_ocp.controllability.stlc import check
 from rollerblader_ocp.controllability.system import ControlAffineSystem
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.se2 import rotation
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.reduced import ReducedModel
-from rollerblader_ocp.robot import RobotDescription
-from rollerblader_ocp.se2 import rotation
+from rollerblader_ocp.robot.description import RobotDescription
 
 
 def full_robot_system(model: MechanicalModel) -> ControlAffineSystem:

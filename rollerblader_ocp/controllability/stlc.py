@@ -28,7 +28,7 @@ from rollerblader_ocp.controllability.obstruction import (
 from rollerblader_ocp.controllability.span import REL_TOL, complement, describe_direction, rank
 from rollerblader_ocp.controllability.system import BracketEvaluator, ControlAffineSystem
 from rollerblader_ocp.controllability.transformation import general_transformation, transformed
-from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.core.errors import ComputationError, InputError
 
 DEFAULT_THETAS = tuple(np.round(np.linspace(0.0, 1.0, 21), 4))
 DEFAULT_SCALES = (1.0, 2.0, 0.5)

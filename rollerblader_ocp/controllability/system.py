@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.controllability.hall import Bracket
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 
 
 @dataclass(frozen=True)

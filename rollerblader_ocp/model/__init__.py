@@ -1,13 +1,5 @@
-"""Symbolic CasADi models of the ROLLERBLADER."""
+"""Models of planar robots on skates and wheels, built from their descriptions."""
 
-from rollerblader_ocp.model.full import Q_NAMES, U_NAMES, V_NAMES, FullModel
 from rollerblader_ocp.model.reduced import ReducedModel, SingularConfigurationError
 
-__all__ = [
-    "FullModel",
-    "ReducedModel",
-    "SingularConfigurationError",
-    "Q_NAMES",
-    "U_NAMES",
-    "V_NAMES",
-]
+__all__ = ["ReducedModel", "SingularConfigurationError"]

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.reduced import ReducedModel, fiber_dimensions
-from rollerblader_ocp.robot import RobotDescription
+from rollerblader_ocp.robot.description import RobotDescription
 
 
 @dataclass(frozen=True)

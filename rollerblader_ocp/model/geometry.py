@@ -11,7 +11,7 @@ computed from the CasADi expressions of
 
 Conventions (docs/geometry.md): the body velocity is ``xi = (v, w)`` with ``v = (xi_x,
 xi_y)`` and ``w = xi_theta`` (eq. 5), the pose evolves by ``g' = g hat(xi)`` (the
-reconstruction of :func:`rollerblader_ocp.se2.world_velocity`), and at ``p = 0`` eq. (15)
+reconstruction of :func:`rollerblader_ocp.core.se2.world_velocity`), and at ``p = 0`` eq. (15)
 reads ``xi = omega_a adot + omega_b bdot`` with ``omega = -A`` restricted to the slice axes
 ``(a, b)``.
 """
@@ -25,8 +25,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError, shown
-from rollerblader_ocp.layout import XI, R
+from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.layout import XI, R
 from rollerblader_ocp.model.reduced import ReducedModel
 
 DEFAULT_AXES = ("gamma1", "gamma2")
@@ -178,7 +178,7 @@ class ShapeSlice:
     ----------
     axes : tuple of str
         The two varying shape coordinates ``(a, b)``, names of
-        :data:`~rollerblader_ocp.layout.R` (``gamma1``, ``d1``, ``gamma2``, ``d2``).
+        :data:`~rollerblader_ocp.core.layout.R` (``gamma1``, ``d1``, ``gamma2``, ``d2``).
     fixed : tuple of float
         The full shape ``(gamma1, d1, gamma2, d2)`` whose two non-axis entries are the
         fixed values; the axis entries are ignored (see :meth:`shape`).
@@ -187,7 +187,7 @@ class ShapeSlice:
         ``0 < d <= MAX_EXTENSION``.
     grid : int
         Grid points per axis, at least :data:`MIN_GRID` (the upper bound is a
-        :class:`~rollerblader_ocp.limits.Limits` entry, checked by the application).
+        :class:`~rollerblader_ocp.core.limits.Limits` entry, checked by the application).
     mask_radius : float
         Points closer than this [rad] to the singular set are masked, >= 0 (those within
         :data:`MIN_MASK` always are).

@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.se2 import body_to_world
 from rollerblader_ocp.model.reduced import fiber_dimensions
 from rollerblader_ocp.model.velocities import (
     REGULAR_DET,
@@ -35,7 +36,6 @@ from rollerblader_ocp.model.velocities import (
     sample_shapes,
     smallest_det,
 )
-from rollerblader_ocp.se2 import body_to_world
 
 if TYPE_CHECKING:
     from rollerblader_ocp.model.mechanics import MechanicalModel

@@ -6,7 +6,7 @@ the allowed velocities, and derives, by automatic differentiation only: the cont
 velocities (eq. 3), the constraint one-forms ``W`` (eq. 6-7, from ``e_i x sdot_i = 0``),
 the mass matrix, the Coriolis terms, rolling resistance, the KKT dynamics with constraint
 forces, the minimal-velocity dynamics and the prescribed-shape dynamics.  The paper's
-robot (:class:`~rollerblader_ocp.model.full.FullModel`) and every robot built from a
+robot (:class:`~rollerblader_ocp.paper.oracle.FullModel`) and every robot built from a
 description (:class:`~rollerblader_ocp.model.mechanics.MechanicalModel`) are subclasses.
 """
 

@@ -6,7 +6,7 @@ mass, and states one no-slip condition per contact.  Everything else (``M``, ``c
 ``W``, rolling resistance, KKT and minimal-velocity dynamics) is derived by
 :class:`~rollerblader_ocp.model.lagrangian.ConstrainedLagrangian`, exactly as for the
 paper's robot.  For ``robots/rollerblader.toml`` it agrees with the hand-written
-:class:`~rollerblader_ocp.model.full.FullModel` to round-off (tests/test_mechanics.py).
+:class:`~rollerblader_ocp.paper.oracle.FullModel` to round-off (tests/test_mechanics.py).
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import Layout
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import Layout
+from rollerblader_ocp.core.se2 import body_to_world
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
 from rollerblader_ocp.model.velocities import (
     VelocityChoice,
@@ -26,8 +27,7 @@ from rollerblader_ocp.model.velocities import (
     choose_velocities,
     sample_shapes,
 )
-from rollerblader_ocp.robot import RobotDescription
-from rollerblader_ocp.se2 import body_to_world
+from rollerblader_ocp.robot.description import RobotDescription
 
 POSE = ("x", "y", "theta")
 
@@ -191,7 +191,7 @@ class MechanicalModel(ConstrainedLagrangian):
         The rotational terms come first (body, then links), then the translational ones
         (body, links, then the contacts' point masses), summed left to right and halved
         once: eq. (2)'s own order, so that the paper's robot built from its description
-        evaluates exactly as the hand-written :class:`~rollerblader_ocp.model.full.FullModel`.
+        evaluates exactly as the hand-written :class:`~rollerblader_ocp.paper.oracle.FullModel`.
         """
         robot, q, qdot = self.robot, self.q, self.qdot
         elements = [("body", robot.body)] + [(lk.name, lk.inertial) for lk in robot.links]

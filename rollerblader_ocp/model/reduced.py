@@ -2,7 +2,7 @@
 
 The constrained fiber distribution, the generalized momentum, the momentum
 equation, the nonholonomic connection and the reduced equations (15)-(17) are
-all computed symbolically from :class:`~rollerblader_ocp.model.full.FullModel`
+all computed symbolically from :class:`~rollerblader_ocp.paper.oracle.FullModel`
 (its Lagrangian and constraint one-forms); no printed expansion is used.
 """
 
@@ -13,11 +13,11 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import XI, Layout, R
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import XI, Layout, R
+from rollerblader_ocp.core.se2 import body_to_world, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
 from rollerblader_ocp.model.velocities import sample_shapes
-from rollerblader_ocp.se2 import body_to_world, world_velocity
 
 R_NAMES = R.names
 """Names of the shape variables r."""
@@ -34,7 +34,8 @@ class SingularConfigurationError(InputError):
 
 
 def reconstruct(g: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """Eq. (5) inverted for arrays, row by row (see :func:`rollerblader_ocp.se2.world_velocity`)."""
+    """Eq. (5) inverted for arrays, row by row (see
+    :func:`rollerblader_ocp.core.se2.world_velocity`)."""
     return np.atleast_2d(world_velocity(g, xi))
 
 
@@ -72,11 +73,7 @@ class ReducedModel:
       ``pdot`` term appears and ``M~ = H^T M H``.
     """
 
-    def __init__(self, full: ConstrainedLagrangian | None = None) -> None:
-        if full is None:  # the paper's robot, built from its description
-            from rollerblader_ocp.model.paper import paper_model
-
-            full = paper_model()
+    def __init__(self, full: ConstrainedLagrangian) -> None:
         self.full = full
         f = self.full
         check_fiber(f)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 
 BODY_VELOCITIES = ("xi_x", "xi_y", "xi_theta")
 WORLD_VELOCITIES = ("xdot", "ydot", "thetadot")

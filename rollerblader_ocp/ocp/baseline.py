@@ -7,13 +7,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.limits import STEADY_CYCLE_STEPS_PER_SECOND
-from rollerblader_ocp.model.paper import paper_model
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.limits import STEADY_CYCLE_STEPS_PER_SECOND
+from rollerblader_ocp.core.quadrature import gauss_panels
+from rollerblader_ocp.core.se2 import relative_pose
 from rollerblader_ocp.model.reduced import ReducedModel
-from rollerblader_ocp.quadrature import gauss_panels
-from rollerblader_ocp.se2 import relative_pose
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.paper.model import paper_model
 
 
 def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.ndarray:
@@ -197,7 +197,7 @@ def steady_period(problem: GaitProblem, period: float,
     Returns
     -------
     tuple
-        The steady period as a :class:`~rollerblader_ocp.simulation.SimulationResult`
+        The steady period as a :class:`~rollerblader_ocp.motion.simulation.SimulationResult`
         (from the identity pose; its ``p[0]`` is the steady start momentum), and the number
         of periods integrated to find it.
 

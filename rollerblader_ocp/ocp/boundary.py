@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.limits import GAIT_STATE_STEPS_PER_SECOND
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.limits import GAIT_STATE_STEPS_PER_SECOND
+from rollerblader_ocp.motion.simulation import gait_state
 from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem, RobotState
-from rollerblader_ocp.simulation import gait_state
 
 
 def boundary_state(boundary: RobotState | GaitBoundary) -> RobotState:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.quadrature import lagrange_polynomial
 from rollerblader_ocp.ocp.transcription import Dynamics, Ocp, Transcription, mapped
-from rollerblader_ocp.quadrature import lagrange_polynomial
 
 
 def collocation_coefficients(degree: int, scheme: str = "legendre"):

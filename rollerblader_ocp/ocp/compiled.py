@@ -5,7 +5,7 @@ of the Lagrangian) in its virtual machine. The same functions generated as C and
 run several times faster (benchmarks/README.md), but compiling the rollerblader's
 per-interval Hessian takes the C compiler tens of seconds. That only pays back when the
 same NLP is solved again, as in a sweep, a continuation or a user's next run, so the
-library is kept in a cache (:mod:`rollerblader_ocp.cache`) under the SHA-256 of everything
+library is kept in a cache (:mod:`rollerblader_ocp.files.cache`) under the SHA-256 of everything
 that determines it:
 
 * the NLP itself, as CasADi's serialization of ``(w, p) -> (f, g)``: the model and its
@@ -49,8 +49,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from rollerblader_ocp import cache
-from rollerblader_ocp.errors import ComputationError, InputError, shown
+from rollerblader_ocp.core.errors import ComputationError, InputError, shown
+from rollerblader_ocp.files import cache
 
 COMPILE_ENV = "ROLLERBLADER_COMPILE"
 """Environment variable with the default policy."""

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import Q
-from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import Q
+from rollerblader_ocp.paper.oracle import FullModel
 
 BODIES = ("platform", "skates", "all")
 

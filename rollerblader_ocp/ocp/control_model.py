@@ -13,18 +13,17 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
-from rollerblader_ocp.layout import Layout
-from rollerblader_ocp.model.full import FullModel
+from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import Layout
+from rollerblader_ocp.core.se2 import body_to_world, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.paper import paper_model
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.ocp.problem import BoundaryState
 from rollerblader_ocp.ocp.transcription import BoundaryLink
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.robot import RobotDescription
-from rollerblader_ocp.se2 import body_to_world, world_velocity
+from rollerblader_ocp.paper.model import paper_model
+from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.description import RobotDescription
 
 CONSTRAINT_TOL = 1e-8
 """Largest ``|W(q) qdot|`` accepted for a boundary state (eq. 6-7)."""
@@ -35,14 +34,14 @@ class ControlModel(ABC):
 
     Parameters
     ----------
-    full : FullModel
+    full : ConstrainedLagrangian
         The full model (parameters, constraints, kinematics).
     """
 
     name: str
     layout: Layout
 
-    def __init__(self, full: FullModel) -> None:
+    def __init__(self, full: ConstrainedLagrangian) -> None:
         self.full = full
 
     @property

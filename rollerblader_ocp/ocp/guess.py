@@ -6,12 +6,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from rollerblader_ocp.layout import QDOT, Q
+from rollerblader_ocp.core.layout import QDOT, Q
+from rollerblader_ocp.core.se2 import compose
+from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel, FullControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
-from rollerblader_ocp.se2 import compose
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait
 
 SLAVED = QDOT.index("slaved")
 

@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
-from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, shown
 
 STATS_KEYS = {"objective": "obj", "inf_pr": "inf_pr", "inf_du": "inf_du",
               "alpha_pr": "alpha_pr", "mu": "mu"}

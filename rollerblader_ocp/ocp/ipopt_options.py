@@ -17,7 +17,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, shown
 
 MAX_MAGNITUDE = 1e6
 """Largest finite number (and integer) any option may take."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from rollerblader_ocp.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, shown
 
 MAP_THREADS_ENV = "ROLLERBLADER_MAP_THREADS"
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 
 
 def _weight(name: str, value: float) -> float:

@@ -6,13 +6,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.limits import MAX_PERIODS
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.limits import MAX_PERIODS
+from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait, simulate_ode
+from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.verify import MAX_STEPS, REFINE
-from rollerblader_ocp.simulation import GaitProblem, simulate_gait, simulate_ode
-from rollerblader_ocp.trajectory import Trajectory
 
 GAIT_STEPS_PER_SECOND = 400
 """Driven-simulation steps per second of a baseline gait's periods (its figure only)."""

@@ -8,7 +8,7 @@ the same numbers in a child as in the parent, so the winner is the same as with
 ``jobs = 1``.
 
 A signal (Ctrl-C, SIGTERM) reaches the children too: each asks Ipopt to stop, and the parent
-terminates them and raises :class:`~rollerblader_ocp.errors.Interrupted`.
+terminates them and raises :class:`~rollerblader_ocp.core.errors.Interrupted`.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ import sys
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import wait
 
-from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import ComputationError, InputError, Interrupted, shown
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted, shown
 
 MAX_JOBS = 64
 """The most candidate processes one solve may run at once."""

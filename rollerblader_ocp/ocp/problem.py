@@ -5,19 +5,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from rollerblader_ocp.errors import InputError, shown
-from rollerblader_ocp.limits import MAX_MAGNITUDE
-from rollerblader_ocp.model.full import Q_NAMES, U_NAMES
+from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.layout import Q, U
+from rollerblader_ocp.core.limits import MAX_MAGNITUDE
+from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, Term, Time
-from rollerblader_ocp.parameters import Parameters
-from rollerblader_ocp.robot import RobotDescription
-from rollerblader_ocp.simulation import GaitProblem
+from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.description import RobotDescription
 
 MODELS = ("full", "reduced")
-SHAPE_NAMES = Q_NAMES[3:]
+SHAPE_NAMES = Q.names[3:]
 
 
 def _finite(name: str, values) -> tuple[float, ...]:
@@ -243,7 +243,7 @@ class Bounds:
     shape: tuple[tuple[float, float], ...] = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
     inputs: tuple[tuple[float, float], ...] = ((-math.inf, math.inf),) * 4
     shape_names: tuple[str, ...] = SHAPE_NAMES
-    input_names: tuple[str, ...] = U_NAMES
+    input_names: tuple[str, ...] = U.names
     physical: bool = True
 
     def __post_init__(self) -> None:

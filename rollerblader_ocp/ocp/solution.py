@@ -6,10 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.transcription import NlpResult
 from rollerblader_ocp.ocp.verify import Verification
-from rollerblader_ocp.trajectory import Trajectory
 
 
 @dataclass(frozen=True, eq=False)

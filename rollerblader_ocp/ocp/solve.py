@@ -9,8 +9,10 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.errors import ComputationError, InputError
+from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
+from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.compiled import Evaluation
@@ -24,8 +26,6 @@ from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.ocp.warm_start import WarmStart
-from rollerblader_ocp.simulation import GaitProblem
-from rollerblader_ocp.trajectory import Trajectory
 
 BASELINE_NOTE = ("inputs that drive the gait's shape path exactly, over one cycle from its "
                  "start; the gait does not start or stop at rest")
@@ -273,7 +273,7 @@ def solve(
     InputError
         If the problem cannot be posed (boundary states, singular set, missing gait).
     Interrupted
-        On SIGINT or SIGTERM (inside :func:`rollerblader_ocp.interrupts.trapped`).
+        On SIGINT or SIGTERM (inside :func:`rollerblader_ocp.core.interrupts.trapped`).
 
     Notes
     -----

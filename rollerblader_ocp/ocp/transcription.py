@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp import interrupts
-from rollerblader_ocp.errors import ComputationError, InputError
-from rollerblader_ocp.integrators import rk4_scaled
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.integrators import rk4_scaled
 from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.objective import Effort, Term
@@ -160,7 +160,7 @@ class Dynamics:
 
 class IterationMonitor(ca.Callback):
     """Ipopt iteration callback: a progress line every ``every`` iterations (if ``report``),
-    and a stop request once SIGINT or SIGTERM has arrived (:mod:`rollerblader_ocp.interrupts`).
+    and a stop request once SIGINT or SIGTERM has arrived (:mod:`rollerblader_ocp.core.interrupts`).
     """
 
     def __init__(self, nw: int, ng: int, lbg, ubg, report: Callable[[str], None] | None,

@@ -7,11 +7,11 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from rollerblader_ocp.core.se2 import compose, relative_pose, rotate
+from rollerblader_ocp.motion.simulation import simulate_ode
+from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
-from rollerblader_ocp.se2 import compose, relative_pose, rotate
-from rollerblader_ocp.simulation import simulate_ode
-from rollerblader_ocp.trajectory import Trajectory
 
 POSE_TOL = 1e-4
 STATE_TOL = 1e-3

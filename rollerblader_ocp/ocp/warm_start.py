@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rollerblader_ocp.errors import InputError
+from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp.transcription import NlpResult

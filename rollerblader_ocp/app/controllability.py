@@ -1,0 +1,117 @@
+"""The ``controllability`` command: Lie-bracket certificates at the shapes asked for."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from rollerblader_ocp.app import console
+from rollerblader_ocp.app.run import check_shape
+from rollerblader_ocp.controllability.hall import check_brackets
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.results import directory as results
+from rollerblader_ocp.robot import registry
+
+
+@dataclass(frozen=True)
+class ControllabilityReport:
+    """The controllability reports (one per shape) and their Markdown rendering."""
+
+    reports: list[dict]
+    markdown: str
+    out: Path | None
+
+
+MAX_SHAPES = 10
+"""Most ``--shape`` of one controllability report (each is a full bracket computation)."""
+
+
+def controllability_report(
+    shapes: Sequence[Sequence[float]], model: str = "full", degree: int = 5,
+    velocity: Sequence[float] | None = None, out: Path | None = None, force: bool = False,
+    limits: Limits | None = None, robot: str | None = None,
+) -> ControllabilityReport:
+    """Controllability at rest at each shape (LARC, Sussmann's condition with its certificate,
+    necessary conditions); Markdown written to ``out``.
+
+    ``robot`` names a description (``robots/``) or a file; None is the paper's robot.
+
+    Raises
+    ------
+    InputError
+        Bad model, degree beyond the bracket limit, a shape on the reduced model's
+        singular set, a non-equilibrium velocity, an unusable ``out``, a bad robot.
+    """
+    from rollerblader_ocp.controllability.report import rollerblader_report
+
+    limits = limits or Limits()
+    if robot is not None and robot != "rollerblader":
+        return _robot_controllability(registry.load_robot(robot, limits), shapes, model, degree,
+                                      velocity, out, force, limits)
+    with interrupts.trapped():
+        check_request(model, shapes, degree)
+        generators = 5  # the drift and four inputs, in both models
+        check_brackets(generators, degree, limits)
+        if out is not None:
+            results.check_output(Path(out), force=force, directory=False)
+        for shape in shapes:
+            check_shape(shape, "--shape")
+        return _reports(lambda shape: rollerblader_report(shape, model, degree, velocity),
+                        shapes, out)
+
+
+def check_request(model: str, shapes, degree: int,
+                   models: tuple[str, ...] = ("full", "reduced")) -> None:
+    """The checks every controllability request passes: model, number of shapes, degree."""
+    if model not in models:
+        raise InputError(f"--model: expected {' or '.join(models)}, got {shown(model)}")
+    if len(shapes) > MAX_SHAPES:
+        raise InputError(f"--shape: at most {MAX_SHAPES} shapes per report, got {len(shapes)}")
+    if isinstance(degree, bool) or not isinstance(degree, int) or degree < 1:
+        raise InputError(f"--degree: expected an integer >= 1, got {degree!r}")
+
+
+def _reports(report: Callable[[Sequence[float]], dict], shapes, out: Path | None
+             ) -> ControllabilityReport:
+    """One report per shape (solver output captured), their Markdown, written to ``out``."""
+    from rollerblader_ocp.controllability.report import to_markdown
+    from rollerblader_ocp.controllability.stlc import NotAnEquilibriumError
+
+    try:
+        with console.captured():
+            reports = [report(shape) for shape in shapes]
+    except NotAnEquilibriumError as exc:
+        raise InputError(f"--velocity: {exc}") from None
+    text = to_markdown(reports)
+    if out is not None:
+        results.write_text_atomic(Path(out), text)
+    return ControllabilityReport(reports, text, Path(out) if out is not None else None)
+
+
+def _robot_controllability(robot, shapes, model: str, degree: int, velocity, out, force,
+                           limits: Limits) -> ControllabilityReport:
+    """:func:`controllability_report` for a described robot."""
+    from rollerblader_ocp.controllability.robot import robot_report
+
+    with interrupts.trapped():
+        if shapes is None:  # the middle of the joint bounds
+            shapes = [[0.5 * (lk.joint.bounds[0] + lk.joint.bounds[1]) for lk in robot.links]]
+        check_request(model, shapes, degree, ("full", "reduced", "kinematic"))
+        names = ", ".join(robot.coordinates) or "none"
+        for shape in shapes:
+            if len(shape) != len(robot.coordinates):
+                raise InputError(f"--shape: robot {robot.name!r} needs {len(robot.coordinates)} "
+                                 f"numbers ({names}), got {len(shape)}")
+        inputs = len(robot.inputs) if model != "kinematic" else \
+            len(robot.coordinates) - max(len(robot.contacts) - 3, 0)
+        check_brackets(1 + inputs, degree, limits)
+        if out is not None:
+            results.check_output(Path(out), force=force, directory=False)
+        return _reports(lambda shape: robot_report(robot, shape, model, degree, velocity),
+                        shapes, out)
+
+
+__all__ = ["ControllabilityReport", "MAX_SHAPES", "check_request", "controllability_report"]

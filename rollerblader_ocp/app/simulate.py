@@ -1,0 +1,171 @@
+"""The ``simulate`` command: a gait problem simulated and written as a result directory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from rollerblader_ocp.app import console
+from rollerblader_ocp.app.run import output_dir, provenance
+from rollerblader_ocp.core import interrupts
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.motion.duration import check_simulation
+from rollerblader_ocp.motion.gait import closed_form_pose
+from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
+from rollerblader_ocp.motion.simulation import SimulationResult, simulate_gait
+from rollerblader_ocp.results import directory as results
+
+STEPS_PER_SECOND = 1000
+"""Fixed Gauss-Legendre steps per simulated second of :func:`simulate_problem`."""
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    """What :func:`simulate_problem` produced: the simulation, its summary, where it went."""
+
+    result: SimulationResult
+    summary: dict
+    result_dir: Path
+
+
+def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> dict:
+    """JSON-ready summary of a simulation, with the closed-form check when one exists."""
+    prob = result.problem
+    summary = {
+        "name": prob.name,
+        "kind": "simulation",
+        "problem_file": io.display_path(source.path),
+        **provenance(source),
+        **result.final(),
+        "gait_symmetry": prob.gait.symmetry(),
+        "xi_initial": [float(v) for v in result.xi[0]],
+        "max_abs_p": float(np.max(np.abs(result.p))),
+        "steps": len(result.t) - 1,
+        "parameters": prob.params.as_dict(),
+        "casadi_version": results.software_versions()["casadi"],
+    }
+    if prob.gait.symmetry() is not None:
+        ref = closed_form_pose(prob.gait, prob.duration, prob.params.b, prob.g0)
+        summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
+        summary["closed_form_error"] = float(np.max(np.abs(np.asarray(ref) - result.g[-1])))
+    return summary
+
+
+def simulate_problem(
+    problem: str, *, duration: float | None = None, out: Path | None = None,
+    force: bool = False, steps_per_second: int = STEPS_PER_SECOND,
+    limits: Limits | None = None, overrides: Sequence[str] = (),
+) -> SimulationReport:
+    """Simulate a gait file (shape driven by eq. 23) and write its result directory.
+
+    Parameters
+    ----------
+    problem : str
+        A problem name or a path to a ``.toml`` simulation file.
+    duration : float, optional
+        Overrides ``[simulation] duration`` [s] (also one given in ``overrides``).
+    out : Path, optional
+        Result directory (default ``results/<name>``).
+    force : bool
+        Replace ``out`` even if it is not a result of this tool.
+    steps_per_second : int
+        Fixed integration steps per second.
+    limits : Limits, optional
+        Size limits checked before anything is built (default :class:`Limits`()).
+    overrides : sequence of str
+        ``KEY=VALUE`` items applied to the file's tables before they are checked (the
+        CLI's ``--set``; see :func:`io.apply_overrides`).
+
+    Raises
+    ------
+    InputError
+        Bad problem, bad override, a size beyond the limits, an unusable output location.
+    SimulationError
+        The integration failed (the path meets the singular set with ``p != 0``).
+    """
+    limits = limits or Limits()
+    with interrupts.trapped():
+        source = io.resolve(problem, limits, overrides=overrides)
+        with io.attributed(source):
+            if io.problem_kind(source) != "simulation":
+                raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
+            gait_problem = io.load_simulation(source, limits)
+        if duration is not None:
+            gait_problem = _with_duration(gait_problem, duration)
+        if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
+                or steps_per_second < 1:
+            raise InputError(f"--steps-per-second: expected an integer >= 1, "
+                             f"got {steps_per_second!r}")
+        with io.attributed(source):
+            check_simulation(gait_problem, steps_per_second, limits, source.path)
+        target = output_dir(out, gait_problem.name, force, "simulation.json")
+        if isinstance(gait_problem, RobotSimulationProblem):
+            return _simulate_robot(gait_problem, source, target, steps_per_second)
+        try:
+            with console.captured() as messages:
+                result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+        except ComputationError as exc:
+            raise ComputationError(f"{source.path}: {exc}") from None
+        summary = simulation_summary(result, source)
+        summary["result_dir"] = str(target)
+        summary["solver_messages"] = list(messages)
+        with console.captured():
+            results.write_simulation(target, result, summary, simulation_figures(result))
+        return SimulationReport(result, summary, target)
+
+
+def _simulate_robot(problem: RobotSimulationProblem, source: io.ProblemSource, target: Path,
+                    steps_per_second: int) -> SimulationReport:
+    """:func:`simulate_problem` for a described robot
+    (:mod:`rollerblader_ocp.motion.robot_simulation`)."""
+    from rollerblader_ocp.figures.robot_drawing import write_robot_simulation_figures
+
+    try:
+        with console.captured() as messages:
+            result = simulate_robot(problem, steps_per_second=min(steps_per_second, 200))
+    except ComputationError as exc:
+        raise ComputationError(f"{source.path}: {exc}") from None
+    traj = result.trajectory
+    summary = {
+        "name": problem.name, "kind": "simulation", "robot": problem.robot.name,
+        "robot_file": problem.robot.source, "problem_file": io.display_path(source.path),
+        **provenance(source), **result.final(), "route": problem.route,
+        "xi_initial": [float(v) for v in result.xi[0]],
+        "max_constraint_residual": float(np.max(traj.constraint_residual())),
+        "kinetic_energy": [float(traj.kinetic_energy()[0]), float(traj.kinetic_energy()[-1])],
+        "steps": traj.n - 1, "parameters": dict(problem.robot.parameters),
+        "casadi_version": results.software_versions()["casadi"],
+        "result_dir": str(target), "solver_messages": list(messages),
+    }
+    with console.captured():
+        results.write_robot_simulation(target, result, summary,
+                                       lambda d: write_robot_simulation_figures(result, d))
+    return SimulationReport(result, summary, target)
+
+
+def _with_duration(problem, duration: float):
+    try:
+        return replace(problem, duration=duration)
+    except (InputError, ValueError) as exc:
+        raise InputError(f"--duration: expected a finite number > 0, got {duration!r} "
+                         f"({exc})") from None
+
+
+def simulation_figures(result: SimulationResult) -> Callable[[Path], list[Path]]:
+    def write(directory: Path) -> list[Path]:
+        from rollerblader_ocp.figures.simulation import write_simulation_figures
+
+        return write_simulation_figures(result, directory)
+
+    return write
+
+
+__all__ = [
+    "STEPS_PER_SECOND", "SimulationReport", "simulate_problem", "simulation_figures",
+    "simulation_summary"
+]

@@ -1,0 +1,368 @@
+"""OCP problem files: parsed TOML (a dictionary) to :class:`OcpProblem`.
+
+No file access here: named gaits are obtained through the ``load_gait`` callable
+that the I/O layer provides.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
+from rollerblader_ocp.core.layout import U
+from rollerblader_ocp.core.limits import MIN_DURATION_S
+from rollerblader_ocp.core.se2 import compose
+from rollerblader_ocp.files.table import Table
+from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
+from rollerblader_ocp.inputs.schema import read_parameters
+from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.ocp.baseline import check_shape_period
+from rollerblader_ocp.ocp.constraint import BODIES, KeepOut
+from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
+from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
+from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
+from rollerblader_ocp.ocp.problem import (
+    MODELS,
+    SHAPE_NAMES,
+    BoundaryState,
+    Bounds,
+    GaitBoundary,
+    OcpProblem,
+    PeriodicEnd,
+    PeriodicStart,
+    bound_error,
+    is_guess,
+)
+from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.schema import problem_robot
+
+GaitLoader = Callable[[str], GaitProblem]
+RobotLoader = Callable[[str], RobotDescription]
+Boundary = BoundaryState | GaitBoundary
+
+DEFAULT_SHAPE_BOUNDS = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
+FREE = (-math.inf, math.inf)
+POSE_NAMES = ("x", "y", "theta")
+DISPLACEMENT_NAMES = ("dx", "dy", "dtheta")
+
+
+def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:
+    """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
+    name = table.string("gait")
+    time = table.number("time", lo=0.0)
+    return GaitBoundary(_gait(table, "gait", name, load_gait), time,
+                        f"gait {name} at t = {time:g} s")
+
+
+def _gait(table: Table, key: str, name: str, load_gait: GaitLoader) -> GaitProblem:
+    """The gait ``name`` that ``key`` refers to; a failure names the file and the key."""
+    try:
+        return load_gait(name)
+    except InputError as exc:
+        raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
+            from None
+
+
+def _check_period(table: Table, key: str, gait: GaitProblem, period: float) -> None:
+    """A gait used for a steady cycle must have a shape that repeats after ``period``."""
+    try:
+        check_shape_period(gait, period)
+    except InputError as exc:
+        raise table.fail(key, f"a gait whose shape repeats after the period: {exc}") from None
+
+
+def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[float, ...]:
+    """The four shape keys of ``table``: ``d > 0`` and ``|gamma| < pi``."""
+    out = []
+    for i, key in enumerate(SHAPE_NAMES):
+        value = table.number(key, None if defaults is None else defaults[i])
+        if key.startswith("d") and not value > 0.0:
+            raise table.fail(key, "a leg extension > 0", value)
+        if key.startswith("gamma") and not abs(value) < math.pi:
+            raise table.fail(key, "a leg angle in (-pi, pi)", value)
+        out.append(value)
+    return tuple(out)
+
+
+def _start(root: Table, load_gait: GaitLoader) -> Boundary | PeriodicStart:
+    table = root.table("start")
+    kind = table.string("kind", "rest", choices=("rest", "gait", "periodic"))
+    if kind == "gait":
+        state: Boundary | PeriodicStart = _gait_boundary(table, load_gait)
+    elif kind == "periodic":  # only the pose is given: shape and velocities are free
+        state = PeriodicStart(tuple(table.number(k, 0.0) for k in POSE_NAMES))
+    else:
+        pose = [table.number(k, 0.0) for k in POSE_NAMES]
+        state = BoundaryState((*pose, *_shape(table)), origin="rest")
+    table.finish()
+    return state
+
+
+def _periodic_end(table: Table) -> PeriodicEnd:
+    """After ``[start] kind = "periodic"``: only the displacement ``dx, dy, dtheta``."""
+    for key in ("kind", *POSE_NAMES, *SHAPE_NAMES):
+        if table.has(key):
+            raise ProblemFileError(
+                f"{table.source}: key 'end.{key}': a periodic end is the start carried by the "
+                "displacement (dx, dy, dtheta); its shape and velocities are the start's")
+    dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+    table.finish()
+    return PeriodicEnd(dg)
+
+
+def _end(root: Table, start: Boundary | PeriodicStart, load_gait: GaitLoader
+         ) -> Boundary | PeriodicEnd:
+    table = root.table("end")
+    if isinstance(start, PeriodicStart):
+        return _periodic_end(table)
+    kind = table.string("kind", "rest", choices=("rest", "gait"))
+    if kind == "gait":
+        state = _gait_boundary(table, load_gait)
+        table.finish()
+        return state
+    absolute = any(table.has(k) for k in POSE_NAMES)
+    relative = any(table.has(k) for k in DISPLACEMENT_NAMES)
+    if absolute and relative:
+        raise ProblemFileError(
+            f"{table.source}: [end] gives both a pose (x, y, theta) and a displacement "
+            "(dx, dy, dtheta); use one"
+        )
+    if isinstance(start, GaitBoundary):
+        _need_absolute_end(table, relative)
+    q0 = start.q if isinstance(start, BoundaryState) else None
+    if relative:
+        dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+        pose = compose(q0[:3], dg)
+        origin = f"rest, displaced by ({dg[0]:g}, {dg[1]:g}, {dg[2]:g}) in the start's body frame"
+    else:
+        pose = tuple(table.number(k, None if q0 is None else q0[i])
+                     for i, k in enumerate(POSE_NAMES))
+        origin = "rest"
+    shape = _shape(table, None if q0 is None else q0[3:])
+    table.finish()
+    return BoundaryState((*pose, *shape), origin=origin)
+
+
+def _need_absolute_end(table: Table, relative: bool) -> None:
+    """After a gait start, ``[end]`` at rest must give its pose and shape in full."""
+    why = ("the start state comes from a gait and is known only after integration; "
+           "give x, y, theta, gamma1, d1, gamma2 and d2")
+    if relative:
+        key = next(k for k in DISPLACEMENT_NAMES if table.has(k))
+        raise ProblemFileError(f"{table.source}: key 'end.{key}': a displacement needs "
+                               f"[start] kind = \"rest\"; {why}")
+    for key in (*POSE_NAMES, *SHAPE_NAMES):
+        if not table.has(key):
+            raise table.fail(key, f"a number (missing: {why})")
+
+
+def _bounds(root: Table) -> Bounds:
+    table = root.table("bounds", required=False)
+    if table is None:
+        return Bounds(DEFAULT_SHAPE_BOUNDS, (FREE,) * 4)
+
+    def channel(name: str, family: str, default):
+        if table.has(name) and table.has(family):
+            raise ProblemFileError(f"{table.source}: [bounds] sets both '{family}' and '{name}'")
+        key = name if table.has(name) else family
+        box = table.interval(name, table.interval(family, default))
+        problem = bound_error(name, box)
+        if problem:
+            raise ProblemFileError(f"{table.source}: key 'bounds.{key}': {problem}")
+        return box
+
+    shape = tuple(channel(n, n.rstrip("12"), d)
+                  for n, d in zip(SHAPE_NAMES, DEFAULT_SHAPE_BOUNDS, strict=True))
+    inputs = tuple(channel(n, n.rstrip("12"), FREE) for n in U.names)
+    table.finish()
+    return Bounds(shape, inputs)
+
+
+def _ocp_settings(root: Table) -> dict:
+    """The ``[ocp]`` table as :class:`OcpProblem` keyword arguments."""
+    ocp = root.table("ocp")
+    horizon, bounds = _horizon(ocp)
+    model = ocp.string("model", "full", choices=MODELS)
+    intervals = ocp.integer("intervals", 50)
+    steps = ocp.integer("steps_per_interval", 2)
+    baseline = ocp.string("baseline", "") or None
+    method = MethodSpec(
+        transcription=ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS),
+        intervals=intervals, steps_per_interval=steps,
+        collocation_degree=ocp.integer("collocation_degree", 3),
+    )
+    ocp.finish()
+    return {"model": model, "horizon": horizon, "horizon_bounds": bounds, "baseline": baseline,
+            "method": method}
+
+
+def _horizon(ocp: Table) -> tuple[float, tuple[float, float] | None]:
+    """``horizon = T`` (fixed) or ``horizon = [lo, hi]`` (free, guessed at ``horizon_guess``,
+    by default the middle of the range)."""
+    if isinstance(ocp.data.get("horizon"), list):
+        lo, hi = ocp.interval("horizon", (1.0, 1.0))
+        if not (MIN_DURATION_S <= lo <= hi and hi < float("inf")):
+            raise ocp.fail("horizon", f"a range [lo, hi] with {MIN_DURATION_S:g} s <= lo <= hi "
+                           "< inf", [lo, hi])
+        guess = ocp.number("horizon_guess", 0.5 * (lo + hi), lo=lo, hi=hi)
+        return guess, (lo, hi)
+    horizon = ocp.number("horizon", positive=True)
+    if horizon < MIN_DURATION_S:
+        raise ocp.fail("horizon", f"a horizon >= {MIN_DURATION_S:g} s", horizon)
+    if ocp.has("horizon_guess"):
+        raise ocp.fail("horizon_guess", "no guess with a fixed horizon (use horizon = [lo, hi])")
+    return horizon, None
+
+
+def _cost(root: Table, nu: int = 4) -> tuple[tuple[float, ...], tuple[Term, ...] | None]:
+    """``[cost]``: ``weights`` (the effort's W, one per input), ``time`` and ``input_rate``.
+
+    Only ``weights`` (or no ``[cost]``) means the effort alone, as before.
+    """
+    cost = root.table("cost", required=False)
+    weights = (1.0,) * nu
+    if cost is None:
+        return weights, None
+    weights = cost.numbers("weights", nu, weights)
+    if min(weights) < 0 or max(weights) == 0:
+        raise cost.fail("weights", f"{nu} numbers >= 0, not all zero", list(weights))
+    extra = [k for k in ("time", "input_rate") if cost.has(k)]
+    terms: list[Term] = [Effort(weights)] if cost.has("weights") or not extra else []
+    if cost.has("time"):
+        terms.append(Time(cost.number("time", lo=0.0)))
+    if cost.has("input_rate"):
+        terms.append(InputRate(cost.number("input_rate", lo=0.0)))
+    cost.finish()
+    return weights, (tuple(terms) if extra else None)
+
+
+def _keep_out(root: Table) -> tuple[KeepOut, ...]:
+    """``[[keep_out]]`` disks: ``center = [x, y]``, ``radius = R``, ``body``."""
+    root.used.add("keep_out")
+    items = root.data.get("keep_out", [])
+    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        raise root.fail("keep_out", "an array of tables [[keep_out]]", items)
+    disks = []
+    for k, item in enumerate(items):
+        table = Table(root.source, item, f"keep_out[{k}].")
+        center = table.numbers("center", 2, (float("nan"),) * 2)
+        if not table.has("center"):
+            raise table.fail("center", "a pair [x, y] (missing)")
+        disks.append(KeepOut(center, table.number("radius", positive=True),
+                             table.string("body", "platform", choices=BODIES)))
+        table.finish()
+    return tuple(disks)
+
+
+def _guesses(root: Table) -> tuple[str, ...]:
+    """``[guess] candidates``: ``"straight"``, ``"gait:<name>"``, ``"shape:<name>"`` or
+    ``"result:<dir>"``."""
+    guess = root.table("guess", required=False)
+    guesses = ("straight",)
+    if guess is not None:
+        guesses = guess.strings("candidates", guesses)
+        for g in guesses:
+            if not is_guess(g):
+                raise guess.fail("candidates", "entries 'straight', 'wave', 'gait:<name>', "
+                                 "'shape:<name>' or 'result:<dir>'", g)
+        guess.finish()
+    return guesses
+
+
+def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...],
+                 periodic: bool, load_gait: GaitLoader) -> None:
+    """Fail early on an unknown gait in ``[guess]`` or ``[ocp] baseline``; for a periodic
+    problem (fixed period only), on a gait whose shape does not repeat after the period."""
+    ocp_table = Table(path, data["ocp"], "ocp.")
+    if periodic and settings["horizon_bounds"] is not None:
+        raise ocp_table.fail("horizon", "a fixed period T (a periodic problem has no free "
+                             "final time)", data["ocp"].get("horizon"))
+    guess_table = Table(path, data.get("guess", {}), "guess.")
+    for g in guesses:
+        if g.startswith(("gait:", "shape:")):
+            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait)
+            if periodic and g.startswith("gait:"):  # guessed from its steady cycle
+                _check_period(guess_table, "candidates", gait, settings["horizon"])
+    if settings["baseline"] is not None:
+        gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait)
+        if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
+            _check_period(ocp_table, "baseline", gait, settings["horizon"])
+
+
+def _robot_tables(root: Table, robot: RobotDescription) -> dict:
+    """Start, end, bounds and weights of a described robot (:mod:`.robot_spec`)."""
+    try:
+        start = robot_start(root, robot)
+        end = robot_end(root, robot, start)
+        bounds = robot_bounds(root, robot)
+    except ProblemFileError:
+        raise
+    except InputError as exc:
+        raise ProblemFileError(f"{root.source}: {exc}") from None
+    return {"start": start, "end": end, "bounds": bounds, "params": Parameters()}
+
+
+def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
+                load_robot: RobotLoader | None = None) -> OcpProblem:
+    """Build an :class:`OcpProblem` from a parsed OCP file.
+
+    Parameters
+    ----------
+    name : str
+        Problem name.
+    path : Path
+        The file (for messages only).
+    data : dict
+        Parsed TOML.
+    load_gait : callable
+        ``name -> GaitProblem`` for gaits referenced by ``[start]``, ``[end]``,
+        ``[guess]`` and ``[ocp] baseline``.
+    load_robot : callable, optional
+        ``name or file -> RobotDescription`` for ``robot = "..."`` (a described robot).
+
+    Raises
+    ------
+    ProblemFileError
+        Missing, unknown, ill-typed or inconsistent keys.
+    """
+    root = Table(path, data)
+    if "ocp" not in data:
+        raise ProblemFileError(f"{path}: not an optimal-control problem (no [ocp] table)")
+    description = root.string("description", "")
+    settings = _ocp_settings(root)
+    robot = problem_robot(root, load_robot)
+    if robot is not None:
+        tables = _robot_tables(root, robot)
+        start, end, bounds, params = (tables[k] for k in ("start", "end", "bounds", "params"))
+    else:
+        params = read_parameters(root)
+        try:
+            start = _start(root, load_gait)
+            end = _end(root, start, load_gait)
+        except ProblemFileError:
+            raise
+        except InputError as exc:  # from BoundaryState's own checks
+            raise ProblemFileError(f"{path}: {exc}") from None
+        bounds = _bounds(root)
+    weights, terms = _cost(root, len(bounds.input_names))
+    keep_out = _keep_out(root)
+    guesses = _guesses(root)
+    ipopt_table = root.table("ipopt", required=False)
+    ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
+    try:
+        ipopt = check_ipopt_options(ipopt, str(path), "ipopt.")
+    except InputError as exc:
+        raise ProblemFileError(str(exc)) from None
+    root.finish()
+    _check_gaits(path, data, settings, guesses, isinstance(start, PeriodicStart), load_gait)
+    try:
+        return OcpProblem(
+            name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
+            terms=terms, keep_out=keep_out, robot=robot,
+            ipopt=ipopt, params=params, description=description, **settings,
+        )
+    except InputError as exc:  # from the dataclasses' own checks
+        raise ProblemFileError(f"{path}: {exc}") from None

@@ -1,0 +1,73 @@
+"""The robot-specific tables of an OCP file for a described robot (``robot = "..."``).
+
+The keys come from the description: ``[start]`` and ``[end]`` give the pose and every joint
+coordinate by name (the end may give a displacement ``dx, dy, dtheta`` instead of a pose),
+``[bounds]`` bounds any coordinate or input by name (defaults: the joint bounds of the
+description, free inputs), and ``[cost] weights`` has one weight per input.  The paper's
+robot keeps its own tables (:mod:`rollerblader_ocp.inputs.ocp_file`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from rollerblader_ocp.core.errors import ProblemFileError
+from rollerblader_ocp.core.se2 import compose
+from rollerblader_ocp.files.table import Table
+from rollerblader_ocp.ocp.problem import Bounds, RobotState
+from rollerblader_ocp.robot.description import RobotDescription
+
+POSE_NAMES = ("x", "y", "theta")
+DISPLACEMENT_NAMES = ("dx", "dy", "dtheta")
+FREE = (-math.inf, math.inf)
+
+
+def _coordinates(table: Table, robot: RobotDescription, defaults=None) -> tuple[float, ...]:
+    """Every joint coordinate of ``robot`` from ``table`` (required unless defaulted)."""
+    return tuple(table.number(name, None if defaults is None else defaults[i])
+                 for i, name in enumerate(robot.coordinates))
+
+
+def robot_start(root: Table, robot: RobotDescription) -> RobotState:
+    """``[start]``: at rest at the pose and the joint coordinates given (pose default 0)."""
+    table = root.table("start")
+    table.string("kind", "rest", choices=("rest",))
+    pose = tuple(table.number(k, 0.0) for k in POSE_NAMES)
+    state = RobotState((*pose, *_coordinates(table, robot)), origin="rest")
+    table.finish()
+    return state
+
+
+def robot_end(root: Table, robot: RobotDescription, start: RobotState) -> RobotState:
+    """``[end]``: at rest; a pose or a displacement in the start's body frame, and the joint
+    coordinates (each defaults to the start's)."""
+    table = root.table("end")
+    table.string("kind", "rest", choices=("rest",))
+    absolute = any(table.has(k) for k in POSE_NAMES)
+    relative = any(table.has(k) for k in DISPLACEMENT_NAMES)
+    if absolute and relative:
+        raise ProblemFileError(f"{table.source}: [end] gives both a pose (x, y, theta) and a "
+                               "displacement (dx, dy, dtheta); use one")
+    if relative:
+        dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+        pose = compose(start.q[:3], dg)
+        origin = f"rest, displaced by ({dg[0]:g}, {dg[1]:g}, {dg[2]:g}) in the start's body frame"
+    else:
+        pose = tuple(table.number(k, start.q[i]) for i, k in enumerate(POSE_NAMES))
+        origin = "rest"
+    state = RobotState((*pose, *_coordinates(table, robot, start.q[3:])), origin=origin)
+    table.finish()
+    return state
+
+
+def robot_bounds(root: Table, robot: RobotDescription) -> Bounds:
+    """``[bounds]``: ``<coordinate> = [lo, hi]`` and ``<input> = [lo, hi]``."""
+    table = root.table("bounds", required=False)
+    table = table if table is not None else Table(root.source, {}, "bounds.")
+    shape = tuple(table.interval(lk.joint.coordinate, lk.joint.bounds) for lk in robot.links)
+    inputs = tuple(table.interval(name, FREE) for name in robot.inputs)
+    table.finish()
+    return Bounds(shape, inputs, robot.coordinates, robot.inputs, physical=False)
+
+
+__all__ = ["robot_bounds", "robot_end", "robot_start"]

@@ -1,0 +1,370 @@
+"""Robot descriptions: a planar rigid body carrying links and rolling contacts, as data.
+
+A :class:`RobotDescription` is what a file in ``robots/`` declares (docs/robots.md): the
+body's mass and inertia, a tree of links (each on the body or on another link, through a
+revolute or a prismatic joint, actuated or passive), and contacts (skates, wheel pairs)
+that forbid velocity across their rolling direction.  It holds numbers and names only;
+:class:`rollerblader_ocp.model.mechanics.MechanicalModel` derives the equations from it.
+
+Every length, mass and inertia may be a number or the name of one of the description's
+``parameters`` (optionally with a leading ``-``), so that a problem file can change a
+parameter (``[parameters] b = 0.08``) without copying the robot.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+
+from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.limits import MAX_MAGNITUDE
+
+Value = float | str
+"""A number, or a parameter name with an optional leading ``-``."""
+
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,31}")
+"""Names of robots, parameters, links, coordinates, inputs and contacts."""
+
+RESERVED = ("x", "y", "theta", "p", "t", "body", "xi_x", "xi_y", "xi_theta")
+"""Names a link, coordinate, input or contact may not take (the pose, momentum, time, the
+body and the body velocities)."""
+
+JOINTS = ("revolute", "prismatic")
+CONTACTS = ("skate", "wheel")
+MAX_LINKS = 16
+MAX_CONTACTS = 16
+"""Largest numbers of links and contacts: the symbolic derivation grows quickly with both."""
+
+C_ROLL = "c_roll"
+"""The reserved parameter of viscous rolling resistance at every contact [N s/m]."""
+
+
+def check_name(name: object, what: str) -> str:
+    """``name`` if it is an identifier of at most 32 characters, else :class:`InputError`."""
+    if not isinstance(name, str) or not IDENTIFIER.fullmatch(name):
+        raise InputError(f"{what} must be an identifier (a letter or _, then letters, digits "
+                         f"or _, at most 32 characters), got {shown(name)}")
+    return name
+
+
+def _number(value: object, what: str, *, lo: float = -MAX_MAGNITUDE) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{what} must be a number, got {shown(value)}")
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
+    if not (math.isfinite(out) and lo <= out <= MAX_MAGNITUDE):
+        raise InputError(f"{what} must be a finite number in [{lo:g}, {MAX_MAGNITUDE:g}], "
+                         f"got {shown(value)}")
+    return out
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Mass properties of a rigid element.
+
+    Parameters
+    ----------
+    mass : Value
+        Mass [kg], >= 0.
+    inertia : Value
+        Rotational inertia about the centre of mass [kg m^2], >= 0.
+    com : tuple of Value
+        Centre of mass in the element's frame [m].
+    """
+
+    mass: Value = 0.0
+    inertia: Value = 0.0
+    com: tuple[Value, Value] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """The joint of a link to its parent.
+
+    Parameters
+    ----------
+    kind : str
+        ``"revolute"`` (the coordinate is an angle [rad]) or ``"prismatic"`` (a length [m]).
+    coordinate : str
+        Name of the joint coordinate (a shape variable, e.g. ``"gamma1"``).
+    anchor : tuple of Value
+        Joint position in the parent frame [m].
+    direction : tuple of float
+        Revolute: the link's x axis in the parent frame at coordinate 0 (its zero
+        direction).  Prismatic: the sliding axis in the parent frame; the link frame is
+        the parent's, translated by ``anchor + coordinate * direction``.  A unit vector.
+    input : str or None
+        Name of the actuator's input (a torque [N m] or a force [N]), None if passive.
+    bounds : tuple of float
+        Default bounds on the coordinate (problems and the reduced model's region).
+    """
+
+    kind: str
+    coordinate: str
+    anchor: tuple[Value, Value] = (0.0, 0.0)
+    direction: tuple[float, float] = (1.0, 0.0)
+    input: str | None = None
+    bounds: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+
+
+@dataclass(frozen=True)
+class Link:
+    """A rigid link: its parent (``"body"`` or a link), its joint and its mass properties."""
+
+    name: str
+    parent: str
+    joint: Joint
+    inertial: Inertial = field(default_factory=Inertial)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A rolling contact on the body or a link: no velocity across ``direction``.
+
+    Parameters
+    ----------
+    name : str
+        Name (e.g. ``"skate1"``).
+    parent : str
+        ``"body"`` or a link name.
+    kind : str
+        ``"skate"`` or ``"wheel"`` (a wheel pair on an axle); both impose the same
+        constraint, they are drawn differently.
+    point : tuple of Value
+        Contact point in the parent frame [m].
+    direction : tuple of float
+        Rolling direction in the parent frame (a unit vector).
+    mass : Value
+        A point mass at the contact [kg] (the skate), >= 0.
+    """
+
+    name: str
+    parent: str
+    kind: str = "skate"
+    point: tuple[Value, Value] = (0.0, 0.0)
+    direction: tuple[float, float] = (1.0, 0.0)
+    mass: Value = 0.0
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """A planar robot: a body, links and contacts, with named parameters.
+
+    Parameters
+    ----------
+    name : str
+        Robot name (the file stem).
+    body : Inertial
+        The body's mass properties (its frame is the pose ``(x, y, theta)``).
+    links : tuple of Link
+        In file order; the joint coordinates, in this order, are the shape ``r``.
+    contacts : tuple of Contact
+        The rolling constraints, one each.
+    parameters : tuple of (str, float)
+        Named values the other fields may refer to; ``c_roll`` (rolling resistance at every
+        contact [N s/m], default 0) is always present.
+    slaved : tuple of str
+        Velocities fixed by the constraints, named in the file (joint coordinates or
+        ``xi_x``, ``xi_y``, ``xi_theta``); empty for an automatic choice.
+    box : tuple of float
+        Drawing hint: the body's length and width [m].
+    summary : str
+        One line saying what the robot is.
+    reference : str
+        Where its design and values come from.
+    source : str
+        The file it was read from (for result summaries; empty when built in code).
+
+    Raises
+    ------
+    InputError
+        Bad names, repeated names, unknown parents or parameters, a parent cycle, too many
+        links or contacts, a zero direction, or a value out of range.
+    """
+
+    name: str
+    body: Inertial
+    links: tuple[Link, ...] = ()
+    contacts: tuple[Contact, ...] = ()
+    parameters: tuple[tuple[str, float], ...] = ()
+    slaved: tuple[str, ...] = ()
+    box: tuple[float, float] = (0.3, 0.2)
+    summary: str = ""
+    reference: str = ""
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        check_name(self.name, "robot name")
+        params = dict(self.parameters)
+        if len(params) != len(self.parameters):
+            raise InputError(f"robot {self.name!r}: parameter names repeat")
+        for key, value in self.parameters:
+            check_name(key, "a parameter name")
+            _number(value, f"parameter {key!r}", lo=0.0)
+        params.setdefault(C_ROLL, 0.0)
+        object.__setattr__(self, "parameters", tuple(params.items()))
+        if len(self.links) > MAX_LINKS or len(self.contacts) > MAX_CONTACTS:
+            raise InputError(f"robot {self.name!r}: at most {MAX_LINKS} links and "
+                             f"{MAX_CONTACTS} contacts, got {len(self.links)} and "
+                             f"{len(self.contacts)}")
+        if not self.contacts:
+            raise InputError(f"robot {self.name!r}: needs at least one contact (without one "
+                             "nothing is nonholonomic)")
+        self._check_names()
+        self._check_tree()
+        self._check_values()
+
+    # ------------------------------------------------------------------ validation
+    def _check_names(self) -> None:
+        seen: dict[str, str] = {}
+        entries = [(lk.name, "link") for lk in self.links]
+        entries += [(lk.joint.coordinate, f"the coordinate of link {lk.name!r}")
+                    for lk in self.links]
+        entries += [(lk.joint.input, f"the input of link {lk.name!r}")
+                    for lk in self.links if lk.joint.input]
+        entries += [(c.name, "contact") for c in self.contacts]
+        for name, what in entries:
+            check_name(name, f"{what} name" if what.startswith("the") else f"a {what} name")
+            if name in RESERVED:
+                raise InputError(f"robot {self.name!r}: {what} name {name!r} is reserved "
+                                 f"({', '.join(RESERVED)})")
+            if name in seen:
+                raise InputError(f"robot {self.name!r}: name {name!r} is used twice "
+                                 f"({seen[name]} and {what})")
+            seen[name] = what
+        allowed = set(self.coordinates) | {"xi_x", "xi_y", "xi_theta"}
+        for name in self.slaved:
+            if name not in allowed:
+                raise InputError(f"robot {self.name!r}: slaved velocity {shown(name)} is not "
+                                 f"a coordinate or xi_x, xi_y, xi_theta")
+        if len(set(self.slaved)) != len(self.slaved):
+            raise InputError(f"robot {self.name!r}: slaved velocities repeat")
+        if self.slaved and len(self.slaved) != len(self.contacts):
+            raise InputError(f"robot {self.name!r}: name one slaved velocity per contact "
+                             f"({len(self.contacts)}), got {len(self.slaved)}")
+
+    def _check_tree(self) -> None:
+        names = {lk.name: lk for lk in self.links}
+        for lk in self.links:
+            if lk.joint.kind not in JOINTS:
+                raise InputError(f"link {lk.name!r}: joint must be one of {', '.join(JOINTS)}, "
+                                 f"got {shown(lk.joint.kind)}")
+            chain, node = [lk.name], lk.parent
+            while node != "body":
+                if node not in names:
+                    raise InputError(f"link {chain[-1]!r}: unknown parent {shown(node)} "
+                                     "(expected body or a link)")
+                if node in chain:
+                    raise InputError(f"links {' -> '.join(chain + [node])}: a parent cycle")
+                chain.append(node)
+                node = names[node].parent
+        for c in self.contacts:
+            if c.parent != "body" and c.parent not in names:
+                raise InputError(f"contact {c.name!r}: unknown parent {shown(c.parent)}")
+            if c.kind not in CONTACTS:
+                raise InputError(f"contact {c.name!r}: kind must be one of "
+                                 f"{', '.join(CONTACTS)}, got {shown(c.kind)}")
+
+    def _check_values(self) -> None:
+        checks = [("body mass", self.body.mass, 0.0), ("body inertia", self.body.inertia, 0.0)]
+        checks += [(f"body com[{i}]", v, -MAX_MAGNITUDE) for i, v in enumerate(self.body.com)]
+        for lk in self.links:
+            j, m = lk.joint, lk.inertial
+            checks += [(f"link {lk.name!r} mass", m.mass, 0.0),
+                       (f"link {lk.name!r} inertia", m.inertia, 0.0)]
+            checks += [(f"link {lk.name!r} {key}[{i}]", v, -MAX_MAGNITUDE)
+                       for key, pair in (("com", m.com), ("anchor", j.anchor))
+                       for i, v in enumerate(pair)]
+            _unit(j.direction, f"link {lk.name!r} direction")
+            lo, hi = (_number(v, f"link {lk.name!r} bounds") for v in j.bounds)
+            if not lo < hi:
+                raise InputError(f"link {lk.name!r}: bounds need lo < hi, got {shown(j.bounds)}")
+        for c in self.contacts:
+            checks.append((f"contact {c.name!r} mass", c.mass, 0.0))
+            checks += [(f"contact {c.name!r} point[{i}]", v, -MAX_MAGNITUDE)
+                       for i, v in enumerate(c.point)]
+            _unit(c.direction, f"contact {c.name!r} direction")
+        for what, value, lo in checks:
+            resolved = self.value(value, what)
+            if resolved < lo:
+                raise InputError(f"{what} must be >= {lo:g}, got {resolved:g}")
+        if not self.value(self.body.mass, "body mass") > 0.0:
+            raise InputError(f"robot {self.name!r}: the body mass must be > 0")
+        box = tuple(_number(v, "box", lo=0.0) for v in self.box)
+        if len(box) != 2:
+            raise InputError(f"robot {self.name!r}: box needs [length, width]")
+
+    # ------------------------------------------------------------------ access
+    def value(self, value: Value, what: str = "value") -> float:
+        """The number ``value`` stands for: itself, or a parameter's value (negated for ``-name``).
+
+        Raises
+        ------
+        InputError
+            ``value`` names no parameter, or is neither a number nor a string.
+        """
+        if isinstance(value, str):
+            sign, key = (-1.0, value[1:]) if value.startswith("-") else (1.0, value)
+            params = dict(self.parameters)
+            if key not in params:
+                raise InputError(f"{what}: unknown parameter {shown(value)} (parameters: "
+                                 f"{', '.join(params)})")
+            return sign * params[key]
+        return _number(value, what)
+
+    def pair(self, values: tuple[Value, Value], what: str = "point") -> tuple[float, float]:
+        """Both entries of a point resolved by :meth:`value`."""
+        a, b = values
+        return self.value(a, what), self.value(b, what)
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """The joint coordinates, in link order: the shape ``r``."""
+        return tuple(lk.joint.coordinate for lk in self.links)
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The actuators' inputs, in link order."""
+        return tuple(lk.joint.input for lk in self.links if lk.joint.input)
+
+    @property
+    def actuated(self) -> tuple[str, ...]:
+        """The coordinates driven by an input, in link order."""
+        return tuple(lk.joint.coordinate for lk in self.links if lk.joint.input)
+
+    @property
+    def c_roll(self) -> float:
+        """The rolling-resistance coefficient at every contact [N s/m]."""
+        return dict(self.parameters)[C_ROLL]
+
+    def with_parameters(self, values: dict[str, float]) -> RobotDescription:
+        """The same robot with some parameters changed.
+
+        Raises
+        ------
+        InputError
+            A name that is not one of the robot's parameters.
+        """
+        params = dict(self.parameters)
+        unknown = sorted(set(values) - set(params))
+        if unknown:
+            raise InputError(f"robot {self.name!r} has no parameter {shown(unknown[0])} "
+                             f"(parameters: {', '.join(params)})")
+        params.update({k: float(v) for k, v in values.items()})
+        return replace(self, parameters=tuple(params.items()))
+
+
+def _unit(direction: tuple[float, float], what: str) -> None:
+    """Refuse a direction that is not a unit vector (to 1e-6; the builder normalizes it)."""
+    if len(direction) != 2:
+        raise InputError(f"{what} needs two numbers, got {shown(direction)}")
+    dx, dy = (_number(v, what) for v in direction)
+    if abs(math.hypot(dx, dy) - 1.0) > 1e-6:
+        raise InputError(f"{what} must be a unit vector, got {shown(direction)} "
+                         f"(length {math.hypot(dx, dy):.6g})")
+
+
+__all__ = ["C_ROLL", "Contact", "Inertial", "Joint", "Link", "RobotDescription", "check_name"]

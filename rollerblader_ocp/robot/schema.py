@@ -1,0 +1,167 @@
+"""Strict validation of a parsed robot description file (a plain dictionary; no file access).
+
+The format is documented in docs/robots.md; every failure is one line naming the file and
+the key (:class:`~rollerblader_ocp.inputs.schema.ProblemFileError`, exit code 2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from rollerblader_ocp.core.errors import InputError, ProblemFileError
+from rollerblader_ocp.files.table import Table, bounded, is_number
+from rollerblader_ocp.robot.description import (
+    CONTACTS,
+    JOINTS,
+    MAX_CONTACTS,
+    MAX_LINKS,
+    Contact,
+    Inertial,
+    Joint,
+    Link,
+    RobotDescription,
+    Value,
+)
+
+QUANTITY = "a number or a parameter name (optionally -name)"
+DEFAULT_ROBOT = "rollerblader"
+"""The robot of a problem file without ``robot = ...``: the paper's, with its hand-written
+model (:class:`~rollerblader_ocp.paper.oracle.FullModel`)."""
+
+
+def quantity(table: Table, key: str, default: Value | None = None) -> Value:
+    """A number, or a string naming a parameter (checked later against ``[parameters]``)."""
+    table.used.add(key)
+    if key not in table.data:
+        if default is None:
+            raise table.fail(key, f"{QUANTITY} (missing)")
+        return default
+    value = table.data[key]
+    if isinstance(value, str) and 0 < len(value) <= 33:
+        return value
+    if is_number(value) and bounded(value):
+        return float(value)
+    raise table.fail(key, QUANTITY, value)
+
+
+def quantity_pair(table: Table, key: str, default: tuple[Value, Value]) -> tuple[Value, Value]:
+    """A list of two quantities (a point in a frame)."""
+    table.used.add(key)
+    if key not in table.data:
+        return default
+    value = table.data[key]
+    if not (isinstance(value, list) and len(value) == 2):
+        raise table.fail(key, f"a list of two entries, each {QUANTITY}", value)
+    inner = Table(table.source, {f"{key}[{i}]": v for i, v in enumerate(value)}, table.prefix)
+    return (quantity(inner, f"{key}[0]"), quantity(inner, f"{key}[1]"))
+
+
+def _tables(root: Table, key: str, limit: int) -> list[Table]:
+    """The array of tables ``[[key]]``, each as a :class:`Table` prefixed ``key[i].``."""
+    root.used.add(key)
+    items = root.data.get(key, [])
+    if not isinstance(items, list) or not all(isinstance(v, dict) for v in items):
+        raise root.fail(key, f"an array of tables ([[{key}]])", items)
+    if len(items) > limit:
+        raise root.fail(key, f"at most {limit} entries", f"{len(items)} entries")
+    return [Table(root.source, v, f"{root.prefix}{key}[{i}].") for i, v in enumerate(items)]
+
+
+def _inertial(table: Table) -> Inertial:
+    return Inertial(quantity(table, "mass", 0.0), quantity(table, "inertia", 0.0),
+                    quantity_pair(table, "com", (0.0, 0.0)))
+
+
+def _link(table: Table) -> Link:
+    kind = table.string("joint", choices=JOINTS)
+    if kind == "prismatic" and not table.has("bounds"):
+        raise table.fail("bounds", "[lo, hi] in metres (a prismatic joint has no default "
+                         "range; missing)")
+    bounds = table.interval("bounds", (-1.5707963267948966, 1.5707963267948966))
+    joint = Joint(kind, table.string("coordinate"), quantity_pair(table, "anchor", (0.0, 0.0)),
+                  table.numbers("direction", 2, (1.0, 0.0)),
+                  table.string("input", "") or None, bounds)
+    link = Link(table.string("name"), table.string("parent", "body"), joint, _inertial(table))
+    table.finish()
+    return link
+
+
+def _contact(table: Table) -> Contact:
+    contact = Contact(table.string("name"), table.string("parent", "body"),
+                      table.string("kind", "skate", choices=CONTACTS),
+                      quantity_pair(table, "point", (0.0, 0.0)),
+                      table.numbers("direction", 2, (1.0, 0.0)), quantity(table, "mass", 0.0))
+    table.finish()
+    return contact
+
+
+def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
+    """Build a :class:`RobotDescription` from a parsed robot file.
+
+    Parameters
+    ----------
+    name : str
+        Robot name (the file stem).
+    path : Path
+        The file it came from (for messages only).
+    data : dict
+        Parsed TOML.
+
+    Raises
+    ------
+    ProblemFileError
+        On any missing, unknown or ill-typed key, or a description the robot refuses
+        (unknown parent or parameter, repeated name, cycle, ...), naming the file.
+    """
+    root = Table(path, data)
+    summary, reference = root.string("summary", ""), root.string("reference", "")
+    ptable = root.table("parameters", required=False)
+    params = ()
+    if ptable is not None:
+        params = tuple((k, ptable.number(k, lo=0.0)) for k in list(ptable.data))
+        ptable.finish()
+    body = root.table("body")
+    inertial = _inertial(body)
+    box = body.numbers("box", 2, (0.3, 0.2))
+    body.finish()
+    vel = root.table("velocities", required=False)
+    slaved: tuple[str, ...] = ()
+    if vel is not None:
+        slaved = vel.strings("slaved", ())
+        vel.finish()
+    links = tuple(_link(t) for t in _tables(root, "links", MAX_LINKS))
+    contacts = tuple(_contact(t) for t in _tables(root, "contacts", MAX_CONTACTS))
+    root.finish()
+    try:
+        return RobotDescription(name, inertial, links, contacts, params, slaved, box,
+                                summary, reference, str(Path(path).resolve()))
+    except InputError as exc:
+        raise ProblemFileError(f"{path}: {exc}") from None
+
+
+def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription] | None
+                  ) -> RobotDescription | None:
+    """``robot = "<name or file>"``: None for the paper's robot (the default), else the
+    description with the file's ``[parameters]`` applied."""
+    name = root.string("robot", DEFAULT_ROBOT)
+    if name == DEFAULT_ROBOT:
+        return None
+    if load_robot is None:
+        raise root.fail("robot", "the paper's robot here (no robot files can be read)", name)
+    try:
+        robot = load_robot(name)
+    except InputError as exc:
+        raise root.fail("robot", f"a robot name or file ({exc})", name) from None
+    table = root.table("parameters", required=False)
+    if table is None:
+        return robot
+    values = {k: table.number(k, lo=0.0) for k in list(table.data)}
+    table.finish()
+    try:
+        return robot.with_parameters(values)
+    except InputError as exc:
+        raise ProblemFileError(f"{root.source}: [parameters]: {exc}") from None
+
+
+__all__ = ["DEFAULT_ROBOT", "problem_robot", "robot_description"]

@@ -1,1 +1,0 @@
-"""Parameter sweeps: families of optimal-control problems solved on Dask (``sweep`` command)."""

@@ -14,7 +14,7 @@ from rollerblader_ocp.errors import InputError, shown
 from rollerblader_ocp.limits import MIN_DURATION_S
 from rollerblader_ocp.model.full import U_NAMES
 from rollerblader_ocp.ocp.baseline import check_shape_period
-from rollerblader_ocp.ocp.constraint import BODIES, KeepOut
+from rollerblader_ocp.ocp.constraint import KeepOut, body_names
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
@@ -33,7 +33,7 @@ from rollerblader_ocp.ocp.problem import (
 from rollerblader_ocp.ocp.robot_spec import robot_bounds, robot_end, robot_start
 from rollerblader_ocp.parameters import Parameters
 from rollerblader_ocp.robot import RobotDescription
-from rollerblader_ocp.robot_schema import problem_robot
+from rollerblader_ocp.robot_schema import DEFAULT_ROBOT, problem_robot
 from rollerblader_ocp.schema import ProblemFileError, Table, read_parameters
 from rollerblader_ocp.se2 import compose
 from rollerblader_ocp.simulation import GaitProblem
@@ -238,8 +238,19 @@ def _cost(root: Table, nu: int = 4) -> tuple[tuple[float, ...], tuple[Term, ...]
     return weights, (tuple(terms) if extra else None)
 
 
-def _keep_out(root: Table) -> tuple[KeepOut, ...]:
-    """``[[keep_out]]`` disks: ``center = [x, y]``, ``radius = R``, ``body``."""
+def _keep_out_bodies(robot: RobotDescription | None, load_robot: RobotLoader | None
+                     ) -> tuple[str, ...]:
+    """The names a ``keep_out`` body may take on the problem's robot, the default first
+    (``"platform"`` for the paper's robot, whose contacts its description names)."""
+    if robot is not None:
+        return body_names(tuple(c.name for c in robot.contacts))
+    paper = load_robot(DEFAULT_ROBOT) if load_robot is not None else None
+    return body_names(tuple(c.name for c in paper.contacts) if paper else (), paper=True)
+
+
+def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
+    """``[[keep_out]]`` disks: ``center = [x, y]``, ``radius = R``, ``body`` (one of
+    ``bodies``, by default the first)."""
     root.used.add("keep_out")
     items = root.data.get("keep_out", [])
     if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
@@ -251,7 +262,7 @@ def _keep_out(root: Table) -> tuple[KeepOut, ...]:
         if not table.has("center"):
             raise table.fail("center", "a pair [x, y] (missing)")
         disks.append(KeepOut(center, table.number("radius", positive=True),
-                             table.string("body", "platform", choices=BODIES)))
+                             table.string("body", bodies[0], choices=bodies)))
         table.finish()
     return tuple(disks)
 
@@ -347,7 +358,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
             raise ProblemFileError(f"{path}: {exc}") from None
         bounds = _bounds(root)
     weights, terms = _cost(root, len(bounds.input_names))
-    keep_out = _keep_out(root)
+    keep_out = _keep_out(root, _keep_out_bodies(robot, load_robot)) if "keep_out" in data else ()
     guesses = _guesses(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()

@@ -27,7 +27,7 @@ OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_c
 ROBOT_SIMULATIONS := snakeboard_drive snakeboard_quadrature sleigh_coast sleigh_rotor_spin roller_racer_swing \
                      roller_walker_skate trailer_stroke wheeled_skater_stroke three_skate_wave
 ROBOT_PROBLEMS := snakeboard_forward roller_walker_forward trailer_forward roller_racer_forward \
-                  wheeled_skater_forward three_skate_forward
+                  wheeled_skater_forward three_skate_forward snakeboard_keep_out
 
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward

@@ -162,3 +162,104 @@ mu_strategy = "adaptive"
     assert b.cost == a.cost  # the same expression graph: the same optimum, bit for bit
     assert np.array_equal(a.trajectory.q, b.trajectory.q)
     assert np.array_equal(a.trajectory.u, b.trajectory.u)
+
+
+# ------------------------------------------------------------------ keep-out disks
+KEEP_Q = (0.1, -0.2, 0.7, 0.3, 0.2, -0.1)  # x, y, theta, psi, phi_f, phi_b
+
+
+def test_a_keep_out_disk_on_a_described_robots_contact_is_its_hand_computed_clearance():
+    from rollerblader_ocp.model.mechanics import MechanicalModel
+    from rollerblader_ocp.ocp.constraint import KeepOut
+
+    model = MechanicalModel(io.load_robot("snakeboard"))
+    x, y, theta = KEEP_Q[:3]
+    half, c, r = 0.4, (0.3, 0.1), 0.05  # axles at (+-l, 0) on the board (l = 0.4), wheels on them
+    front = (x + half * math.cos(theta), y + half * math.sin(theta))
+    back = (x - half * math.cos(theta), y - half * math.sin(theta))
+
+    def g(p):
+        return (p[0] - c[0]) ** 2 + (p[1] - c[1]) ** 2 - r**2
+
+    for body, points in [("front_wheels", [front]), ("back_wheels", [back]),
+                         ("body", [(x, y)]), ("contacts", [front, back]),
+                         ("all", [(x, y), front, back])]:
+        fn, lb, ub = KeepOut(c, r, body).node_function(model)
+        assert np.asarray(fn(KEEP_Q), float).ravel() == pytest.approx(
+            [g(p) for p in points], abs=1e-12)
+        assert lb.tolist() == [0.0] * len(points) and np.isinf(ub).all()
+    clearance = KeepOut(c, r, "front_wheels").clearance(model, np.array([KEEP_Q]))
+    assert clearance == pytest.approx(math.dist(front, c) - r, abs=1e-12)
+
+
+def test_a_keep_out_body_the_robot_lacks_is_refused_naming_its_bodies(tmp_path):
+    disk = '\n[[keep_out]]\ncenter = [0.25, 0.0]\nradius = 0.05\nbody = "skates"\n'
+    with pytest.raises(ProblemFileError) as info:
+        problem_from(tmp_path, SNAKE + disk)
+    assert str(info.value) == (
+        f"{tmp_path / 'probe.toml'}: key 'keep_out[0].body': expected one of body, "
+        "front_wheels, back_wheels, contacts, all, got 'skates'")
+    default = problem_from(tmp_path, SNAKE + disk.replace('body = "skates"\n', ""))
+    assert [k.as_dict() for k in default.keep_out] == [
+        {"center": [0.25, 0.0], "radius": 0.05, "body": "body"}]
+
+
+def test_the_papers_platform_and_skates_keep_their_meaning(tmp_path):
+    from rollerblader_ocp.model.full import FullModel
+    from rollerblader_ocp.model.paper import paper_model
+    from rollerblader_ocp.ocp.constraint import KeepOut
+    from rollerblader_ocp.parameters import Parameters
+
+    text = (ROOT / "problems" / "keep_out.toml").read_text()
+    assert [k.body for k in problem_from(tmp_path, text).keep_out] == ["platform"]
+    with pytest.raises(ProblemFileError, match="expected one of platform, skates, body, "
+                       "skate1, skate2, contacts, all, got 'wheels'"):
+        problem_from(tmp_path, text.replace('body = "platform"', 'body = "wheels"'))
+    model, oracle = paper_model(), FullModel(Parameters())  # the hand-written skates
+    q = np.array([0.1, -0.2, 0.7, 0.3, 0.12, -0.4, 0.14])
+    c, r = (0.3, 0.1), 0.05
+    s1, s2 = (np.asarray(s, float).ravel() for s in oracle.skate_positions(q))
+    hand = {"platform": [q[:2]], "skates": [s1, s2], "skate2": [s2],
+            "all": [q[:2], s1, s2]}
+    for body, points in hand.items():
+        g = np.asarray(KeepOut(c, r, body).node_function(model)[0](q), float).ravel()
+        assert g == pytest.approx([np.sum((p - c) ** 2) - r**2 for p in points], abs=1e-12)
+    for alias, name in [("platform", "body"), ("skates", "contacts")]:
+        g_alias, g_name = (np.asarray(KeepOut(c, r, b).node_function(model)[0](q), float)
+                           for b in (alias, name))
+        assert np.array_equal(g_alias, g_name)
+
+
+def test_a_described_robot_entering_a_disk_between_nodes_fails_verification(tmp_path):
+    from types import SimpleNamespace
+
+    from rollerblader_ocp.application import failure_reason
+    from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.ocp.verify import verify
+
+    disk = '\n[[keep_out]]\ncenter = [0.25, 0.0]\nradius = 0.05\nbody = "all"\n'
+    problem = problem_from(tmp_path, SNAKE + disk)
+    model = control_model("full", problem.params, problem.robot)
+    data = np.genfromtxt(ROOT / "results" / "snakeboard_forward" / "trajectory.csv",
+                         delimiter=",", skip_header=1)
+    t, q, qdot, u = data[:, 0], data[:, 1:7], data[:, 7:13], data[:-1, 13:16]
+    X = np.array([model.encode_loose(a, b) for a, b in zip(q, qdot, strict=True)])
+    v = verify(problem, model, X, u, t=t)  # snakeboard_forward's optimum runs through it
+    assert not v.verified and v.final_pose_error < 1e-4
+    clear = np.hypot(v.fine.q[:, 0] - 0.25, v.fine.q[:, 1]).min() - 0.05  # the body origin
+    assert v.min_keep_out_clearance == pytest.approx(clear, abs=1e-12)
+    assert -0.05 <= v.min_keep_out_clearance < -0.049
+    reason = failure_reason(SimpleNamespace(success=True, verification=v))
+    assert reason.startswith("the re-simulation enters a keep-out disk by 0.05")
+
+
+def test_snakeboard_keep_out_result_goes_around_its_disk():
+    summary = json.loads((ROOT / "results" / "snakeboard_keep_out" / "solution.json")
+                         .read_text())
+    assert summary["verified"] and summary["keep_out"] == [{"center": [0.25, 0.0],
+                                                            "radius": 0.06}]
+    assert -1e-3 <= summary["verification"]["min_keep_out_clearance"] <= 0.0
+    data = np.genfromtxt(ROOT / "results" / "snakeboard_keep_out" / "trajectory.csv",
+                         delimiter=",", names=True)
+    assert np.min(np.hypot(data["x"] - 0.25, data["y"]) - 0.06) >= -1e-6  # at the nodes
+    assert np.max(np.abs(data["y"])) > 0.05  # the board centre detours

@@ -10,10 +10,7 @@ from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.files.locations import check_problem_name, cut, named_files, robots_dir
 from rollerblader_ocp.files.reader import data_depth, read_toml
 from rollerblader_ocp.robot.description import RobotDescription
-from rollerblader_ocp.robot.schema import robot_description
-
-DEFAULT_ROBOT = "rollerblader"
-"""The robot of a problem file that names none: the paper's."""
+from rollerblader_ocp.robot.schema import DEFAULT_ROBOT, robot_description
 
 
 def named_robots() -> dict[str, Path]:

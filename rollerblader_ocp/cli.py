@@ -322,8 +322,9 @@ def _numbers(text: str, count: int | None, flag: str) -> list[float]:
 
 def _cmd_controllability(args, limits: Limits) -> int:
     from rollerblader_ocp.app import controllability
+    from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
 
-    if args.robot is not None and args.robot != "rollerblader":
+    if args.robot is not None and args.robot != DEFAULT_ROBOT:
         shapes = [_numbers(s, None, "--shape") for s in (args.shape or [])] or None
         velocity = _numbers(args.velocity, None, "--velocity") if args.velocity else None
         report = controllability.controllability_report(

@@ -6,9 +6,10 @@ from __future__ import annotations
 import pytest
 
 from rollerblader_ocp.cli import main
-from rollerblader_ocp.controllability.report import rollerblader_report, to_markdown
+from rollerblader_ocp.controllability.report import to_markdown
 from rollerblader_ocp.controllability.robot import robot_report
 from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.paper.controllability import rollerblader_report
 from rollerblader_ocp.robot.registry import load_robot
 
 

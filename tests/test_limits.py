@@ -8,13 +8,17 @@ from pathlib import Path
 
 import pytest
 
+import rollerblader_ocp as ro
 from rollerblader_ocp.controllability.hall import check_brackets, hall_basis, hall_basis_size
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.motion.duration import check_simulation
+from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem
-from rollerblader_ocp.ocp.size import check_ocp, nlp_variables
+from rollerblader_ocp.ocp.size import check_ocp, control_sizes, nlp_variables
+from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import load_robot, named_robots
 from tests.conftest import with_method
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -128,6 +132,28 @@ def test_nlp_variable_count():
     assert nlp_variables(small(intervals=50)) == 12 * 51 + 4 * 50
     assert nlp_variables(small(intervals=50, transcription="collocation",
                                collocation_degree=3)) == 12 * 51 + 4 * 50 + 12 * 3 * 50
+
+
+@pytest.mark.parametrize("name", sorted(named_robots()))
+def test_control_sizes_are_those_of_the_built_control_models(name):
+    # the limit counts from the description; the built models are the independent truth
+    robot = load_robot(name)
+    nx, nu = control_sizes(robot)
+    for kind in ("full", "reduced"):
+        try:
+            model = control_model(kind, Parameters(), robot)
+        except InputError:  # no reduced model (fiber dimension 0 or 2)
+            assert kind == "reduced"
+            continue
+        assert (model.nx, model.full.u.numel()) == (nx, nu), kind
+    if name == "rollerblader":  # a problem without a description has the paper's layouts
+        assert control_sizes(None) == (nx, nu)
+
+
+def test_the_snakeboard_nlp_is_counted_with_its_own_sizes():
+    problem = ro.load_problem("snakeboard_forward")  # N = 80; state (q, v) = 6 + 4, 3 inputs
+    assert control_sizes(problem.robot) == (10, 3)
+    assert nlp_variables(problem) == 10 * 81 + 3 * 80
 
 
 def test_simulation_limits():

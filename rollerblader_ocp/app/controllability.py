@@ -45,10 +45,10 @@ def controllability_report(
         Bad model, degree beyond the bracket limit, a shape on the reduced model's
         singular set, a non-equilibrium velocity, an unusable ``out``, a bad robot.
     """
-    from rollerblader_ocp.controllability.report import rollerblader_report
+    from rollerblader_ocp.paper.controllability import rollerblader_report
 
     limits = limits or Limits()
-    if robot is not None and robot != "rollerblader":
+    if robot is not None and robot != registry.DEFAULT_ROBOT:
         return _robot_controllability(registry.load_robot(robot, limits), shapes, model, degree,
                                       velocity, out, force, limits)
     with interrupts.trapped():

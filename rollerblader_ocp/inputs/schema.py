@@ -12,6 +12,7 @@ from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.paper.parameters import MIN_PARAMETER, Parameters
+from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
 
 DEFAULT_STEPS_PER_SECOND = 1000
 """Steps per second of ``simulate`` by default; a gait period must span 20 of them."""
@@ -86,7 +87,7 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     if "simulation" not in data:
         raise ProblemFileError(f"{path}: not a simulation problem (no [simulation] table)")
     root.string("description", "")
-    root.string("robot", "rollerblader", choices=("rollerblader",))
+    root.string("robot", DEFAULT_ROBOT, choices=(DEFAULT_ROBOT,))
     sim = root.table("simulation")
     duration = sim.number("duration", positive=True)
     if duration < MIN_DURATION_S:

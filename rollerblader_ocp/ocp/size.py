@@ -7,6 +7,7 @@ import math
 import os
 
 from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.layout import FULL_STATE, U
 from rollerblader_ocp.core.limits import (
     GAIT_GUESS_MIN_STEPS_PER_SECOND,
     GAIT_STATE_STEPS_PER_SECOND,
@@ -17,13 +18,26 @@ from rollerblader_ocp.core.limits import (
     source_text,
 )
 from rollerblader_ocp.ocp.problem import OcpProblem
-
-STATE_SIZE = 12
-"""State size ``nx`` of both control models (full: q, 5 free rates; reduced: q, rdot, p)."""
+from rollerblader_ocp.robot.description import RobotDescription
 
 
-INPUT_SIZE = 4
-"""Number of inputs ``nu``."""
+def control_sizes(robot: RobotDescription | None) -> tuple[int, int]:
+    """``(nx, nu)``: the state and input sizes of the control models of a problem's robot.
+
+    Notes
+    -----
+    From the description, before any model is built: with ``n_q = 3 + n_joints``
+    coordinates and one no-slip row per contact, the full model's state ``(q, v)`` has
+    ``n_q + (n_q - n_contacts)`` entries, and the reduced model's ``(q, rdot, p)``
+    (fiber of dimension 1: two contacts) ``n_q + (n_q - 3) + 1``, the same number.  The
+    paper's robot (no description in the problem) has the layouts of :mod:`core.layout`
+    (``FULL_STATE``, 12; ``U``, 4).  tests/test_limits.py checks both against the built
+    control models of every robot in ``robots/``.
+    """
+    if robot is None:
+        return len(FULL_STATE), len(U)
+    nq = 3 + len(robot.coordinates)
+    return 2 * nq - len(robot.contacts), len(robot.inputs)
 
 
 def nlp_variables(problem: OcpProblem) -> int:
@@ -32,12 +46,13 @@ def nlp_variables(problem: OcpProblem) -> int:
     Notes
     -----
     Node states and controls, ``nx (N + 1) + nu N``, plus ``nx d N`` collocation states
-    for direct collocation.
+    for direct collocation, with ``(nx, nu)`` from :func:`control_sizes`.
     """
+    nx, nu = control_sizes(problem.robot)
     n = problem.intervals
-    total = STATE_SIZE * (n + 1) + INPUT_SIZE * n
+    total = nx * (n + 1) + nu * n
     if problem.transcription == "collocation":
-        total += STATE_SIZE * problem.collocation_degree * n
+        total += nx * problem.collocation_degree * n
     return total
 
 
@@ -117,4 +132,4 @@ def _check_simulated_parts(problem: OcpProblem, limits: Limits, src: str) -> Non
                           f"{steps} steps at {GAIT_STATE_STEPS_PER_SECOND} steps/s")
 
 
-__all__ = ["INPUT_SIZE", "STATE_SIZE", "check_ocp", "nlp_variables"]
+__all__ = ["check_ocp", "control_sizes", "nlp_variables"]

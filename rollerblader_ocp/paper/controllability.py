@@ -5,11 +5,13 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from rollerblader_ocp.controllability.report import group_reading
+from rollerblader_ocp.controllability.stlc import check
 from rollerblader_ocp.controllability.system import ControlAffineSystem
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.layout import FULL_STATE, REDUCED_STATE, U
 from rollerblader_ocp.core.se2 import rotation
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import R_NAMES, ReducedModel
 from rollerblader_ocp.paper.model import paper_model
 from rollerblader_ocp.paper.parameters import Parameters
 
@@ -61,3 +63,76 @@ def equilibrium(shape, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
     if len(shape) != 4:
         raise InputError(f"shape needs 4 numbers (gamma1, d1, gamma2, d2), got {len(shape)}")
     return np.concatenate([pose, shape, np.zeros(5)])
+
+
+def momentum_reading(shape, params: Parameters) -> dict | None:
+    red = ReducedModel(paper_model(params))
+    if float(red.singularity_measure(np.asarray(shape, dtype=float))) < 1e-6:
+        return None
+    s_rr, s_pr, s_pp = (np.asarray(v, dtype=float) for v in red.sigma(shape))
+    A = np.asarray(red.connection(shape), dtype=float)
+    eig = np.linalg.eigvalsh(0.5 * (s_rr + s_rr.T))
+    return {
+        "connection_minus_A": (-A).tolist(),
+        "sigma_rr": s_rr.tolist(),
+        "sigma_rr_eigenvalues": eig.tolist(),
+        "sigma_pr": s_pr.ravel().tolist(),
+        "sigma_pp": float(s_pp.item()),
+    }
+
+
+def rollerblader_report(
+    shape, model: str = "full", max_degree: int = 5, velocity=None,
+    params: Parameters | None = None,
+) -> dict:
+    """Controllability of the ROLLERBLADER at a shape, as a JSON-ready dictionary.
+
+    Parameters
+    ----------
+    shape : sequence of float
+        ``(gamma1, d1, gamma2, d2)``.
+    model : {"full", "reduced"}
+        How the robot is posed (see :mod:`.rollerblader`).
+    max_degree : int
+        Largest bracket degree K.
+    velocity : sequence of float, optional
+        The velocity part of the state (5 numbers; zero by default).  A non-zero
+        value is not an equilibrium and is refused by :func:`check`.
+    params : Parameters, optional
+        Physical parameters.
+
+    Raises
+    ------
+    InputError
+        Bad shape, degree or model; the reduced model on its singular set; not an
+        equilibrium.
+    """
+    params = params or Parameters()
+    if model not in ("full", "reduced"):
+        raise InputError(f"model must be 'full' or 'reduced', got {model!r}")
+    x0 = equilibrium(shape)
+    if velocity is not None:
+        velocity = [float(v) for v in velocity]
+        if len(velocity) != 5:
+            raise InputError(f"velocity needs 5 numbers, got {len(velocity)}")
+        x0[FULL_STATE.index("v")] = velocity
+    if model == "reduced":
+        ReducedModel(paper_model(params)).check_regular(x0[REDUCED_STATE.index("shape")])
+        system = reduced_system(params)
+    else:
+        system = full_system(params)
+    result = check(system, x0, max_degree)
+    out = {
+        "configuration": dict(zip(R_NAMES, (float(v) for v in shape), strict=True)),
+        "model": model,
+        **result.as_dict(),
+        "physical_reading": {
+            **group_reading(system, x0, max_degree),
+            "momentum": momentum_reading(shape, params),
+        },
+    }
+    return out
+
+
+__all__ = ["equilibrium", "full_system", "momentum_reading", "reduced_system",
+           "rollerblader_report"]

@@ -155,3 +155,23 @@ def rk4_scaled(ode: ca.Function, steps: int) -> ca.Function:
     u = ca.SX.sym("u", ode.size1_in(1))
     return ca.Function("rk4_scaled", [x, u, h], [rk4_steps(ode, x, u, h / steps, steps)],
                        ["x", "u", "h"], ["x_next"])
+
+
+def cvodes(name: str, dae: dict, tf, tol: float, max_steps: int) -> ca.Function:
+    """The one wrapper of SUNDIALS' CVODES: ``dae`` integrated from 0 to ``tf``.
+
+    Parameters
+    ----------
+    name : str
+        The Function's name.
+    dae : dict
+        CasADi's ``{"x": ..., "ode": ...}`` (with ``"t"`` or ``"p"`` as needed).
+    tf : float or sequence of float
+        Final time, or an increasing output grid (then ``xf`` has one column per time).
+    tol : float
+        Absolute and relative tolerance.
+    max_steps : int
+        CVODES's ``max_num_steps`` per output interval.
+    """
+    opts = {"abstol": tol, "reltol": tol, "max_num_steps": max_steps}
+    return ca.integrator(name, "cvodes", dae, 0.0, tf, opts)

@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError, shown
+from rollerblader_ocp.core.integrators import cvodes
 from rollerblader_ocp.core.layout import XI
 from rollerblader_ocp.core.quadrature import gauss_panels
 from rollerblader_ocp.model.geometry import MIN_GRID, ShapeSlice, SliceGeometry, se2_log
@@ -161,8 +162,7 @@ class LoopMotion:
 
 def _integrate(rhs: ca.SX, t: ca.SX, x: ca.SX, period: float, size: int) -> np.ndarray:
     dae = {"x": x, "t": t, "ode": rhs}
-    opts = {"abstol": INTEGRATION_TOL, "reltol": INTEGRATION_TOL, "max_num_steps": 200000}
-    F = ca.integrator("loop", "cvodes", dae, 0.0, period, opts)
+    F = cvodes("loop", dae, period, INTEGRATION_TOL, 200000)
     try:
         xf = np.asarray(F(x0=ca.DM.zeros(size))["xf"], dtype=float).ravel()
     except RuntimeError as exc:

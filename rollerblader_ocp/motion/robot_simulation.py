@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError, shown
+from rollerblader_ocp.core.integrators import cvodes
 from rollerblader_ocp.core.se2 import body_to_world, world_velocity
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
@@ -257,8 +258,7 @@ def _singular_hint(model: MechanicalModel, problem: RobotSimulationProblem,
 
 
 def _integrate(name: str, x: ca.SX, t: ca.SX, rhs: ca.SX, x0, grid: np.ndarray) -> np.ndarray:
-    opts = {"abstol": TOLERANCE, "reltol": TOLERANCE, "max_num_steps": 100000}
-    F = ca.integrator(name, "cvodes", {"x": x, "t": t, "ode": rhs}, 0.0, grid[1:], opts)
+    F = cvodes(name, {"x": x, "t": t, "ode": rhs}, grid[1:], TOLERANCE, 100000)
     try:
         out = np.asarray(F(x0=ca.DM(x0))["xf"], dtype=float).T
     except RuntimeError as exc:

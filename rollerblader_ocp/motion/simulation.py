@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError
-from rollerblader_ocp.core.integrators import collocation_derivative, gauss_legendre_step
+from rollerblader_ocp.core.integrators import collocation_derivative, cvodes, gauss_legendre_step
 from rollerblader_ocp.core.layout import Q
 from rollerblader_ocp.core.se2 import body_velocity, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
@@ -252,8 +252,7 @@ def simulate_full_prescribed_shape(
     qdot = ca.vertcat(x[3:6], rdot)
     gdd = full.prescribed_shape_dynamics(q, qdot, rddot)[0]
     dae = {"x": x, "t": t, "ode": ca.vertcat(x[3:6], gdd)}
-    opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000}
-    F = ca.integrator("full_shape", "cvodes", dae, 0.0, duration, opts)
+    F = cvodes("full_shape", dae, duration, tol, 200000)
     return np.asarray(F(x0=ca.DM([*g0, *gdot0]))["xf"], dtype=float).ravel()
 
 
@@ -291,8 +290,7 @@ def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12,
     z = ca.SX.sym("z", ode.size1_in(0))
     uu = ca.SX.sym("u", ode.size1_in(1))
     dae = {"x": z, "p": uu, "ode": ode(z, uu)}
-    opts = {"abstol": tol, "reltol": tol, "max_num_steps": max_steps}
-    F = ca.integrator("piecewise", "cvodes", dae, 0.0, duration / n, opts)
+    F = cvodes("piecewise", dae, duration / n, tol, max_steps)
     out = [np.asarray(z0, dtype=float).ravel()]
     for k in range(n):
         out.append(np.asarray(F(x0=out[-1], p=u[k])["xf"], dtype=float).ravel())

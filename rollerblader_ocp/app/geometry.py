@@ -14,7 +14,7 @@ from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.layout import R
 from rollerblader_ocp.core.limits import Limits, check_grid
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.model import ReducedModel
 from rollerblader_ocp.model.geometry import (
     DEFAULT_SHAPE,
@@ -146,11 +146,12 @@ def _gait_paths(limits: Limits) -> list[ShapePath]:
     """The shape paths of :data:`GEOMETRY_GAITS` over their durations."""
     paths = []
     for name in GEOMETRY_GAITS:
-        source = io.resolve(name, limits)
-        with io.attributed(source):
-            gait = io.load_gait_problem(source)
+        source = problem_file.resolve(name, limits)
+        with problem_file.attributed(source):
+            gait = problem_file.load_gait_problem(source)
         t = np.linspace(0.0, gait.duration, GAIT_SAMPLES)
-        paths.append(ShapePath(name, gait.gait.evaluate(t)[0], io.display_path(source.path)))
+        paths.append(ShapePath(name, gait.gait.evaluate(t)[0],
+                               problem_file.display_path(source.path)))
     return paths
 
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.files import locations
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.robot import registry
 
 
 def list_problems() -> list[tuple[str, str]]:
     """``(name, description)`` of every named problem (see :func:`locations.problems_dir`)."""
-    return [(name, io.describe(path)) for name, path in locations.named_problems().items()]
+    named = locations.named_problems()
+    return [(name, problem_file.describe(path)) for name, path in named.items()]
 
 
 def list_robots(limits: Limits | None = None) -> list:

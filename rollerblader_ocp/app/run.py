@@ -9,7 +9,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import MAX_MAGNITUDE
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.results import directory as results
 
 
@@ -39,7 +39,7 @@ def check_shape(shape: Sequence[float], flag: str) -> None:
             raise InputError(f"{flag}: {name} = {g:g}: expected |gamma| < pi [rad]")
 
 
-def provenance(source: io.ProblemSource) -> dict:
+def provenance(source: problem_file.ProblemSource) -> dict:
     """The summary keys naming the problem: its hashes and the overrides, in order.
 
     ``problem_sha256`` covers the file and the overrides (the file's SHA-256 alone when
@@ -48,7 +48,7 @@ def provenance(source: io.ProblemSource) -> dict:
     return {
         "problem_sha256": source.sha256,
         "problem_file_sha256": source.file_sha256,
-        "overrides": io.recorded_overrides(source),
+        "overrides": problem_file.recorded_overrides(source),
     }
 
 

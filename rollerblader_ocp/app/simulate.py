@@ -13,7 +13,7 @@ from rollerblader_ocp.app.run import output_dir, provenance
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import Limits
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.motion.duration import check_simulation
 from rollerblader_ocp.motion.gait import closed_form_pose
 from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
@@ -33,13 +33,13 @@ class SimulationReport:
     result_dir: Path
 
 
-def simulation_summary(result: SimulationResult, source: io.ProblemSource) -> dict:
+def simulation_summary(result: SimulationResult, source: problem_file.ProblemSource) -> dict:
     """JSON-ready summary of a simulation, with the closed-form check when one exists."""
     prob = result.problem
     summary = {
         "name": prob.name,
         "kind": "simulation",
-        "problem_file": io.display_path(source.path),
+        "problem_file": problem_file.display_path(source.path),
         **provenance(source),
         **result.final(),
         "gait_symmetry": prob.gait.symmetry(),
@@ -79,7 +79,7 @@ def simulate_problem(
         Size limits checked before anything is built (default :class:`Limits`()).
     overrides : sequence of str
         ``KEY=VALUE`` items applied to the file's tables before they are checked (the
-        CLI's ``--set``; see :func:`io.apply_overrides`).
+        CLI's ``--set``; see :func:`problem_file.apply_overrides`).
 
     Raises
     ------
@@ -90,18 +90,18 @@ def simulate_problem(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem, limits, overrides=overrides)
-        with io.attributed(source):
-            if io.problem_kind(source) != "simulation":
+        source = problem_file.resolve(problem, limits, overrides=overrides)
+        with problem_file.attributed(source):
+            if problem_file.problem_kind(source) != "simulation":
                 raise InputError(f"{source.path} is an optimal-control problem; use 'solve'")
-            gait_problem = io.load_simulation(source, limits)
+            gait_problem = problem_file.load_simulation(source, limits)
         if duration is not None:
             gait_problem = _with_duration(gait_problem, duration)
         if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
                 or steps_per_second < 1:
             raise InputError(f"--steps-per-second: expected an integer >= 1, "
                              f"got {steps_per_second!r}")
-        with io.attributed(source):
+        with problem_file.attributed(source):
             check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = output_dir(out, gait_problem.name, force, "simulation.json")
         if isinstance(gait_problem, RobotSimulationProblem):
@@ -119,8 +119,8 @@ def simulate_problem(
         return SimulationReport(result, summary, target)
 
 
-def _simulate_robot(problem: RobotSimulationProblem, source: io.ProblemSource, target: Path,
-                    steps_per_second: int) -> SimulationReport:
+def _simulate_robot(problem: RobotSimulationProblem, source: problem_file.ProblemSource,
+                    target: Path, steps_per_second: int) -> SimulationReport:
     """:func:`simulate_problem` for a described robot
     (:mod:`rollerblader_ocp.motion.robot_simulation`)."""
     from rollerblader_ocp.figures.robot_drawing import write_robot_simulation_figures
@@ -133,7 +133,7 @@ def _simulate_robot(problem: RobotSimulationProblem, source: io.ProblemSource, t
     traj = result.trajectory
     summary = {
         "name": problem.name, "kind": "simulation", "robot": problem.robot.name,
-        "robot_file": problem.robot.source, "problem_file": io.display_path(source.path),
+        "robot_file": problem.robot.source, "problem_file": problem_file.display_path(source.path),
         **provenance(source), **result.final(), "route": problem.route,
         "xi_initial": [float(v) for v in result.xi[0]],
         "max_constraint_residual": float(np.max(traj.constraint_residual())),

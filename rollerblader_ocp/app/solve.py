@@ -14,7 +14,7 @@ from rollerblader_ocp.app.run import output_dir, provenance
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import Limits
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.ocp.size import check_ocp
 from rollerblader_ocp.ocp.solution import OcpSolution
 from rollerblader_ocp.ocp.verify import INPUT_TOL, KEEP_OUT_TOL
@@ -128,7 +128,7 @@ def solve_problem(
         Size limits checked before anything is built (default :class:`Limits`()).
     overrides : sequence of str
         ``KEY=VALUE`` items applied to the file's tables before they are checked (the
-        CLI's ``--set``; see :func:`io.apply_overrides`).
+        CLI's ``--set``; see :func:`problem_file.apply_overrides`).
     guesses : sequence of str
         Initial-guess specs appended to ``guess.candidates`` after ``overrides`` (the
         CLI's ``--guess``; checked by the OCP spec like the file's own).
@@ -159,11 +159,11 @@ def solve_problem(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        source = io.resolve(problem, limits, overrides=overrides, guesses=guesses)
-        with io.attributed(source):
-            if io.problem_kind(source) != "ocp":
+        source = problem_file.resolve(problem, limits, overrides=overrides, guesses=guesses)
+        with problem_file.attributed(source):
+            if problem_file.problem_kind(source) != "ocp":
                 raise InputError(f"{source.path} is a simulation problem; use 'simulate'")
-            ocp_problem, gaits = io.load_ocp_problem(source, limits)
+            ocp_problem, gaits = problem_file.load_ocp_problem(source, limits)
             check_ocp(ocp_problem, limits, source.path)
             periods = _check_periods(ocp_problem, periods, limits)
         target = output_dir(out, ocp_problem.name, force, "solution.json")
@@ -171,7 +171,7 @@ def solve_problem(
         from rollerblader_ocp.ocp.solve import solve
 
         warm = _warm_starts(ocp_problem.guesses)
-        with io.attributed(source):
+        with problem_file.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm,
                                          jobs=jobs, evaluation=evaluator)
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
@@ -190,13 +190,13 @@ def solve_problem(
         return SolveReport(solution, summary, target)
 
 
-def _solve_summary(solution: OcpSolution, problem, source: io.ProblemSource, target: Path,
+def _solve_summary(solution: OcpSolution, problem, source: problem_file.ProblemSource, target: Path,
                    messages, motion) -> dict:
     """``solution.json``: the solution, provenance, versions, reason and, for a periodic
     problem, the several-period re-simulation's poses and efforts."""
     summary = {
         **solution.summary(),
-        "problem_file": io.display_path(source.path),
+        "problem_file": problem_file.display_path(source.path),
         **provenance(source),
         "versions": results.software_versions(),
         "result_dir": str(target),

@@ -17,7 +17,7 @@ from rollerblader_ocp.app.sweep_engine import (
 )
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
-from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.inputs.sweep_file import SweepPoint, SweepSpec
 from rollerblader_ocp.ocp.compiled import evaluation_for
 from rollerblader_ocp.results import directory as results
@@ -43,10 +43,10 @@ def check_points(spec: SweepSpec, base: str, limits: Limits) -> None:
     """Load every point's problem now, so a bad axis value fails before any solve."""
     for point in spec.points():
         try:
-            source = io.resolve(base, limits, overrides=point.overrides)
-            if io.problem_kind(source) != "ocp":
+            source = problem_file.resolve(base, limits, overrides=point.overrides)
+            if problem_file.problem_kind(source) != "ocp":
                 raise InputError("the base must be an optimal-control problem, not a gait")
-            io.load_ocp_problem(source, limits)
+            problem_file.load_ocp_problem(source, limits)
         except InputError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in point.values)
             raise InputError(f"sweep point {point.label} ({where}): {exc}") from None
@@ -126,7 +126,7 @@ def run_sweep(
 
     limits = limits or Limits()
     policy = evaluation_for(compile_policy).policy  # refused before any point runs
-    spec, path, base = io.load_sweep(sweep, limits)
+    spec, path, base = problem_file.load_sweep(sweep, limits)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= limits.sweep_workers:
         raise InputError(f"--workers {workers}: expected 1 to {limits.sweep_workers}")

@@ -13,6 +13,7 @@ import pytest
 
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import Interrupted
+from rollerblader_ocp.files.writer import atomic_directory
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -103,3 +104,71 @@ def test_a_signal_inside_a_long_casadi_sweep_exits_as_interrupted(tmp_path, sign
     assert proc.wait(timeout=60) == 128 + signum
     assert err.strip() == "rollerblader-ocp: interrupted; nothing written"
     assert not (tmp_path / "res").exists()
+
+
+def _listing(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes()
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def test_a_swallowed_signal_is_not_swallowed_and_never_reaches_the_commit(tmp_path):
+    # a library's catch-all (matplotlib's optional imports have one) cannot eat the signal
+    target = tmp_path / "res"
+    target.mkdir()
+    (target / "solution.json").write_text("previous")
+    went_on = []
+    with pytest.raises(Interrupted), interrupts.trapped():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except Exception:  # noqa: BLE001 - what a careless library does
+            went_on.append(True)
+    assert went_on == []
+    # one that catches everything: the pending signal stops the run before its commit
+    with pytest.raises(Interrupted), interrupts.trapped():
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)
+        except BaseException:  # noqa: BLE001
+            went_on.append(True)
+        with atomic_directory(target) as tmp:
+            (tmp / "solution.json").write_text("new")
+    assert went_on == [True]
+    assert (target / "solution.json").read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def _simulate(out: Path, cwd: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "rollerblader_ocp.cli", "simulate", "snakeboard_drive",
+         "--out", str(out), *extra],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupting_a_described_robot_simulation_keeps_the_previous_result(tmp_path, signum):
+    # issue 27: the previous result differs from what the run would write, so any
+    # replacement shows; the signal arrives at several instants across the whole run
+    out = tmp_path / "res"
+    start = time.perf_counter()
+    assert _simulate(out, ROOT, "--duration", "2").wait(timeout=120) == 0
+    full = time.perf_counter() - start
+    before = _listing(out)
+    interrupted = 0
+    for fraction in (0.3, 0.6, 0.8, 0.9, 0.97):
+        proc = _simulate(out, ROOT)
+        time.sleep(fraction * full)
+        proc.send_signal(signum)
+        err = proc.stderr.read()
+        code = proc.wait(timeout=120)
+        assert "Traceback" not in err
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+        if code == 0:  # it finished first: put the previous result back and go on
+            assert _simulate(out, ROOT, "--duration", "2").wait(timeout=120) == 0
+            assert _listing(out) == before
+            continue
+        assert code == 128 + signum, err
+        assert err.strip().splitlines()[-1] == "rollerblader-ocp: interrupted; nothing written"
+        assert _listing(out) == before, f"previous result changed at {fraction:.2f} of the run"
+        interrupted += 1
+    assert interrupted >= 3

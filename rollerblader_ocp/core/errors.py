@@ -13,7 +13,9 @@ Anything else that escapes the library is a bug (exit 3).
 
 Both :class:`InputError` and :class:`ComputationError` also derive from the built-in
 class a Python user would expect (``ValueError`` and ``RuntimeError``), so library code
-that catches those keeps working; the CLI never catches the built-ins.
+that catches those keeps working; the CLI never catches the built-ins.  :class:`Interrupted`
+derives from ``BaseException`` (as ``KeyboardInterrupt`` does), so no ``except Exception``
+in the library or below it swallows a signal.
 """
 
 from __future__ import annotations
@@ -51,13 +53,19 @@ class ComputationError(RollerbladerError, RuntimeError):
     exit_code = EXIT_FAILED
 
 
-class Interrupted(RollerbladerError):
+class Interrupted(BaseException):
     """The run was stopped by SIGINT or SIGTERM (CLI exit code 128 + signal number).
 
     Parameters
     ----------
     signum : int
         The signal received.
+
+    Notes
+    -----
+    A ``BaseException``, like ``KeyboardInterrupt``: a library's ``except Exception`` (as
+    matplotlib's optional imports have) must not swallow it and let the run go on to replace
+    the previous result.
     """
 
     def __init__(self, signum: int = signal.SIGINT) -> None:

@@ -12,7 +12,8 @@ was.  A signal that arrives inside a long CasADi evaluation surfaces as CasADi's
   swallowed by the solver, so there the signal is only recorded; the callback asks
   Ipopt to stop (:func:`requested`), and :func:`check` raises once the call returns.
 * :func:`deferred` marks the few renames that commit a result directory: a signal
-  received there raises right after it, so a commit is never half done.
+  received there raises right after it, so a commit is never half done; a signal received
+  earlier and lost by some library's ``except`` raises before the commit starts.
 """
 
 from __future__ import annotations
@@ -89,7 +90,12 @@ def native() -> Iterator[None]:
 
 @contextlib.contextmanager
 def deferred() -> Iterator[None]:
-    """A critical section (a commit): a signal received inside raises right after it."""
+    """A critical section (a commit): a signal received inside raises right after it.
+
+    A signal already received (one some library code caught and dropped) raises before the
+    section starts, so a run that was interrupted never commits.
+    """
+    check()
     _state["deferred"] += 1
     try:
         yield

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted
+from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs.sweep_file import SweepPoint
 from rollerblader_ocp.ocp.method import MAP_THREADS_ENV
 
@@ -106,8 +107,6 @@ def solve_point(task: PointTask, warm_from: str | None = None) -> dict:
     last line.
     Interrupts propagate.
     """
-    from rollerblader_ocp.core.limits import Limits
-
     start = time.perf_counter()
     limits = Limits().with_overrides(task.limits)
     tries = _tries(task.point.overrides, warm_from)

@@ -38,9 +38,11 @@ from rollerblader_ocp.files.locations import (
 from rollerblader_ocp.files.reader import check_nesting, data_depth, read_bounded_text, read_toml
 from rollerblader_ocp.inputs import schema
 from rollerblader_ocp.inputs.ocp_file import ocp_problem
+from rollerblader_ocp.inputs.sweep_file import parse_sweep
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.robot.registry import load_robot
+from rollerblader_ocp.robot.schema import problem_robot
 
 SET_FLAG = "--set"
 GUESS_FLAG = "--guess"
@@ -482,8 +484,6 @@ def load_simulation(source: ProblemSource, limits: Limits | None = None):
     """The simulation problem of a resolved simulation file: a :class:`GaitProblem` for the
     paper's robot, a :class:`~rollerblader_ocp.motion.robot_simulation.RobotSimulationProblem` for
     a file naming a described robot (``robot = "..."``, ``[parameters]`` applied)."""
-    from rollerblader_ocp.robot.schema import problem_robot
-
     root = schema.Table(source.path, source.data)
     robot = problem_robot(root, lambda name: load_robot(name, limits,
                                                         relative_to=source.path.parent))
@@ -566,8 +566,6 @@ def load_sweep(name_or_file: str, limits: Limits | None = None):
     InputError
         A bad sweep (naming the file and the key).
     """
-    from rollerblader_ocp.inputs.sweep_file import parse_sweep
-
     limits = limits or Limits()
     if not name_or_file or len(name_or_file) > 4096 or "\0" in name_or_file:
         raise ProblemFileError(f"{cut(name_or_file)}: not a sweep name or file")

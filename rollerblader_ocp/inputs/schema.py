@@ -10,6 +10,7 @@ from rollerblader_ocp.core.limits import MIN_DURATION_S, MIN_STEPS_PER_PERIOD
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.robot_simulation import RobotGait, RobotSimulationProblem
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.paper.parameters import MIN_PARAMETER, Parameters
 from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
@@ -124,8 +125,6 @@ def robot_gait_problem(name: str, path: Path, data: dict, robot):
     ProblemFileError
         On any missing, unknown or ill-typed key.
     """
-    from rollerblader_ocp.motion.robot_simulation import RobotGait, RobotSimulationProblem
-
     root = Table(path, data)
     root.string("description", "")
     root.string("robot")

@@ -6,6 +6,9 @@ import os
 from dataclasses import dataclass
 
 from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.ocp.collocation import DirectCollocation
+from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
+from rollerblader_ocp.ocp.transcription import MultipleShooting
 
 MAP_THREADS_ENV = "ROLLERBLADER_MAP_THREADS"
 
@@ -55,10 +58,6 @@ class MethodSpec:
         ``evaluation`` (an :class:`~rollerblader_ocp.ocp.compiled.Evaluation`) to the
         policy of :func:`~rollerblader_ocp.ocp.compiled.default_policy`.
         """
-        from rollerblader_ocp.ocp.collocation import DirectCollocation
-        from rollerblader_ocp.ocp.compiled import Evaluation, default_policy
-        from rollerblader_ocp.ocp.transcription import MultipleShooting
-
         threads = map_threads() if threads is None else threads
         evaluation = Evaluation(default_policy()) if evaluation is None else evaluation
         if self.transcription == "multiple_shooting":

@@ -41,12 +41,14 @@ from rollerblader_ocp.files.writer import (
     write_text_atomic,
 )
 from rollerblader_ocp.model.geometry import ShapePath
+from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.motion.simulation import SimulationResult
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.paper.model import paper_model
 from rollerblader_ocp.paper.parameters import DISSIPATIVE, Parameters
+from rollerblader_ocp.robot.registry import load_robot, named_robots
 
 SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
 """Columns of a simulation's ``trajectory.csv``."""
@@ -589,9 +591,6 @@ def _model(summary: dict, path: Path):
     summary names (``robot``, ``robot_file``) with its recorded ``parameters``."""
     if "robot" not in summary:
         return paper_model(_parameters(summary, path))
-    from rollerblader_ocp.model.mechanics import MechanicalModel
-    from rollerblader_ocp.robot.registry import load_robot, named_robots
-
     name = _field(summary, path, "robot", (str,), "a robot name")
     source = summary.get("robot_file")
     where = source if isinstance(source, str) and Path(source).is_file() else name

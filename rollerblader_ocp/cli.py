@@ -113,33 +113,40 @@ def _build_parser() -> argparse.ArgumentParser:
 def _geometry_parser(sub) -> None:
     geo = sub.add_parser(
         "geometry", help="connection, constraint curvature and sigma_rr over a shape slice",
-        description="Sample the reduced model's geometry over a plane of shape space: the "
+        description="Sample a robot's reduced model over a plane of shape space: the "
                     "connection -A(r) as vector fields, the constraint curvature F, the sigma_rr "
                     "block of eq. (16); draw connection.png, curvature.png, sigma.png with the "
-                    "paper's gaits (and --result paths) projected on the slice; check a small "
-                    "loop against its curvature flux and against the dynamics with momentum "
-                    "(docs/geometry.md).")
-    geo.add_argument("--axes", default="gamma1,gamma2", metavar="A,B",
-                     help="the two varying shape coordinates, of gamma1, d1, gamma2, d2 "
-                          "(default gamma1,gamma2)")
+                    "robot's gaits (and --result paths) projected on the slice and its singular "
+                    "set found from the model; check a small loop against its curvature flux "
+                    "and against the dynamics with momentum (docs/geometry.md).")
+    geo.add_argument("--robot", metavar="NAME_OR_FILE",
+                     help="a robot with a reduced model (robots/NAME.toml or a file; default "
+                          "the paper's rollerblader); see `rollerblader-ocp robots`")
+    geo.add_argument("--axes", metavar="A,B",
+                     help="the two varying shape coordinates, by the robot's names (default "
+                          "the two the singular set depends on, e.g. gamma1,gamma2 or "
+                          "phi_f,phi_b)")
     geo.add_argument("--fix", metavar="NAME=VALUE,...",
-                     help="values of the other two coordinates (default gamma1=0.5, d1=0.125, "
-                          "gamma2=-0.4, d2=0.125)")
+                     help="values of the other coordinates (default the robot's [geometry] "
+                          "shape, else the middle of the joint bounds)")
     geo.add_argument("--range", metavar="NAME=LO:HI,...",
-                     help="range of an axis (default -1:1 rad for a leg angle, 0.08:0.17 m for "
-                          "an extension), e.g. gamma1=-0.8:0.8")
+                     help="range of an axis (default the joint bounds widened by an eighth of "
+                          "their width, and to the singular set if it lies near), e.g. "
+                          "gamma1=-0.8:0.8")
     geo.add_argument("--grid", type=int, default=81, metavar="N",
                      help="grid points per axis (default 81; see --limit geometry_grid)")
-    geo.add_argument("--mask", type=float, metavar="RAD",
-                     help="mask the points within RAD of the singular set (default 0.08)")
+    geo.add_argument("--mask", type=float, metavar="R",
+                     help="mask the points within R of the singular set, in the axes' units "
+                          "(default 0.08)")
     geo.add_argument("--loop", metavar="A0,B0[,RA,RB]",
                      help="centre (and radii) of the small-loop check in the slice coordinates "
-                          "(default the fixed-shape defaults, radii 0.02 rad / 0.002 m; write "
+                          "(default the robot's default shape, radii 0.02 rad / 0.002 m; write "
                           "--loop=-0.5,0.4 when A0 is negative)")
     geo.add_argument("--result", action="append", default=[], type=Path, metavar="DIR",
-                     dest="results", help="also draw the shape path of a saved result "
-                                          "(its trajectory.csv; repeatable)")
-    _common(geo, "output directory (default results/geometry)")
+                     dest="results", help="also draw the shape path of a saved result of the "
+                                          "same robot (its trajectory.csv; repeatable)")
+    _common(geo, "output directory (default results/geometry, results/geometry_ROBOT for "
+                 "another robot)")
     swp = sub.add_parser("sweep", help="solve a family of problems (a sweep file) on Dask")
     swp.add_argument("sweep", metavar="NAME_OR_FILE",
                      help="a named sweep (problems/sweeps/NAME.toml) or a sweep file")
@@ -377,11 +384,11 @@ def _interval(text: str, flag: str) -> tuple[float, float]:
 def _cmd_geometry(args, limits: Limits) -> int:
     from rollerblader_ocp.app import geometry
 
-    axes = [a.strip() for a in args.axes.split(",")]
+    axes = None if args.axes is None else [a.strip() for a in args.axes.split(",")]
     loop = None if args.loop is None else _numbers(args.loop, len(args.loop.split(",")),
                                                    "--loop")
     report = geometry.geometry_report(
-        axes, fixed=_assignments(args.fix, "--fix", _number),
+        axes, robot=args.robot, fixed=_assignments(args.fix, "--fix", _number),
         ranges=_assignments(args.range, "--range", _interval), grid=args.grid,
         mask_radius=args.mask, loop=loop, result_dirs=args.results, out=args.out,
         force=args.force, limits=limits)
@@ -400,9 +407,12 @@ def _triple(values: dict) -> str:
 def _print_geometry(s: dict, result_dir: Path) -> None:
     sl, c = s["slice"], s["loop_check"]
     fixed = ", ".join(f"{n} = {v:g}" for n, v in sl["fixed"].items())
-    print(f"geometry over {','.join(sl['axes'])} ({fixed}): {sl['grid']} x {sl['grid']} grid, "
-          f"{sl['masked_points']} points masked within {sl['mask_radius']:g} rad of the "
-          "singular set")
+    singular = sl["singular_set"]
+    found = (f"{len(singular['points'])} point(s), {len(singular['curves'])} curve(s)"
+             if singular["points"] or singular["curves"] else "not met by the slice")
+    print(f"{s['robot']} geometry over {','.join(sl['axes'])} ({fixed}): {sl['grid']} x "
+          f"{sl['grid']} grid, {sl['masked_points']} points masked within "
+          f"{sl['mask_radius']:g} of the singular set ({found})")
     print(f"  max |F| (xi_x, xi_y, xi_theta) = {_triple(s['max_abs_curvature'])}; sigma_rr "
           f"block: {s['sigma_sign_counts']['indefinite']} indefinite, "
           f"{s['sigma_sign_counts']['positive_definite']} positive, "

@@ -12,25 +12,27 @@ from rollerblader_ocp.app import console
 from rollerblader_ocp.app.run import output_dir
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
-from rollerblader_ocp.core.layout import R
 from rollerblader_ocp.core.limits import Limits, check_grid
 from rollerblader_ocp.inputs import problem_file as io
 from rollerblader_ocp.model import ReducedModel
 from rollerblader_ocp.model.geometry import (
-    DEFAULT_SHAPE,
     GROUP_NAMES,
     MASK_RADIUS,
     GeometryField,
     ShapePath,
     ShapeSlice,
+    ShapeSpace,
     SliceGeometry,
-    default_range,
     sample,
+    shape_space,
+    show_singular_set,
 )
+from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.reduced import check_fiber
 from rollerblader_ocp.motion.holonomy import LoopCheck, ShapeLoop, check_loop
-from rollerblader_ocp.paper.model import paper_model
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.results import directory as results
+from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.registry import DEFAULT_ROBOT, load_robot, named_robots
 
 
 @dataclass(frozen=True)
@@ -55,10 +57,6 @@ class GeometryReport:
     result_dir: Path
 
 
-GEOMETRY_GAITS = ("paper_forward", "paper_rotary")
-"""The gaits whose shape paths every geometry figure shows."""
-
-
 GAIT_SAMPLES = 401
 """Points of a gait's shape path over its duration."""
 
@@ -67,28 +65,66 @@ MAX_RESULT_PATHS = 10
 """Most ``--result`` directories one geometry run draws."""
 
 
-LOOP_RADIUS = {"gamma": 0.02, "d": 0.002}
-"""Default radius of the small loop along a leg-angle axis [rad] and an extension axis [m]."""
+LOOP_RADIUS = {"rad": 0.02, "m": 0.002}
+"""Default radius of the small loop along an angle axis [rad] and a length axis [m]."""
 
 
-def geometry_slice(axes: Sequence[str], fixed: Mapping[str, float] | None = None,
+def geometry_model(robot: RobotDescription, limits: Limits | None = None) -> ReducedModel:
+    """The reduced model of ``robot``, or a one-line refusal naming what it lacks.
+
+    Raises
+    ------
+    InputError
+        The robot has no reduced model (a constrained fiber of dimension 1 from two
+        contacts) or fewer than two shape coordinates; the message names the robots in
+        ``robots/`` that have both.
+    """
+    full = MechanicalModel(robot)
+    try:
+        reduced = ReducedModel(full)
+        shape_space(reduced)
+    except InputError as exc:
+        lacks = str(exc).split(";")[0]
+        raise InputError(f"--robot {robot.name}: geometry needs a reduced model with two or "
+                         f"more shape coordinates, and {lacks.removeprefix('the ')}; robots "
+                         f"that have one: {', '.join(geometry_robots(limits))}") from None
+    return reduced
+
+
+def geometry_robots(limits: Limits | None = None) -> list[str]:
+    """The named robots (``robots/*.toml``) the ``geometry`` command can draw."""
+    names = []
+    for name in named_robots():
+        try:
+            robot = load_robot(name, limits)
+            if len(robot.links) >= 2:
+                check_fiber(MechanicalModel(robot))
+                names.append(name)
+        except InputError:
+            continue
+    return names
+
+
+def geometry_slice(space: ShapeSpace, axes: Sequence[str] | None = None,
+                   fixed: Mapping[str, float] | None = None,
                    ranges: Mapping[str, Sequence[float]] | None = None, grid: int = 81,
                    mask_radius: float | None = None) -> ShapeSlice:
     """The :class:`ShapeSlice` a user names: two axes, the other coordinates, the ranges.
 
     Parameters
     ----------
-    axes : sequence of str
-        Two shape coordinates (``--axes``).
+    space : ShapeSpace
+        The robot's shape coordinates.
+    axes : sequence of str, optional
+        Two shape coordinates (``--axes``; default ``space.axes``).
     fixed : mapping, optional
-        Values of non-axis coordinates (``--fix``); the others take
-        :data:`~rollerblader_ocp.model.geometry.DEFAULT_SHAPE`.
+        Values of non-axis coordinates (``--fix``); the others take ``space.defaults``.
     ranges : mapping, optional
         ``(lo, hi)`` of an axis (``--range``); the others take their default range.
     grid : int
         Points per axis (``--grid``).
     mask_radius : float, optional
-        ``--mask`` [rad] (default :data:`~rollerblader_ocp.model.geometry.MASK_RADIUS`).
+        ``--mask`` (default :data:`~rollerblader_ocp.model.geometry.MASK_RADIUS`).
 
     Raises
     ------
@@ -97,19 +133,20 @@ def geometry_slice(axes: Sequence[str], fixed: Mapping[str, float] | None = None
         unknown coordinate, a range for a coordinate that is not an axis, an unphysical
         value, a grid too small.
     """
-    axes = tuple(axes)
+    axes = tuple(space.axes if axes is None else axes)
     fixed, ranges = dict(fixed or {}), dict(ranges or {})
-    shape = tuple(fixed.get(n, DEFAULT_SHAPE[n]) if n not in axes else DEFAULT_SHAPE[n]
-                  for n in R.names)
-    spans = tuple(tuple(ranges.get(a, default_range(a) if a in R.names else (0.0, 1.0)))
-                  for a in axes)
+    shape = tuple(fixed.get(n, space.default(n)) if n not in axes else space.default(n)
+                  for n in space.names)
+    spans = tuple(tuple(ranges.get(a, space.default_range(a) if a in space.names
+                                   else (0.0, 1.0))) for a in axes)
     try:  # ShapeSlice's messages start with the name of the flag that set the value
-        shape_slice = ShapeSlice(axes, shape, spans, grid,
+        shape_slice = ShapeSlice(space, axes, shape, spans, grid,
                                  MASK_RADIUS if mask_radius is None else mask_radius)
     except InputError as exc:
         raise InputError(f"--{exc}") from None
     for flag, names, allowed, what in (
-            ("--fix", fixed, [n for n in R.names if n not in axes], "the non-axis coordinates"),
+            ("--fix", fixed, [n for n in space.names if n not in axes],
+             "the non-axis coordinates"),
             ("--range", ranges, list(axes), "the axes")):
         for name in names:
             if name not in allowed:
@@ -120,13 +157,11 @@ def geometry_slice(axes: Sequence[str], fixed: Mapping[str, float] | None = None
 
 def _default_loop(shape_slice: ShapeSlice, loop: Sequence[float] | None) -> ShapeLoop:
     """The small loop: ``(a0, b0[, rho_a, rho_b])`` given, or the default of the slice."""
-    def kind(name: str) -> str:
-        return "gamma" if name.startswith("gamma") else "d"
-
+    space = shape_slice.space
     if loop is None:
         centre = []
         for name, (lo, hi) in zip(shape_slice.axes, shape_slice.ranges, strict=True):
-            value, radius = DEFAULT_SHAPE[name], LOOP_RADIUS[kind(name)]
+            value, radius = space.default(name), LOOP_RADIUS[space.unit(name)]
             centre.append(value if lo + radius <= value <= hi - radius else 0.5 * (lo + hi))
         loop = centre
     try:
@@ -135,50 +170,71 @@ def _default_loop(shape_slice: ShapeSlice, loop: Sequence[float] | None) -> Shap
         raise InputError(f"--loop {shown(loop)}: expected numbers A0,B0[,RA,RB]") from None
     if len(values) not in (2, 4):
         raise InputError(f"--loop: expected A0,B0 or A0,B0,RA,RB, got {len(values)} numbers")
-    radii = values[2:] or [LOOP_RADIUS[kind(a)] for a in shape_slice.axes]
+    radii = values[2:] or [LOOP_RADIUS[space.unit(a)] for a in shape_slice.axes]
     try:
         return ShapeLoop(shape_slice, tuple(values[:2]), tuple(radii))
     except InputError as exc:
         raise InputError(f"--{exc}") from None
 
 
-def _gait_paths(limits: Limits) -> list[ShapePath]:
-    """The shape paths of :data:`GEOMETRY_GAITS` over their durations."""
+def _gait_paths(robot: RobotDescription, space: ShapeSpace, limits: Limits) -> list[ShapePath]:
+    """The shape paths of the robot's ``[geometry] gaits`` over their durations."""
     paths = []
-    for name in GEOMETRY_GAITS:
+    for name in robot.geometry.gaits:
         source = io.resolve(name, limits)
         with io.attributed(source):
-            gait = io.load_gait_problem(source)
-        t = np.linspace(0.0, gait.duration, GAIT_SAMPLES)
-        paths.append(ShapePath(name, gait.gait.evaluate(t)[0], io.display_path(source.path)))
+            problem = io.load_simulation(source, limits)
+        owner = getattr(getattr(problem, "robot", None), "name", DEFAULT_ROBOT)
+        if owner != robot.name:
+            raise InputError(f"robot {robot.name!r}: [geometry] gaits: {name} is a problem of "
+                             f"robot {owner!r}")
+        t = np.linspace(0.0, problem.duration, GAIT_SAMPLES)
+        r = problem.gait.evaluate(t)[0]
+        names = getattr(problem.gait, "names", space.names)
+        if tuple(names) != space.names:  # the coordinates the gait leaves alone stay put
+            full = np.tile(np.asarray(space.defaults, dtype=float), (len(t), 1))
+            for name_k, value, *_ in getattr(problem, "undriven", ()):
+                full[:, space.names.index(name_k)] = value
+            for k, name_k in enumerate(names):
+                full[:, space.names.index(name_k)] = r[:, k]
+            r = full
+        paths.append(ShapePath(name, r, io.display_path(source.path)))
     return paths
 
 
-def _result_paths(result_dirs: Sequence[Path]) -> list[ShapePath]:
+def _result_paths(result_dirs: Sequence[Path], space: ShapeSpace) -> list[ShapePath]:
     if len(result_dirs) > MAX_RESULT_PATHS:
         raise InputError(f"--result: {len(result_dirs)} directories given; at most "
                          f"{MAX_RESULT_PATHS} are drawn")
     paths = []
     for where in result_dirs:
         try:
-            paths.append(results.read_shape_path(Path(where)))
+            owner = results.recorded_robot(Path(where))
+            if owner is not None and owner != space.robot:
+                raise InputError(f"{where}: a result of robot {owner!r}, not of "
+                                 f"{space.robot!r} (geometry draws the results of its own "
+                                 "robot only)")
+            paths.append(results.read_shape_path(Path(where), space.names))
         except InputError as exc:
             raise InputError(f"--result {exc}") from None
     return paths
 
 
 def geometry_summary(field: GeometryField, check: LoopCheck, paths: Sequence[ShapePath],
-                     target: Path, messages: Sequence[str]) -> dict:
+                     target: Path, messages: Sequence[str],
+                     parameters: Mapping[str, float] | None = None) -> dict:
     """``geometry.json``: the slice, the field extremes, the loop check, the overlays."""
     sl = field.slice
     finite = {name: field.F[k][np.isfinite(field.F[k])] for k, name in enumerate(GROUP_NAMES)}
     sign = field.sigma_sign
     return {
         "kind": "geometry",
+        "robot": sl.space.robot,
         "slice": {"axes": list(sl.axes), "fixed": sl.fixed_values(),
                   "ranges": {a: list(r) for a, r in zip(sl.axes, sl.ranges, strict=True)},
                   "grid": sl.grid, "mask_radius": sl.mask_radius,
-                  "masked_points": int(field.mask.sum())},
+                  "masked_points": int(field.mask.sum()),
+                  "singular_set": sl.singular.as_dict()},
         "max_abs_curvature": {n: float(np.max(np.abs(v))) if v.size else None
                               for n, v in finite.items()},
         "max_connection_length": {n: float(np.nanmax(field.magnitude(k)))
@@ -189,7 +245,7 @@ def geometry_summary(field: GeometryField, check: LoopCheck, paths: Sequence[Sha
                               "indefinite": int(np.sum(sign == 0.0))},
         "loop_check": check.as_dict(),
         "paths": [{"name": p.name, "source": p.source} for p in paths],
-        "parameters": Parameters().as_dict(),
+        "parameters": dict(parameters or {}),
         "versions": results.software_versions(),
         "result_dir": str(target),
         "solver_messages": list(messages),
@@ -207,25 +263,30 @@ def _geometry_figures(field: GeometryField, paths: Sequence[ShapePath],
 
 
 def geometry_report(
-    axes: Sequence[str] = ("gamma1", "gamma2"), *, fixed: Mapping[str, float] | None = None,
+    axes: Sequence[str] | None = None, *, robot: str | None = None,
+    fixed: Mapping[str, float] | None = None,
     ranges: Mapping[str, Sequence[float]] | None = None, grid: int = 81,
     mask_radius: float | None = None, loop: Sequence[float] | None = None,
     result_dirs: Sequence[Path] = (), out: Path | None = None, force: bool = False,
     limits: Limits | None = None,
 ) -> GeometryReport:
-    """Sample the reduced model's geometry over a slice of shape space and write its figures.
+    """Sample a robot's reduced geometry over a slice of shape space and write its figures.
 
     Parameters
     ----------
     axes, fixed, ranges, grid, mask_radius
-        The slice (see :func:`geometry_slice`).
+        The slice (see :func:`geometry_slice`); a default range is widened to show the
+        singular set (:func:`~rollerblader_ocp.model.geometry.show_singular_set`).
+    robot : str, optional
+        A robot name or file (``--robot``; default the paper's robot).
     loop : sequence of float, optional
         ``(a0, b0)`` or ``(a0, b0, rho_a, rho_b)`` of the small-loop check (default: the
-        slice's default shape, radii :data:`LOOP_RADIUS`).
+        robot's default shape, radii :data:`LOOP_RADIUS`).
     result_dirs : sequence of Path
-        Saved results whose shape paths are drawn (``--result``).
+        Saved results of the same robot whose shape paths are drawn (``--result``).
     out : Path, optional
-        Output directory (default ``results/geometry``).
+        Output directory (default ``results/geometry`` for the paper's robot,
+        ``results/geometry_<robot>`` for another).
     force : bool
         Replace ``out`` even if it is not a result of this tool.
     limits : Limits, optional
@@ -239,24 +300,31 @@ def geometry_report(
     Raises
     ------
     InputError
-        A bad slice or loop, a grid beyond the limit, an unusable result directory or
-        output location.
+        A robot without a reduced model, a bad slice or loop, a grid beyond the limit, an
+        unusable or foreign result directory or output location.
     ComputationError
         A loop integration failed.
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        shape_slice = geometry_slice(axes, fixed, ranges, grid, mask_radius)
+        description = load_robot(DEFAULT_ROBOT if robot is None else robot, limits)
+        reduced = geometry_model(description, limits)
+        space = shape_space(reduced)
+        shape_slice = geometry_slice(space, axes, fixed, ranges, grid, mask_radius)
         check_grid(shape_slice.grid, limits)
+        free = tuple(a not in (ranges or {}) for a in shape_slice.axes)
+        shape_slice = show_singular_set(reduced, shape_slice, free)
         small_loop = _default_loop(shape_slice, loop)
-        paths = [*_gait_paths(limits), *_result_paths(result_dirs)]
-        target = output_dir(out, "geometry", force, results.GEOMETRY_SUMMARY)
+        paths = [*_gait_paths(description, space, limits),
+                 *_result_paths(result_dirs, space)]
+        name = "geometry" if description.name == DEFAULT_ROBOT else f"geometry_{description.name}"
+        target = output_dir(out, name, force, results.GEOMETRY_SUMMARY)
         with console.captured() as messages:
-            reduced = ReducedModel(paper_model())
             geometry = SliceGeometry(reduced, shape_slice.axes)
             field = sample(geometry, shape_slice)
             check = check_loop(reduced, geometry, small_loop)
-        summary = geometry_summary(field, check, paths, target, messages)
+        summary = geometry_summary(field, check, paths, target, messages,
+                                   dict(description.parameters))
         with console.captured():
             results.write_geometry(target, summary, field.as_dict(),
                                    _geometry_figures(field, paths, small_loop))
@@ -264,6 +332,6 @@ def geometry_report(
 
 
 __all__ = [
-    "GAIT_SAMPLES", "GEOMETRY_GAITS", "GeometryReport", "LOOP_RADIUS", "MAX_RESULT_PATHS",
-    "geometry_report", "geometry_slice", "geometry_summary"
+    "GAIT_SAMPLES", "GeometryReport", "LOOP_RADIUS", "MAX_RESULT_PATHS", "geometry_model",
+    "geometry_report", "geometry_robots", "geometry_slice", "geometry_summary"
 ]

@@ -17,6 +17,7 @@ and the masked neighbourhood around it (hatched).  Same conventions as
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -30,14 +31,29 @@ from matplotlib.patches import Ellipse, Patch
 from matplotlib.ticker import FuncFormatter, NullLocator
 
 from rollerblader_ocp.figures.figure import save
-from rollerblader_ocp.model.geometry import GROUP_NAMES, MIN_MASK, GeometryField, ShapePath, unit
+from rollerblader_ocp.model.geometry import GROUP_NAMES, MIN_MASK, GeometryField, ShapePath
 
 FIGURE_NAMES = ("connection", "curvature", "sigma")
 """Base names of the files written by :func:`write_geometry_figures`."""
 
-TEX = {"gamma1": r"\gamma_1", "d1": "d_1", "gamma2": r"\gamma_2", "d2": "d_2",
-       "xi_x": r"\xi_x", "xi_y": r"\xi_y", "xi_theta": r"\xi_\theta"}
-"""TeX of the shape coordinates and group directions."""
+GREEK = ("alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota",
+         "kappa", "lambda", "mu", "nu", "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi",
+         "chi", "psi", "omega")
+"""Coordinate names written as Greek letters."""
+
+
+def tex(name: str) -> str:
+    """TeX of a coordinate name: ``gamma1`` -> ``\\gamma_1``, ``phi_f`` -> ``\\phi_f``,
+    ``xi_theta`` -> ``\\xi_\\theta``, ``d`` -> ``d``."""
+    match = re.fullmatch(r"([A-Za-z]+?)_?([0-9]+|(?<=_)[A-Za-z0-9]+)?", name)
+    if match is None:
+        return r"\mathrm{" + name.replace("_", r"\_") + "}"
+    base, sub = match.group(1), match.group(2)
+    base = "\\" + base if base in GREEK else base
+    if sub:
+        sub = "\\" + sub if sub in GREEK else sub
+        return f"{base}_{sub}" if len(sub) == 1 or sub.startswith("\\") else f"{base}_{{{sub}}}"
+    return base
 
 SUB = {"xi_x": "x", "xi_y": "y", "xi_theta": r"\theta"}
 """Subscript of each group direction."""
@@ -65,11 +81,12 @@ MASK_COLOUR = "0.85"
 
 
 def _tex(name: str) -> str:
-    return f"${TEX[name]}$"
+    return f"${tex(name)}$"
 
 
-def _per(top: str, a: str, b: str) -> str:
+def _per(field: GeometryField, top: str, a: str, b: str) -> str:
     """``top`` per unit of ``a`` times ``b`` (``a`` alone when ``b`` is empty)."""
+    unit = field.slice.space.unit
     ua, ub = unit(a), unit(b) if b else ""
     below = ua if not ub else (f"{ua}$^2$" if ua == ub else f"{ua} {ub}")
     return f"{top}/{below}"
@@ -77,6 +94,7 @@ def _per(top: str, a: str, b: str) -> str:
 
 def _axis_labels(ax: Axes, field: GeometryField) -> None:
     a, b = field.slice.axes
+    unit = field.slice.space.unit
     ax.set_xlabel(f"{_tex(a)} [{unit(a)}]")
     ax.set_ylabel(f"{_tex(b)} [{unit(b)}]")
     (a0, a1), (b0, b1) = field.slice.ranges
@@ -102,13 +120,14 @@ def _overlay(ax: Axes, field: GeometryField, paths: Sequence[ShapePath]) -> None
         if sl.mask_radius > MIN_MASK:
             ax.contour(field.a, field.b, field.distance, levels=[sl.mask_radius], colors="0.4",
                        linewidths=0.6)
-    points, lines = sl.singular_set()
-    for a, b in points:
-        ax.plot([a], [b], "x", color="red", markersize=9, markeredgewidth=2.2, zorder=6,
+    (a0, a1), (b0, b1) = sl.ranges
+    for a, b in sl.singular.points:
+        if a0 <= a <= a1 and b0 <= b <= b1:
+            ax.plot([a], [b], "x", color="red", markersize=9, markeredgewidth=2.2, zorder=6,
+                    gid="singular_set")
+    for curve in sl.singular.curves:
+        ax.plot(curve[:, 0], curve[:, 1], "-", color="red", linewidth=1.5, zorder=6,
                 gid="singular_set")
-    for axis, value in lines:
-        (ax.axvline if axis == 0 else ax.axhline)(value, color="red", linewidth=1.5, zorder=6,
-                                                  gid="singular_set")
     for k, path in enumerate(paths):
         colour, style = PATH_STYLES[k % len(PATH_STYLES)]
         a, b = sl.project(path.r)
@@ -129,22 +148,30 @@ def _legend(fig: Figure, field: GeometryField, paths: Sequence[ShapePath],
     handles = [Line2D([], [], color=PATH_STYLES[k % len(PATH_STYLES)][0],
                       linestyle=PATH_STYLES[k % len(PATH_STYLES)][1], linewidth=path_width(k),
                       label=path.name) for k, path in enumerate(paths)]
-    points, lines = field.slice.singular_set()
-    if points or lines:
+    sl = field.slice
+    (a0, a1), (b0, b1) = sl.ranges
+    points = [p for p in sl.singular.points if a0 <= p[0] <= a1 and b0 <= p[1] <= b1]
+    if points or sl.singular.curves:
         handles.append(Line2D([], [], color="red", marker="x" if points else None,
                               linestyle="none" if points else "-", markeredgewidth=2.2,
-                              label=r"singular set $\sin\gamma_1 = \sin\gamma_2 = 0$"))
+                              label=r"singular set: constraints on the body parallel, "
+                                    r"$\xi_Q = 0$"))
     if field.mask.any():
+        a, b = sl.axes
+        units = sorted({sl.space.unit(a), sl.space.unit(b)})
         handles.append(Patch(facecolor=MASK_COLOUR, edgecolor="0.4", hatch="////",
-                             label=f"masked: within {field.slice.mask_radius:g} rad of it"))
+                             label=f"masked: within {sl.mask_radius:g} {'/'.join(units)} "
+                                   "of it"))
     fig.legend(handles=[*handles, *extra], loc="outside lower center",
                ncols=min(4, len(handles) + len(extra)), frameon=False, fontsize="small")
 
 
 def _slice_text(field: GeometryField) -> str:
+    unit = field.slice.space.unit
     fixed = ", ".join(f"{_tex(n)} = {v:g} {unit(n)}" for n, v in field.slice.fixed_values()
                       .items())
-    return f"slice {fixed}; paths projected onto it (their other coordinates vary)"
+    return (f"{field.slice.space.robot}, slice {fixed}; paths projected onto it (their other "
+            "coordinates vary)")
 
 
 def _new_figure(panels: int) -> tuple[Figure, np.ndarray]:
@@ -183,6 +210,7 @@ def plot_connection(field: GeometryField, paths: Sequence[ShapePath] = (),
     """
     fig, axes = _new_figure(3)
     a, b = field.slice.axes
+    unit = field.slice.space.unit
     for k, (ax, name) in enumerate(zip(axes, GROUP_NAMES, strict=True)):
         size = field.magnitude(k)
         top = float(np.nanmax(size)) if np.isfinite(size).any() else 1.0
@@ -190,11 +218,11 @@ def plot_connection(field: GeometryField, paths: Sequence[ShapePath] = (),
         _arrows(ax, field, k)
         _overlay(ax, field, paths)
         _axis_labels(ax, field)
-        units = (_per(GROUP_UNIT[name], a, "") if unit(a) == unit(b)
+        units = (_per(field, GROUP_UNIT[name], a, "") if unit(a) == unit(b)
                  else f"{GROUP_UNIT[name]}/{unit(a)} and {GROUP_UNIT[name]}/{unit(b)}")
         fig.colorbar(mesh, ax=ax, shrink=0.8, label=f"length [{units}]")
-        ax.set_title(rf"${TEX[name]}$: $(-A_{{{SUB[name]}, {TEX[a]}}}, "
-                     rf"-A_{{{SUB[name]}, {TEX[b]}}})$", fontsize="medium")
+        ax.set_title(rf"${tex(name)}$: $(-A_{{{SUB[name]}, {tex(a)}}}, "
+                     rf"-A_{{{SUB[name]}, {tex(b)}}})$", fontsize="medium")
     fig.suptitle(r"Connection of eq. (15) at $p = 0$: $\xi = -A(r)\,\dot r$ restricted to the "
                  f"slice\n{_slice_text(field)}", fontsize="medium")
     _legend(fig, field, paths, [Line2D([], [], color="k", marker=r"$\rightarrow$",
@@ -267,10 +295,12 @@ def plot_curvature(field: GeometryField, paths: Sequence[ShapePath] = (),
             ax.plot(*loop.centre, "o", markersize=7, markerfacecolor="none", color="k",
                     zorder=7)
         _axis_labels(ax, field)
-        _log_colorbar(fig, mesh, ax, f"$F_{{{SUB[name]}}}$ [{_per(GROUP_UNIT[name], a, b)}]")
-        ax.set_title(rf"$F_{{{SUB[name]}}} = \partial_{{{TEX[a]}}}\omega_{{{TEX[b]}}}"
-                     rf" - \partial_{{{TEX[b]}}}\omega_{{{TEX[a]}}} + [\omega_{{{TEX[a]}}}, "
-                     rf"\omega_{{{TEX[b]}}}]$", fontsize="medium")
+        _log_colorbar(fig, mesh, ax,
+                      f"$F_{{{SUB[name]}}}$ [{_per(field, GROUP_UNIT[name], a, b)}]")
+        ta, tb = tex(a), tex(b)
+        ax.set_title(rf"$F_{{{SUB[name]}}} = \partial_{{{ta}}}\omega_{{{tb}}}"
+                     rf" - \partial_{{{tb}}}\omega_{{{ta}}} + [\omega_{{{ta}}}, "
+                     rf"\omega_{{{tb}}}]$", fontsize="medium")
     if loop is not None:
         extra.append(Line2D([], [], color="k", marker="o", markerfacecolor="none",
                             linestyle="none", label="small-loop check (geometry.json)"))
@@ -320,6 +350,7 @@ def plot_sigma(field: GeometryField, paths: Sequence[ShapePath] = (),
     """
     fig, axes = _new_figure(2)
     a, b = field.slice.axes
+    unit = field.slice.space.unit
     trace = field.sigma_trace
     mesh = _heat(axes[0], field, trace, "PuOr_r", _symlog_norm(trace))
     if np.isfinite(trace).sum() > 3:
@@ -327,7 +358,7 @@ def plot_sigma(field: GeometryField, paths: Sequence[ShapePath] = (),
     units = ("kg m$^2$/" + ("rad$^2$" if unit(a) == "rad" else "m$^2$") if unit(a) == unit(b)
              else "mixed units")
     _log_colorbar(fig, mesh, axes[0], f"trace [{units}]")
-    axes[0].set_title(rf"trace: $\sigma_{{{TEX[a]}{TEX[a]}}} + \sigma_{{{TEX[b]}{TEX[b]}}}$",
+    axes[0].set_title(rf"trace: $\sigma_{{{tex(a)}{tex(a)}}} + \sigma_{{{tex(b)}{tex(b)}}}$",
                       fontsize="medium")
     colours = ListedColormap(["tab:blue", "white", "tab:red"])
     _heat(axes[1], field, field.sigma_sign, colours, BoundaryNorm([-1.5, -0.5, 0.5, 1.5], 3))
@@ -365,5 +396,5 @@ def write_geometry_figures(field: GeometryField, paths: Sequence[ShapePath], loo
     return files
 
 
-__all__ = ["FIGURE_NAMES", "plot_connection", "plot_curvature", "plot_sigma",
+__all__ = ["FIGURE_NAMES", "plot_connection", "tex", "plot_curvature", "plot_sigma",
            "write_geometry_figures"]

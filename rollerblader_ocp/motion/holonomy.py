@@ -91,8 +91,7 @@ class ShapeLoop:
         object.__setattr__(self, "period", float(self.period))
         where = f"loop {self.centre[0]:g},{self.centre[1]:g},{self.radii[0]:g},{self.radii[1]:g}"
         try:
-            ShapeSlice(self.shape_slice.axes, self.shape_slice.fixed, self._bounding_box(),
-                       grid=MIN_GRID)
+            replace(self.shape_slice, ranges=self._bounding_box(), grid=MIN_GRID)
         except InputError as exc:
             raise InputError(f"{where}: leaves the physical shapes ({exc})") from None
         s = np.linspace(0.0, 2.0 * math.pi, 721)
@@ -101,9 +100,11 @@ class ShapeLoop:
         near = min(float(np.min(self.shape_slice.distance_to_singular(
             a0 + f * (a - a0), b0 + f * (b - b0)))) for f in np.linspace(0.0, 1.0, 41))
         if near < max(self.shape_slice.mask_radius, 1e-3):  # the disc, not only its rim
-            raise InputError(f"{where}: encloses or comes within {near:.3g} rad of the "
-                             "singular set sin(gamma1) = sin(gamma2) = 0, where the "
-                             "connection is undefined; choose another centre or smaller radii")
+            sl = self.shape_slice
+            raise InputError(f"{where}: encloses or comes within {near:.3g} of the "
+                             f"{sl.space.robot}'s singular set "
+                             f"{sl.singular.describe(sl.axes)}, where the connection is "
+                             "undefined; choose another centre or smaller radii")
 
     def _bounding_box(self) -> tuple[tuple[float, float], tuple[float, float]]:
         (a0, b0), (ra, rb) = self.centre, (abs(v) for v in self.radii)
@@ -134,7 +135,7 @@ class ShapeLoop:
         (a0, b0), (ra, rb) = self.centre, self.radii
         ia, ib = self.shape_slice.index
         r = [ca.SX(v) for v in self.shape_slice.fixed]
-        rdot = [ca.SX(0.0) for _ in range(4)]
+        rdot = [ca.SX(0.0) for _ in r]
         r[ia], r[ib] = a0 + ra * ca.cos(s), b0 + rb * ca.sin(s)
         rdot[ia], rdot[ib] = -ra * ca.sin(s) * sdot, rb * ca.cos(s) * sdot
         return ca.vertcat(*r), ca.vertcat(*rdot)
@@ -256,7 +257,7 @@ def momentum_leading_order(reduced: ReducedModel, loop: ShapeLoop,
     s, sdot = loop.phase(t)
     ia, ib = loop.shape_slice.index
     r0 = loop.shape_slice.shape(*(np.atleast_1d(c) for c in loop.centre))[0]
-    rdot = np.zeros((len(t), 4))
+    rdot = np.zeros((len(t), len(loop.shape_slice.fixed)))
     rdot[:, ia] = -loop.radii[0] * np.sin(s) * sdot
     rdot[:, ib] = loop.radii[1] * np.cos(s) * sdot
     sigma = np.asarray(reduced.sigma(r0)[0], dtype=float)

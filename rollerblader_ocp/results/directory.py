@@ -47,6 +47,7 @@ from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.paper.model import paper_model
 from rollerblader_ocp.paper.parameters import DISSIPATIVE, Parameters
+from rollerblader_ocp.robot.registry import DEFAULT_ROBOT
 
 SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
 """Columns of a simulation's ``trajectory.csv``."""
@@ -487,13 +488,39 @@ def read_solution(result_dir: Path) -> MotionRecord:
                         history=_read_history(summary, jpath))
 
 
-def read_shape_path(result_dir: Path) -> ShapePath:
+def recorded_robot(result_dir: Path) -> str | None:
+    """The robot a saved result was computed for: its summary's ``robot`` key (the default
+    robot's name when the summary has none), or None without a summary.
+
+    Raises
+    ------
+    InputError
+        A summary that is not a JSON object or whose ``robot`` is not a string.
+    """
+    for name in ("solution.json", "simulation.json"):
+        path = Path(result_dir) / name
+        if path.is_file():
+            data = _read_json(path)
+            if not isinstance(data, dict):
+                raise InputError(f"{path}: expected a JSON object")
+            if "robot" not in data:
+                return DEFAULT_ROBOT
+            return _field(data, path, "robot", (str,), "a robot name")
+    return None
+
+
+def read_shape_path(result_dir: Path, names: Sequence[str] = R.names) -> ShapePath:
     """The shape columns of a saved result's ``trajectory.csv`` (a simulation or a solve).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The shape coordinates to read (the paper's robot's by default).
 
     Returns
     -------
     ShapePath
-        Named after the directory, every row's ``(gamma1, d1, gamma2, d2)``.
+        Named after the directory, every row's shape in the order of ``names``.
 
     Raises
     ------
@@ -509,17 +536,17 @@ def read_shape_path(result_dir: Path) -> ShapePath:
         raise InputError(f"{result_dir}: no trajectory.csv (not a result of this tool)")
     lines = _read(path).splitlines()
     header = lines[0].split(",") if lines else []
-    missing = [n for n in R.names if n not in header]
+    missing = [n for n in names if n not in header]
     if missing:
         raise InputError(f"{path}: no shape column {', '.join(missing)} (expected the columns "
-                         f"{', '.join(R.names)} in its header)")
+                         f"{', '.join(names)} in its header)")
     try:
         rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
     except ValueError:
         raise InputError(f"{path}: a row does not hold {len(header)} numbers") from None
     if not rows or any(len(row) != len(header) for row in rows):
         raise InputError(f"{path}: expected rows of {len(header)} numbers after the header")
-    shape = np.asarray(rows)[:, [header.index(n) for n in R.names]]
+    shape = np.asarray(rows)[:, [header.index(n) for n in names]]
     name = "".join(c if c.isprintable() else "?" for c in result_dir.resolve().name)[:60]
     return ShapePath(name, shape, str(path))
 
@@ -626,7 +653,8 @@ __all__ = [
     "GEOMETRY_FIELDS", "GEOMETRY_SUMMARY", "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS",
     "SOLUTION_COLUMNS", "SOLUTION_LAYOUT", "atomic_directory", "solution_columns",
     "solution_layout", "check_output", "fine_refine",
-    "is_result_directory", "read_shape_path", "read_solution", "read_summary", "remove_stale",
+    "is_result_directory", "read_shape_path", "read_solution", "read_summary",
+    "recorded_robot", "remove_stale",
     "software_versions", "write_csv", "write_geometry", "write_json", "write_simulation",
     "write_solution", "write_text_atomic",
 ]

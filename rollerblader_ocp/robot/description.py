@@ -150,6 +150,27 @@ class Contact:
 
 
 @dataclass(frozen=True)
+class GeometryDefaults:
+    """What ``rollerblader-ocp geometry`` shows of this robot unless told otherwise.
+
+    Parameters
+    ----------
+    axes : tuple of str
+        Two joint coordinates: the default slice (empty: chosen from the model).
+    shape : tuple of (str, float)
+        Default values of joint coordinates: the fixed values of a slice and the centre of
+        the small-loop check (the others: the middle of their joint bounds).
+    gaits : tuple of str
+        Named simulation problems of this robot whose shape paths every geometry figure
+        draws.
+    """
+
+    axes: tuple[str, ...] = ()
+    shape: tuple[tuple[str, float], ...] = ()
+    gaits: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class RobotDescription:
     """A planar robot: a body, links and contacts, with named parameters.
 
@@ -177,6 +198,8 @@ class RobotDescription:
         Where its design and values come from.
     source : str
         The file it was read from (for result summaries; empty when built in code).
+    geometry : GeometryDefaults
+        The ``[geometry]`` table: defaults of the ``geometry`` command (docs/geometry.md).
 
     Raises
     ------
@@ -195,6 +218,7 @@ class RobotDescription:
     summary: str = ""
     reference: str = ""
     source: str = ""
+    geometry: GeometryDefaults = GeometryDefaults()
 
     def __post_init__(self) -> None:
         check_name(self.name, "robot name")
@@ -216,6 +240,7 @@ class RobotDescription:
         self._check_names()
         self._check_tree()
         self._check_values()
+        self._check_geometry()
 
     # ------------------------------------------------------------------ validation
     def _check_names(self) -> None:
@@ -245,6 +270,18 @@ class RobotDescription:
         if self.slaved and len(self.slaved) != len(self.contacts):
             raise InputError(f"robot {self.name!r}: name one slaved velocity per contact "
                              f"({len(self.contacts)}), got {len(self.slaved)}")
+
+    def _check_geometry(self) -> None:
+        geo = self.geometry
+        if geo.axes and (len(geo.axes) != 2 or geo.axes[0] == geo.axes[1]):
+            raise InputError(f"robot {self.name!r}: [geometry] axes: expected two different "
+                             f"coordinates, got {shown(list(geo.axes))}")
+        for name in (*geo.axes, *(n for n, _ in geo.shape)):
+            if name not in self.coordinates:
+                raise InputError(f"robot {self.name!r}: [geometry]: {shown(name)} is not a "
+                                 f"joint coordinate ({', '.join(self.coordinates)})")
+        for name, value in geo.shape:
+            _number(value, f"[geometry] shape {name!r}")
 
     def _check_tree(self) -> None:
         names = {lk.name: lk for lk in self.links}
@@ -367,4 +404,5 @@ def _unit(direction: tuple[float, float], what: str) -> None:
                          f"(length {math.hypot(dx, dy):.6g})")
 
 
-__all__ = ["C_ROLL", "Contact", "Inertial", "Joint", "Link", "RobotDescription", "check_name"]
+__all__ = ["C_ROLL", "Contact", "GeometryDefaults", "Inertial", "Joint", "Link",
+           "RobotDescription", "check_name"]

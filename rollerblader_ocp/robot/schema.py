@@ -17,6 +17,7 @@ from rollerblader_ocp.robot.description import (
     MAX_CONTACTS,
     MAX_LINKS,
     Contact,
+    GeometryDefaults,
     Inertial,
     Joint,
     Link,
@@ -132,12 +133,31 @@ def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
         vel.finish()
     links = tuple(_link(t) for t in _tables(root, "links", MAX_LINKS))
     contacts = tuple(_contact(t) for t in _tables(root, "contacts", MAX_CONTACTS))
+    geometry = _geometry(root)
     root.finish()
     try:
         return RobotDescription(name, inertial, links, contacts, params, slaved, box,
-                                summary, reference, str(Path(path).resolve()))
+                                summary, reference, str(Path(path).resolve()), geometry)
     except InputError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None
+
+
+def _geometry(root: Table) -> GeometryDefaults:
+    """The optional ``[geometry]`` table: ``axes``, ``shape`` and ``gaits``."""
+    table = root.table("geometry", required=False)
+    if table is None:
+        return GeometryDefaults()
+    axes = table.strings("axes", ())
+    if axes and len(axes) != 2:
+        raise table.fail("axes", "two joint coordinates", list(axes))
+    shape_table = table.table("shape", required=False)
+    shape: tuple[tuple[str, float], ...] = ()
+    if shape_table is not None:
+        shape = tuple((k, shape_table.number(k)) for k in list(shape_table.data))
+        shape_table.finish()
+    gaits = table.strings("gaits", ())
+    table.finish()
+    return GeometryDefaults(axes, shape, gaits)
 
 
 def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription] | None

@@ -42,6 +42,8 @@ results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp geometry --result results/forward_gait \
 	  --result results/periodic_forward --result results/rotary_gait \
 	  --result results/periodic_rotary > /dev/null || failed="$$failed geometry"; \
+	$(VENV)/bin/rollerblader-ocp geometry --robot snakeboard \
+	  --out results/geometry_snakeboard > /dev/null || failed="$$failed geometry_snakeboard"; \
 	if [ -n "$$failed" ]; then echo "not solved and verified:$$failed"; exit 1; fi
 
 # One report, a section per robot: the paper's robot first, then each description.

@@ -406,7 +406,7 @@ def _triple(values: dict) -> str:
 
 def _print_geometry(s: dict, result_dir: Path) -> None:
     sl, c = s["slice"], s["loop_check"]
-    fixed = ", ".join(f"{n} = {v:g}" for n, v in sl["fixed"].items())
+    fixed = ", ".join(f"{n} = {v:g}" for n, v in sl["fixed"].items()) or "no other coordinates"
     singular = sl["singular_set"]
     found = (f"{len(singular['points'])} point(s), {len(singular['curves'])} curve(s)"
              if singular["points"] or singular["curves"] else "not met by the slice")

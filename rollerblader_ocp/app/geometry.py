@@ -28,7 +28,7 @@ from rollerblader_ocp.model.geometry import (
     show_singular_set,
 )
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.reduced import check_fiber
+from rollerblader_ocp.model.reduced import check_fiber, fiber_dimensions
 from rollerblader_ocp.motion.holonomy import LoopCheck, ShapeLoop, check_loop
 from rollerblader_ocp.results import directory as results
 from rollerblader_ocp.robot.description import RobotDescription
@@ -80,15 +80,18 @@ def geometry_model(robot: RobotDescription, limits: Limits | None = None) -> Red
         ``robots/`` that have both.
     """
     full = MechanicalModel(robot)
-    try:
-        reduced = ReducedModel(full)
-        shape_space(reduced)
-    except InputError as exc:
-        lacks = str(exc).split(";")[0]
-        raise InputError(f"--robot {robot.name}: geometry needs a reduced model with two or "
-                         f"more shape coordinates, and {lacks.removeprefix('the ')}; robots "
-                         f"that have one: {', '.join(geometry_robots(limits))}") from None
-    return reduced
+    dimension = min(fiber_dimensions(full))
+    if full.nk != 2 or dimension != 1:
+        lacks = (f"no reduced model ({full.nk} contact(s), constrained fiber of dimension "
+                 f"{dimension} over its joint bounds; the reduction needs two contacts and "
+                 "dimension 1)")
+    elif len(robot.links) < 2:
+        lacks = f"one shape coordinate ({robot.coordinates[0]}); a slice needs two"
+    else:
+        return ReducedModel(full)
+    raise InputError(f"--robot {robot.name}: geometry needs a reduced model and two shape "
+                     f"coordinates; {robot.name} has {lacks}; robots that have both: "
+                     f"{', '.join(geometry_robots(limits))}")
 
 
 def geometry_robots(limits: Limits | None = None) -> list[str]:

@@ -25,11 +25,14 @@ from rollerblader_ocp.model.geometry import (
     ShapeSlice,
     SliceGeometry,
     definiteness,
+    find_singular_set,
     sample,
     se2_bracket,
     se2_log,
-    singular_distance,
+    shape_space,
 )
+from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.motion.holonomy import (
     ShapeLoop,
     curvature_flux,
@@ -38,6 +41,7 @@ from rollerblader_ocp.motion.holonomy import (
     momentum_leading_order,
 )
 from rollerblader_ocp.results.directory import read_shape_path
+from rollerblader_ocp.robot.registry import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 CENTRE = (0.5, -0.4)
@@ -46,13 +50,24 @@ EPS = (0.04, 0.02, 0.01, 0.005)
 
 
 @pytest.fixture(scope="module")
-def geometry(reduced) -> SliceGeometry:
-    return SliceGeometry(reduced)
+def reduced() -> ReducedModel:
+    """The paper's robot built from robots/rollerblader.toml, as the geometry command runs it."""
+    return ReducedModel(MechanicalModel(load_robot("rollerblader")))
 
 
 @pytest.fixture(scope="module")
-def default_slice() -> ShapeSlice:
-    return ShapeSlice()
+def space(reduced):
+    return shape_space(reduced)
+
+
+@pytest.fixture(scope="module")
+def geometry(reduced) -> SliceGeometry:
+    return SliceGeometry(reduced, ("gamma1", "gamma2"))
+
+
+@pytest.fixture(scope="module")
+def default_slice(reduced, space) -> ShapeSlice:
+    return ShapeSlice(space).located(reduced)
 
 
 def circle(shape_slice, eps, **kw) -> ShapeLoop:
@@ -167,7 +182,8 @@ def test_curvature_against_finite_differences_of_the_sampled_connection(geometry
     """Central differences of the sampled omega at spacing h: d_omega to O(h^2)."""
     errors = []
     for half in (0.01, 0.005):  # h = 1e-3, 5e-4
-        sl = ShapeSlice(ranges=((CENTRE[0] - half, CENTRE[0] + half),
+        sl = ShapeSlice(shape_space(geometry.reduced),
+                        ranges=((CENTRE[0] - half, CENTRE[0] + half),
                                 (CENTRE[1] - half, CENTRE[1] + half)), grid=21)
         field = sample(geometry, sl)
         h = field.a[1] - field.a[0]
@@ -181,10 +197,12 @@ def test_curvature_against_finite_differences_of_the_sampled_connection(geometry
 
 
 # --------------------------------------------------------------------------- sampling
-def test_mask_singular_set_and_fields(geometry):
-    sl = ShapeSlice(grid=41, mask_radius=0.12)
+def test_mask_singular_set_and_fields(geometry, space):
+    sl = ShapeSlice(space, grid=41, mask_radius=0.12)
     field = sample(geometry, sl)
-    assert sl.singular_set() == ([(0.0, 0.0)], [])
+    singular = field.slice.singular
+    assert singular.points.tolist() == [[0.0, 0.0]] and singular.curves == ()
+    assert sl.ranges == ((-1.0, 1.0), (-1.0, 1.0))  # the joint bounds +- 0.8 widened by 1/8
     assert np.array_equal(field.mask, field.distance < 0.12)
     assert field.mask.sum() == 21  # spacing 0.05: |(i, j)| < 2.4 grid steps from the origin
     for values in (field.omega_a, field.F, field.sigma):
@@ -198,13 +216,29 @@ def test_mask_singular_set_and_fields(geometry):
     assert data["a"][0] == -1.0 and len(data["sigma_sign"]) == 41
 
 
-def test_singular_distance_and_line():
-    assert singular_distance(3.0, 0.0) == pytest.approx(math.pi - 3.0)
-    sl = ShapeSlice(axes=("gamma1", "d1"), fixed=(0.0, 0.1, 0.0, 0.125),
-                    ranges=((-1.0, 1.0), (0.08, 0.17)), grid=5)
-    assert sl.singular_set() == ([], [(0, 0.0)])
-    assert ShapeSlice(axes=("d1", "d2"), ranges=((0.1, 0.2), (0.1, 0.2))).singular_set() == \
-        ([], [])
+def test_singular_set_found_from_the_model(reduced, space):
+    """The zeros of xi_Q: sin(gamma1) = sin(gamma2) = 0 for every extension (the paper)."""
+    sl = ShapeSlice(space, ("gamma1", "d1"), (0.0, 0.1, 0.0, 0.125), grid=5).located(reduced)
+    (line,) = sl.singular.curves  # gamma2 = 0 fixed: the line gamma1 = 0
+    assert sl.singular.points.shape == (0, 2)
+    assert np.max(np.abs(line[:, 0])) < 1e-12
+    assert line[:, 1].min() <= 0.09375 and line[:, 1].max() >= 0.15625  # crosses the slice
+    assert sl.distance_to_singular(np.array([0.3]), np.array([0.12])) == pytest.approx(0.3)
+    off = ShapeSlice(space, ("gamma1", "d1"), (0.0, 0.1, 0.4, 0.125), grid=5).located(reduced)
+    assert off.singular.empty  # gamma2 = 0.4: the slice misses the set
+    assert ShapeSlice(space, ("d1", "d2")).located(reduced).singular.empty
+    wide = ShapeSlice(space, ranges=((-3.0, 3.0), (-3.0, 0.5)), grid=41, mask_radius=0.0)
+    points = find_singular_set(reduced, wide).points  # (+-pi, .) lie outside |gamma| < pi
+    assert points.shape == (1, 2) and np.max(np.abs(points)) < 1e-12
+
+
+def test_singular_set_is_where_omega_degenerates(reduced, rng):
+    """det Omega = -+ I~ = -+ xi_Q^T M_gg xi_Q: zero exactly where xi_Q = 0."""
+    det = ca.Function("det", [reduced.r], [ca.det(reduced.Omega)])
+    for _ in range(5):
+        r = [rng.uniform(-1, 1), rng.uniform(0.1, 0.15), rng.uniform(-1, 1), rng.uniform(0.1, 0.15)]
+        inertia = float(reduced.locked_inertia(r)[0])
+        assert abs(float(det(r))) == pytest.approx(inertia, rel=1e-12)
 
 
 def test_definiteness_classes():
@@ -213,8 +247,9 @@ def test_definiteness_classes():
     assert definiteness(blocks).tolist() == [1.0, -1.0, 0.0, 0.0]
 
 
-def test_sigma_is_indefinite_over_the_default_slice_and_null_along_the_paper_gaits(geometry):
-    field = sample(geometry, ShapeSlice(grid=21))
+def test_sigma_is_indefinite_over_the_default_slice_and_null_along_the_paper_gaits(geometry,
+                                                                                   space):
+    field = sample(geometry, ShapeSlice(space, grid=21))
     assert np.all(field.sigma_sign[~field.mask] == 0.0)
     for g in (0.3, 0.7):  # eq. (20): symmetric motion on gamma2 = -gamma1, antisymmetric on =
         for sign in (-1.0, 1.0):
@@ -228,19 +263,23 @@ def test_sigma_is_indefinite_over_the_default_slice_and_null_along_the_paper_gai
     [
         ({"axes": ("gamma1", "gamma1")}, "the two axes must differ"),
         ({"axes": ("gamma1", "theta")}, "unknown shape coordinate"),
-        ({"ranges": ((-4.0, 1.0), (-1.0, 1.0))}, "|gamma| < pi"),
+        ({"ranges": ((-4.0, 1.0), (-1.0, 1.0))}, "|gamma1| < pi"),
         ({"ranges": ((1.0, -1.0), (-1.0, 1.0))}, "expected lo < hi"),
         ({"grid": 2}, "expected an integer >= 5"),
-        ({"fixed": (0.0, -0.1, 0.0, 0.125)}, "a leg extension must be in"),
+        ({"fixed": (0.0, -0.1, 0.0, 0.125)}, "a prismatic coordinate must be in (0, 1] m"),
         ({"mask_radius": -1.0}, "expected a radius >= 0"),
-        ({"axes": ("d1", "d2"), "fixed": (0.0, 0.1, 0.0, 0.1),
-          "ranges": ((0.1, 0.2), (0.1, 0.2))}, "whole slice lies on the singular set"),
     ],
 )
-def test_slice_refuses_bad_input(kwargs, fragment):
+def test_slice_refuses_bad_input(space, kwargs, fragment):
     with pytest.raises(InputError) as info:
-        ShapeSlice(**kwargs)
+        ShapeSlice(space, **kwargs)
     assert fragment in str(info.value)
+
+
+def test_a_slice_on_the_singular_set_is_refused(reduced, space):
+    sl = ShapeSlice(space, ("d1", "d2"), (0.0, 0.1, 0.0, 0.1), ((0.1, 0.2), (0.1, 0.2)))
+    with pytest.raises(InputError, match="whole slice lies on the reduced model's singular"):
+        sl.located(reduced)
 
 
 def test_loop_refuses_the_singular_set(default_slice):
@@ -291,7 +330,7 @@ def test_momentum_effect_depends_on_the_time_law_and_not_on_the_direction(reduce
     effect_cw = driven_holonomy(reduced, clockwise).z[2] - kin_cw[2]
     assert effect_ccw < 0 and effect_cw < 0  # the momentum part does not reverse with the loop
     # uniform speed: p(T) = pi^2 eps^2 trace(sigma_ab) / T at leading order
-    trace = np.trace(np.asarray(SliceGeometry(reduced).sigma_block(
+    trace = np.trace(np.asarray(SliceGeometry(reduced, ("gamma1", "gamma2")).sigma_block(
         [CENTRE[0], 0.125, CENTRE[1], 0.125])))
     run = driven_holonomy(reduced, uniform)
     assert run.p == pytest.approx(math.pi**2 * eps**2 * trace, rel=0.05)
@@ -341,7 +380,7 @@ def test_geometry_cli_writes_figures_fields_and_summary(tmp_path, capsys):
         (["--axes", "gamma1,gamma1"], "--axes gamma1,gamma1: the two axes must differ"),
         (["--axes", "gamma1,phi"], "--axes 'phi': unknown shape coordinate"),
         (["--fix", "gamma1=0.2"], "--fix 'gamma1': expected one of d1, d2"),
-        (["--range", "gamma1=-3.5:0"], "--range gamma1 = -3.5: a leg angle must satisfy"),
+        (["--range", "gamma1=-3.5:0"], "--range gamma1 = -3.5: an angle must satisfy"),
         (["--range", "gamma1=0:0"], "expected lo < hi"),
         (["--grid", "500"], "exceeds the limit of 201 points per axis"),
         (["--loop", "0.02,0.0"], "singular set"),
@@ -378,7 +417,7 @@ def test_geometry_subprocess_other_slice(tmp_path):
         capture_output=True, text=True, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.startswith("geometry over gamma1,d1 (gamma2 = 0, d2 = 0.125)")
+    assert proc.stdout.startswith("rollerblader geometry over gamma1,d1 (gamma2 = 0, d2 = 0.125)")
     summary = json.loads((out / "geometry.json").read_text())
     assert summary["slice"]["masked_points"] > 0  # the line gamma1 = 0 is singular
     assert summary["loop_check"]["flux_relative_error"] < 0.01
@@ -406,3 +445,120 @@ def test_a_loop_enclosing_the_singular_point_is_refused(tmp_path, capsys):
                  str(tmp_path / "g")]) == 2
     assert "encloses" in capsys.readouterr().err
     assert not (tmp_path / "g").exists()
+
+
+# --------------------------------------------------------------------------- other robots
+SNAKEBOARD = {"m": 5.0, "J": 0.58, "Jr": 0.2, "Jw": 0.01, "l": 0.4}
+
+
+@pytest.fixture(scope="module")
+def snakeboard() -> ReducedModel:
+    return ReducedModel(MechanicalModel(load_robot("snakeboard")))
+
+
+def snakeboard_connection(phi_f: float, phi_b: float) -> np.ndarray:
+    """The snakeboard's connection by hand (Ostrowski et al. 1994; Bullo & Lewis 2003).
+
+    At the identity the wheels at (+-l, 0) rolling along (cos phi, sin phi) allow
+    ``-sin(phi) xi_x + cos(phi) (xi_y +- l xi_theta) = 0``; the body velocities allowed by
+    both lie along ``a = w_f x w_b = (-2 l c_f c_b, -l sin(phi_f + phi_b), sin(phi_b -
+    phi_f))``.  With ``T = m |v|^2 / 2 + J w^2 / 2 + Jr (w + psidot)^2 / 2 + Jw (w +
+    phidot_f)^2 / 2 + Jw (w + phidot_b)^2 / 2`` the momentum along ``a`` is ``p = m (a_x
+    xi_x + a_y xi_y) + a_theta (Jt xi_theta + Jr psidot + Jw (phidot_f + phidot_b))``, ``Jt = J
+    + Jr + 2 Jw``; at ``p = 0`` with ``xi = s a``: ``xi = -A rdot``, ``A = a a_theta (Jr, Jw,
+    Jw) / (m (a_x^2 + a_y^2) + Jt a_theta^2)``, columns in the order ``(psi, phi_f, phi_b)``.
+    """
+    m, J, Jr, Jw, l = (SNAKEBOARD[k] for k in ("m", "J", "Jr", "Jw", "l"))
+    a = np.array([-2.0 * l * math.cos(phi_f) * math.cos(phi_b), -l * math.sin(phi_f + phi_b),
+                  math.sin(phi_b - phi_f)])
+    D = m * (a[0] ** 2 + a[1] ** 2) + (J + Jr + 2.0 * Jw) * a[2] ** 2
+    return np.outer(a * a[2] / D, [Jr, Jw, Jw])
+
+
+def test_snakeboard_connection_against_its_closed_form(snakeboard, rng):
+    points = [(0.5, -0.3), (0.0, 0.7), (-1.2, 0.4)]
+    points += [tuple(rng.uniform(-1.4, 1.4, 2)) for _ in range(5)]
+    for phi_f, phi_b in points:
+        A = np.asarray(snakeboard.connection([0.37, phi_f, phi_b]))  # psi is cyclic
+        assert np.allclose(A, snakeboard_connection(phi_f, phi_b), rtol=0.0, atol=1e-10)
+    # the classic coupled snakeboard (phi_b = -phi_f) with J + Jr + 2 Jw = m l^2:
+    # xi_theta = -(Jr / (m l^2)) sin^2(phi) psidot, xi_x = -(Jr / (2 m l)) sin(2 phi) psidot
+    m, Jr, l = SNAKEBOARD["m"], SNAKEBOARD["Jr"], SNAKEBOARD["l"]
+    for phi in (0.2, 0.6, 1.0):
+        A = np.asarray(snakeboard.connection([0.0, phi, -phi]))
+        assert A[2, 0] == pytest.approx(Jr * math.sin(phi) ** 2 / (m * l * l), abs=1e-12)
+        assert A[0, 0] == pytest.approx(Jr * math.sin(2 * phi) / (2 * m * l), abs=1e-12)
+        assert abs(A[1, 0]) < 1e-15
+
+
+def test_snakeboard_curvature_by_ad_against_differences_of_its_closed_form(snakeboard):
+    """F of (phi_f, phi_b) by CasADi AD vs central differences of the closed form (h = 1e-5)."""
+    geometry = SliceGeometry(snakeboard, ("phi_f", "phi_b"))
+    h = 1e-5
+    for phi_f, phi_b in ((0.5, -0.3), (1.0, 0.8), (-0.4, 1.3)):
+        def omega(a, b, k):
+            return -snakeboard_connection(a, b)[:, k]
+        d_a_omega_b = (omega(phi_f + h, phi_b, 2) - omega(phi_f - h, phi_b, 2)) / (2 * h)
+        d_b_omega_a = (omega(phi_f, phi_b + h, 1) - omega(phi_f, phi_b - h, 1)) / (2 * h)
+        expected = d_a_omega_b - d_b_omega_a + se2_bracket(omega(phi_f, phi_b, 1),
+                                                           omega(phi_f, phi_b, 2))
+        F = np.asarray(geometry.curvature([0.0, phi_f, phi_b])[0]).ravel()
+        assert np.allclose(F, expected, rtol=1e-7, atol=1e-10)  # measured ~1e-11 absolute
+
+
+def test_snakeboard_singular_set_from_its_model(snakeboard):
+    """Both axles across the board (cos phi_f = cos phi_b = 0): the constraints coincide."""
+    space = shape_space(snakeboard)
+    assert space.names == ("psi", "phi_f", "phi_b") and space.axes == ("phi_f", "phi_b")
+    assert space.units == ("rad",) * 3 and space.defaults == (0.0, 0.5, -0.3)
+    sl = ShapeSlice(space, ranges=((-2.0, 2.0), (-2.0, 2.0)), grid=41).located(snakeboard)
+    found = sorted(map(tuple, np.round(sl.singular.points / (math.pi / 2)).astype(int)))
+    assert found == [(-1, -1), (-1, 1), (1, -1), (1, 1)] and sl.singular.curves == ()
+    assert np.max(np.abs(np.abs(sl.singular.points) - math.pi / 2)) < 1e-12
+
+
+def test_snakeboard_small_loop_and_cli(tmp_path, capsys, snakeboard):
+    out = tmp_path / "gs"
+    assert main(["geometry", "--robot", "snakeboard", "--grid", "21", "--out", str(out),
+                 "--json", "--result", str(ROOT / "results" / "snakeboard_forward")]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["robot"] == "snakeboard" and s["slice"]["axes"] == ["phi_f", "phi_b"]
+    assert s["slice"]["fixed"] == {"psi": 0.0}
+    assert s["slice"]["ranges"] == {"phi_f": [-1.9, 1.9], "phi_b": [-1.9, 1.9]}  # to show it
+    assert len(s["slice"]["singular_set"]["points"]) == 4
+    assert [p["name"] for p in s["paths"]] == ["snakeboard_drive", "snakeboard_quadrature",
+                                               "snakeboard_forward"]
+    c = s["loop_check"]
+    assert c["centre"] == {"phi_f": 0.5, "phi_b": -0.3}
+    assert c["flux_relative_error"] < 1e-4  # measured 2.0e-5
+    assert c["twice_the_period"]["max_difference"] < 1e-9
+    fields = json.loads((out / "fields.json").read_text())
+    assert fields["units"] == {"phi_f": "rad", "phi_b": "rad"}
+    assert np.allclose(np.asarray(fields["connection"]["xi_theta"]["a"][10][10]),
+                       -snakeboard_connection(0.0, 0.0)[2, 1], atol=1e-12)
+    assert main(["geometry", "--robot", "snakeboard", "--grid", "11", "--loop=1.5,1.5,0.2,0.2",
+                 "--out", str(tmp_path / "g2")]) == 2
+    err = capsys.readouterr().err
+    assert "encloses" in err and "snakeboard's singular set" in err and err.count("\n") == 1
+
+
+def test_a_robot_without_a_reduced_model_is_refused(tmp_path, capsys):
+    for robot, lacks in (("chaplygin_sleigh", "has no reduced model (1 contact(s), "
+                                              "constrained fiber of dimension 2"),
+                         ("roller_racer", "has one shape coordinate (phi)")):
+        assert main(["geometry", "--robot", robot, "--out", str(tmp_path / robot)]) == 2
+        err = capsys.readouterr().err
+        assert f"--robot {robot}: geometry needs a reduced model" in err and lacks in err
+        assert "robots that have both: rollerblader, snakeboard, wheeled_skater" in err
+        assert err.count("\n") == 1 and not (tmp_path / robot).exists()
+
+
+def test_a_result_of_another_robot_is_refused(tmp_path, capsys):
+    cases = ((["--robot", "snakeboard"], "forward_gait", "'rollerblader', not of 'snakeboard'"),
+             ([], "snakeboard_drive", "'snakeboard', not of 'rollerblader'"))
+    for flags, result, both in cases:
+        assert main(["geometry", *flags, "--grid", "11", "--result",
+                     str(ROOT / "results" / result), "--out", str(tmp_path / "g")]) == 2
+        err = capsys.readouterr().err
+        assert f"a result of robot {both}" in err and err.count("\n") == 1
+        assert not (tmp_path / "g").exists()

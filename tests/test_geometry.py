@@ -468,9 +468,9 @@ def snakeboard_connection(phi_f: float, phi_b: float) -> np.ndarray:
     + Jr + 2 Jw``; at ``p = 0`` with ``xi = s a``: ``xi = -A rdot``, ``A = a a_theta (Jr, Jw,
     Jw) / (m (a_x^2 + a_y^2) + Jt a_theta^2)``, columns in the order ``(psi, phi_f, phi_b)``.
     """
-    m, J, Jr, Jw, l = (SNAKEBOARD[k] for k in ("m", "J", "Jr", "Jw", "l"))
-    a = np.array([-2.0 * l * math.cos(phi_f) * math.cos(phi_b), -l * math.sin(phi_f + phi_b),
-                  math.sin(phi_b - phi_f)])
+    m, J, Jr, Jw, arm = (SNAKEBOARD[k] for k in ("m", "J", "Jr", "Jw", "l"))
+    a = np.array([-2.0 * arm * math.cos(phi_f) * math.cos(phi_b),
+                  -arm * math.sin(phi_f + phi_b), math.sin(phi_b - phi_f)])
     D = m * (a[0] ** 2 + a[1] ** 2) + (J + Jr + 2.0 * Jw) * a[2] ** 2
     return np.outer(a * a[2] / D, [Jr, Jw, Jw])
 
@@ -483,11 +483,11 @@ def test_snakeboard_connection_against_its_closed_form(snakeboard, rng):
         assert np.allclose(A, snakeboard_connection(phi_f, phi_b), rtol=0.0, atol=1e-10)
     # the classic coupled snakeboard (phi_b = -phi_f) with J + Jr + 2 Jw = m l^2:
     # xi_theta = -(Jr / (m l^2)) sin^2(phi) psidot, xi_x = -(Jr / (2 m l)) sin(2 phi) psidot
-    m, Jr, l = SNAKEBOARD["m"], SNAKEBOARD["Jr"], SNAKEBOARD["l"]
+    m, Jr, arm = SNAKEBOARD["m"], SNAKEBOARD["Jr"], SNAKEBOARD["l"]
     for phi in (0.2, 0.6, 1.0):
         A = np.asarray(snakeboard.connection([0.0, phi, -phi]))
-        assert A[2, 0] == pytest.approx(Jr * math.sin(phi) ** 2 / (m * l * l), abs=1e-12)
-        assert A[0, 0] == pytest.approx(Jr * math.sin(2 * phi) / (2 * m * l), abs=1e-12)
+        assert A[2, 0] == pytest.approx(Jr * math.sin(phi) ** 2 / (m * arm * arm), abs=1e-12)
+        assert A[0, 0] == pytest.approx(Jr * math.sin(2 * phi) / (2 * m * arm), abs=1e-12)
         assert abs(A[1, 0]) < 1e-15
 
 

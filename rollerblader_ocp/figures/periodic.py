@@ -16,12 +16,11 @@ from matplotlib.lines import Line2D
 from rollerblader_ocp.figures.figure import (
     GREY,
     configuration,
-    draw_robot,
     film_strip,
     finite_points,
-    robot_extent,
     save,
 )
+from rollerblader_ocp.figures.robot_drawing import drawing_for
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.periods import PeriodicMotion
 
@@ -40,10 +39,12 @@ def _period_starts(traj: Trajectory, periods: int) -> np.ndarray:
 
 
 def _plan(ax: Axes, traj: Trajectory, periods: int, colour: str, label: str, lims) -> None:
-    """Centre path, skate traces and the robot at every period start."""
+    """Centre path, contact traces and the robot at every period start (the robot drawn
+    by its model's drawing strategy, :func:`~rollerblader_ocp.figures.robot_drawing.
+    drawing_for`)."""
     geo = traj.geometry()
-    b = traj.model.params.b
-    for key, style in (("tip1", ":"), ("tip2", ":"), ("centre", "-")):
+    drawing = drawing_for(traj.model)
+    for key, style in (*((k, ":") for k in drawing.traces), ("centre", "-")):
         pts = geo[key]
         ax.plot(pts[:, 0], pts[:, 1], style, color=colour if key == "centre" else GREY,
                 linewidth=1.2 if key == "centre" else 0.8, gid=f"{label}_{key}")
@@ -51,8 +52,8 @@ def _plan(ax: Axes, traj: Trajectory, periods: int, colour: str, label: str, lim
     snap = traj.geometry(starts)
     for k in range(len(starts)):
         alpha = 0.35 + 0.65 * k / max(1, len(starts) - 1)
-        draw_robot(ax, configuration(snap, k), b, alpha=alpha, color=colour, linewidth=1.0,
-                   zorder=2.0 + k)
+        drawing.draw(ax, configuration(snap, k), alpha=alpha, color=colour, linewidth=1.0,
+                     zorder=2.0 + k)
     (lo, hi) = lims
     ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal", xlabel="x [m]",
            ylabel="y [m]")
@@ -62,7 +63,7 @@ def _plan(ax: Axes, traj: Trajectory, periods: int, colour: str, label: str, lim
 def _limits(trajectories: list[Trajectory]):
     los, his = [], []
     for traj in trajectories:
-        lo, hi = robot_extent(traj.geometry(), traj.model.params.b)
+        lo, hi = drawing_for(traj.model).extent(traj.geometry())
         los.append(lo)
         his.append(hi)
     lo, hi = np.min(los, axis=0), np.max(his, axis=0)
@@ -165,7 +166,7 @@ def plot_periodic_comparison(motion: PeriodicMotion, name: str, ok: bool = True,
         axes[0, 1].set_axis_off()
     _progress(axes[1, 0], motion)
     _efforts(axes[1, 1], motion)
-    c_roll = motion.optimum.model.params.c_roll
+    c_roll = motion.optimum.model.c_roll
     title = (f"{name}: steady periodic gait, {motion.periods} periods, "
              f"rolling resistance c_roll = {c_roll:g} N s/m")
     fig.suptitle(title if ok else f"{title}  [NOT VERIFIED]", color=None if ok else "red")
@@ -177,7 +178,8 @@ def plot_periodic_comparison(motion: PeriodicMotion, name: str, ok: bool = True,
         if motion.baseline_kind != "exact drive":
             what += f"; effort {motion.baseline_kind}"
         handles.append(Line2D([], [], color=BASELINE, label=what))
-    handles.append(Line2D([], [], color=GREY, linestyle=":", label="skate traces"))
+    traces = drawing_for(motion.optimum.model).labels[2].removesuffix(" so far")
+    handles.append(Line2D([], [], color=GREY, linestyle=":", label=traces))
     fig.legend(handles=handles, loc="outside lower center", ncols=2, frameon=False,
                fontsize="small")
     return save(fig, path)
@@ -201,7 +203,7 @@ def plot_periods(motion: PeriodicMotion, name: str, path: str | Path | None = No
              f"dy = {_num(dy)} m, " + r"d$\theta$" + f" = {_num(dth)} rad")
     if not finite_points(traj.q[:, :2]).size:
         title += "  [not finite]"
-    return film_strip(traj, times, title, path)
+    return film_strip(traj, times, title, path, drawing=drawing_for(traj.model))
 
 
 def write_periodic_figures(motion: PeriodicMotion, name: str, ok: bool, outdir: str | Path,

@@ -346,6 +346,10 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     description = root.string("description", "")
     settings = _ocp_settings(root)
     robot = problem_robot(root, load_robot)
+    if robot is not None and settings["baseline"] is not None:
+        raise ProblemFileError(
+            f"{path}: key 'ocp.baseline': a baseline drives a paper gait file's shape "
+            f"(GaitProblem), which robot {robot.name!r} cannot follow; remove the key")
     if robot is not None:
         tables = _robot_tables(root, robot)
         start, end, bounds, params = (tables[k] for k in ("start", "end", "bounds", "params"))

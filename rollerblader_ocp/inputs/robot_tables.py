@@ -1,7 +1,9 @@
 """The robot-specific tables of an OCP file for a described robot (``robot = "..."``).
 
 The keys come from the description: ``[start]`` and ``[end]`` give the pose and every joint
-coordinate by name (the end may give a displacement ``dx, dy, dtheta`` instead of a pose),
+coordinate by name (the end may give a displacement ``dx, dy, dtheta`` instead of a pose);
+``[start] kind = "periodic"`` gives the start pose only and ``[end]`` the stride per period
+``dx, dy, dtheta`` (a steady periodic gait, which needs the robot's ``c_roll > 0``);
 ``[bounds]`` bounds any coordinate or input by name (defaults: the joint bounds of the
 description, free inputs), and ``[cost] weights`` has one weight per input.  The paper's
 robot keeps its own tables (:mod:`rollerblader_ocp.inputs.ocp_file`).
@@ -14,7 +16,7 @@ import math
 from rollerblader_ocp.core.errors import ProblemFileError
 from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
-from rollerblader_ocp.ocp.problem import Bounds, RobotState
+from rollerblader_ocp.ocp.problem import Bounds, PeriodicEnd, PeriodicStart, RobotState
 from rollerblader_ocp.robot.description import RobotDescription
 
 POSE_NAMES = ("x", "y", "theta")
@@ -28,19 +30,49 @@ def _coordinates(table: Table, robot: RobotDescription, defaults=None) -> tuple[
                  for i, name in enumerate(robot.coordinates))
 
 
-def robot_start(root: Table, robot: RobotDescription) -> RobotState:
-    """``[start]``: at rest at the pose and the joint coordinates given (pose default 0)."""
+def frictionless_periodic(source, robot: RobotDescription) -> str:
+    """The one-line refusal of a periodic problem for ``robot`` without rolling resistance."""
+    return (f"{source}: key 'start.kind': a periodic problem needs rolling resistance, but "
+            f"robot {robot.name!r} has c_roll = 0 (its description's value and the file's "
+            "[parameters]): without dissipation it coasts through any stride at zero effort, "
+            "so the minimum is not a gait; set [parameters] c_roll > 0 (N s/m)")
+
+
+def robot_start(root: Table, robot: RobotDescription) -> RobotState | PeriodicStart:
+    """``[start]``: at rest at the pose and the joint coordinates given (pose default 0); or
+    ``kind = "periodic"``: the pose only (shape, shape rates and velocities free)."""
     table = root.table("start")
-    table.string("kind", "rest", choices=("rest",))
+    kind = table.string("kind", "rest", choices=("rest", "periodic"))
     pose = tuple(table.number(k, 0.0) for k in POSE_NAMES)
-    state = RobotState((*pose, *_coordinates(table, robot)), origin="rest")
+    if kind == "periodic":
+        if robot.c_roll == 0.0:
+            raise ProblemFileError(frictionless_periodic(table.source, robot))
+        state: RobotState | PeriodicStart = PeriodicStart(pose)
+    else:
+        state = RobotState((*pose, *_coordinates(table, robot)), origin="rest")
     table.finish()
     return state
 
 
-def robot_end(root: Table, robot: RobotDescription, start: RobotState) -> RobotState:
+def robot_periodic_end(root: Table) -> PeriodicEnd:
+    """``[end]`` after a periodic start: the stride per period ``dx, dy, dtheta`` only."""
+    table = root.table("end")
+    for key in table.data:
+        if key not in DISPLACEMENT_NAMES:
+            raise ProblemFileError(
+                f"{table.source}: key 'end.{key}': a periodic end is the start carried by the "
+                "stride (dx, dy, dtheta); its shape and velocities are the start's")
+    dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
+    table.finish()
+    return PeriodicEnd(dg)
+
+
+def robot_end(root: Table, robot: RobotDescription, start: RobotState | PeriodicStart
+              ) -> RobotState | PeriodicEnd:
     """``[end]``: at rest; a pose or a displacement in the start's body frame, and the joint
-    coordinates (each defaults to the start's)."""
+    coordinates (each defaults to the start's); after a periodic start, the stride."""
+    if isinstance(start, PeriodicStart):
+        return robot_periodic_end(root)
     table = root.table("end")
     table.string("kind", "rest", choices=("rest",))
     absolute = any(table.has(k) for k in POSE_NAMES)
@@ -70,4 +102,5 @@ def robot_bounds(root: Table, robot: RobotDescription) -> Bounds:
     return Bounds(shape, inputs, robot.coordinates, robot.inputs, physical=False)
 
 
-__all__ = ["robot_bounds", "robot_end", "robot_start"]
+__all__ = ["frictionless_periodic", "robot_bounds", "robot_end", "robot_periodic_end",
+           "robot_start"]

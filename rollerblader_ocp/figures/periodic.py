@@ -146,8 +146,9 @@ def plot_periodic_comparison(motion: PeriodicMotion, name: str, ok: bool = True,
     Returns
     -------
     matplotlib.figure.Figure
-        Top: the plan view of each motion (centre path, skate traces dotted, the robot at
-        every period start, later periods darker), same limits.  Bottom: x(t) and
+        Top: the plan view of each motion (centre path, contact traces dotted, the robot
+        at every period start, later periods darker), same limits; without a baseline the
+        optimum's plan view spans the row.  Bottom: x(t) and
         theta(t) of both, and their cumulative efforts (log scale) with the effort per
         period in the legend.
     """
@@ -155,17 +156,21 @@ def plot_periodic_comparison(motion: PeriodicMotion, name: str, ok: bool = True,
 
     fig = Figure(figsize=(11.0, 8.0), layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 2)
+    if motion.baseline is None:  # the optimum's plan view alone, across the top row
+        grid = fig.add_gridspec(2, 2)
+        plans = [fig.add_subplot(grid[0, :])]
+        bottom = [fig.add_subplot(grid[1, k]) for k in range(2)]
+    else:
+        axes = fig.subplots(2, 2)
+        plans, bottom = list(axes[0]), list(axes[1])
     trajs = [traj for traj, _, _ in _motions(motion)]
     lims = _limits(trajs)
-    for ax, (traj, colour, label) in zip(axes[0], _motions(motion), strict=False):
+    for ax, (traj, colour, label) in zip(plans, _motions(motion), strict=True):
         _plan(ax, traj, motion.periods, colour, label, lims)
         what = "optimum" if label == "optimum" else f"baseline {motion.baseline_gait}"
         ax.set_title(f"{what}: {motion.periods} periods", fontsize="medium", color=colour)
-    if motion.baseline is None:
-        axes[0, 1].set_axis_off()
-    _progress(axes[1, 0], motion)
-    _efforts(axes[1, 1], motion)
+    _progress(bottom[0], motion)
+    _efforts(bottom[1], motion)
     c_roll = motion.optimum.model.c_roll
     title = (f"{name}: steady periodic gait, {motion.periods} periods, "
              f"rolling resistance c_roll = {c_roll:g} N s/m")

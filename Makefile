@@ -29,6 +29,8 @@ ROBOT_SIMULATIONS := snakeboard_drive snakeboard_quadrature sleigh_coast sleigh_
                      roller_walker_skate trailer_stroke wheeled_skater_stroke three_skate_wave
 ROBOT_PROBLEMS := snakeboard_forward roller_walker_forward trailer_forward roller_racer_forward \
                   wheeled_skater_forward three_skate_forward snakeboard_keep_out
+# Steady periodic gaits, solved with --periods 4 (after ROBOT_PROBLEMS: their warm starts)
+PERIODIC_PROBLEMS := periodic_forward periodic_rotary snakeboard_periodic wheeled_skater_periodic
 
 results: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp simulate paper_forward
@@ -37,7 +39,7 @@ results: $(STAMP)
 	$(MAKE) controllability
 	@failed=""; for p in $(OCP_PROBLEMS) $(ROBOT_PROBLEMS); do \
 	  $(VENV)/bin/rollerblader-ocp solve $$p || failed="$$failed $$p"; done; \
-	for p in periodic_forward periodic_rotary; do \
+	for p in $(PERIODIC_PROBLEMS); do \
 	  $(VENV)/bin/rollerblader-ocp solve $$p --periods 4 || failed="$$failed $$p"; done; \
 	$(VENV)/bin/rollerblader-ocp geometry --result results/forward_gait \
 	  --result results/periodic_forward --result results/rotary_gait \

@@ -336,3 +336,110 @@ def test_strong_rolling_resistance_failure_says_why(tmp_path, capsys):
     assert "the dynamics are stiff" in err and "steps_per_interval" in err
     assert err.count("\n") == 1 and (out / "FAILED").is_file()
     assert "not computed" in (out / "solution.json").read_text()  # no pinned NLP after that
+
+
+# ---------------------------------------------------------------- described robots
+DESCRIBED = (("snakeboard_periodic", "snakeboard", (0.25, 0.0, 0.0), 2.0),
+             ("wheeled_skater_periodic", "wheeled_skater", (0.1, 0.0, 0.0), 1.0))
+
+
+def test_described_periodic_problems_read():
+    for name, robot, stride, period in DESCRIBED:
+        problem, _ = rio.load_ocp_problem(rio.resolve(name))
+        assert problem.periodic and problem.robot.name == robot
+        assert problem.robot.c_roll == 1.0 and problem.frictionless is False  # [parameters]
+        assert problem.start.pose == (0.0, 0.0, 0.0) and problem.end.displacement == stride
+        assert problem.horizon == period and problem.baseline is None
+        assert problem.guesses[:2] == ("wave", "straight")
+
+
+def snakeboard_edited(tmp_path: Path, old: str, new: str) -> Path:
+    text = (ROOT / "problems" / "snakeboard_periodic.toml").read_text()
+    assert old in text
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize(("old", "new", "fragment"), [
+    ("c_roll = 1.0", "c_roll = 0.0", "key 'start.kind': a periodic problem needs rolling "
+     "resistance, but robot 'snakeboard' has c_roll = 0"),
+    ("c_roll = 1.0", "Jw = 0.01", "robot 'snakeboard' has c_roll = 0 (its description's"),
+    ("dtheta = 0.0", "dtheta = 0.0\nphi_f = 0.1", "key 'end.phi_f': a periodic end is the "
+     "start carried by the stride"),
+    ("dtheta = 0.0", 'dtheta = 0.0\nkind = "rest"', "key 'end.kind': a periodic end"),
+    ('kind = "periodic"', 'kind = "periodic"\nphi_f = 0.2', "unknown key 'start.phi_f'"),
+    ("horizon = 2.0", "horizon = [1.0, 3.0]", "key 'ocp.horizon': expected a fixed period T"),
+    ('model = "full"', 'model = "full"\nbaseline = "paper_forward"',
+     "key 'ocp.baseline': robot 'snakeboard' has no baselines"),
+])
+def test_bad_described_periodic_files_exit_2(tmp_path, capsys, old, new, fragment):
+    # one line naming the file and the key; nothing written
+    path = snakeboard_edited(tmp_path, old, new)
+    out = tmp_path / "res"
+    assert main(["solve", str(path), "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and str(path) in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_small_snakeboard_periodic_gait_is_periodic_and_balances_its_energy():
+    # a coarse version of snakeboard_periodic (N = 20, the wave guess), solved here
+    from dataclasses import replace
+
+    from rollerblader_ocp.ocp.method import MethodSpec
+
+    problem, _ = rio.load_ocp_problem(rio.resolve("snakeboard_periodic"))
+    problem = replace(problem, method=MethodSpec(intervals=20, steps_per_interval=2),
+                      guesses=("wave",))
+    sol = solve(problem, jobs=1)
+    assert sol.ok and sol.success
+    stride = problem.end.displacement
+    q, qdot = sol.trajectory.q, sol.trajectory.qdot
+    qN, qdotN = carried(q[0], qdot[0], stride)  # z_N = z_0 carried by the stride
+    assert np.max(np.abs(q[-1] - qN)) < 1e-8 and np.max(np.abs(qdot[-1] - qdotN)) < 1e-8
+    assert np.max(np.abs(q[0, :3])) == 0.0 and np.max(np.abs(qdot[0])) > 0.05  # moving
+    per = sol.verification.periodic
+    assert per["periodicity_error"] < 1e-5 and per["second_period_error"] < 1e-5
+    np.testing.assert_allclose(per["displacement"], stride, atol=1e-6)
+    # over one steady period the kinetic energy returns, so the input work is what the
+    # wheels dissipate: int u . rdot dt = int c_roll sum (sdot . e)^2 dt
+    fine = sol.fine
+    work = np.sum(np.einsum("ij,ij->i", fine.u, np.diff(fine.shape, axis=0)))
+    D = fine.dissipated_power()
+    lost = np.sum(0.5 * (D[1:] + D[:-1]) * np.diff(fine.t))
+    energy = fine.kinetic_energy()
+    assert abs(energy[-1] - energy[0]) < 1e-6 and lost > 0.01
+    assert work == pytest.approx(lost, rel=1e-3)
+
+
+@pytest.mark.parametrize(("name", "robot", "stride", "period"), DESCRIBED)
+def test_committed_described_periodic_results_repeat_their_stride(name, robot, stride,
+                                                                  period):
+    from rollerblader_ocp.motion.simulation import simulate_ode
+    from rollerblader_ocp.results.directory import read_solution
+
+    where = ROOT / "results" / name
+    record = read_solution(where)
+    tr = record.trajectory
+    assert record.ok and not (where / "FAILED").exists()
+    # the nodes: z_N is z_0 carried by the stride (the NLP's equality, to 1e-8)
+    qN, qdotN = carried(tr.q[0], tr.qdot[0], stride)
+    assert np.max(np.abs(tr.q[-1] - qN)) < 1e-8 and np.max(np.abs(tr.qdot[-1] - qdotN)) < 1e-8
+    # periods.csv (4 periods, CVODES): the pose after k periods is the stride composed k times
+    rows = np.loadtxt(where / "periods.csv", delimiter=",", skiprows=1)
+    n = (len(rows) - 1) // 4
+    assert rows[-1, 0] == pytest.approx(4 * period, abs=1e-12)
+    # an independent re-simulation of trajectory.csv's inputs, repeated 4 times from its
+    # first row: the same
+    problem, _ = rio.load_ocp_problem(rio.resolve(name))
+    model = control_model("full", problem.params, problem.robot)
+    Z = simulate_ode(model.ode, model.encode_loose(tr.q[0], tr.qdot[0]), np.tile(tr.u, (4, 1)),
+                     4 * period, tol=1e-10)
+    g = tuple(tr.q[0, :3])
+    for k in range(1, 5):
+        g = compose(g, stride)
+        np.testing.assert_allclose(rows[k * n, 1:4], g, atol=1e-5)
+        np.testing.assert_allclose(Z[k * len(tr.u), :3], g, atol=1e-5)
+    assert np.max(np.abs(Z[-1, :3] - rows[-1, 1:4])) < 1e-6

@@ -413,7 +413,7 @@ def film_strip(
                xlabel="x [m]" * bottom, ylabel="y [m]" * left)
         ax.tick_params(labelsize="small", labelleft=left, labelbottom=bottom)
         ax.grid(True, linewidth=0.4, alpha=0.5)
-    fig.suptitle(title, color=title_color)
+    fig.suptitle(title, color=title_color, wrap=True)  # a long title wraps, never clipped
     fig.legend(handles=_strip_legend(float(t[0]), obstacles=bool(obstacles),
                                      labels=drawing.labels),
                loc="outside lower center", ncols=3,

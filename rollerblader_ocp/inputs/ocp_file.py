@@ -348,8 +348,9 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     robot = problem_robot(root, load_robot)
     if robot is not None and settings["baseline"] is not None:
         raise ProblemFileError(
-            f"{path}: key 'ocp.baseline': a baseline drives a paper gait file's shape "
-            f"(GaitProblem), which robot {robot.name!r} cannot follow; remove the key")
+            f"{path}: key 'ocp.baseline': robot {robot.name!r} has no baselines (the steady "
+            "cycle of a driven gait and its inverse-dynamics effort are computed for the "
+            "paper's gait files only); remove the key")
     if robot is not None:
         tables = _robot_tables(root, robot)
         start, end, bounds, params = (tables[k] for k in ("start", "end", "bounds", "params"))

@@ -205,11 +205,10 @@ def test_a_keep_out_body_the_robot_lacks_is_refused_naming_its_bodies(tmp_path):
 
 
 def test_the_papers_platform_and_skates_keep_their_meaning(tmp_path):
-    from rollerblader_ocp.model.full import FullModel
-    from rollerblader_ocp.model.paper import paper_model
-    from rollerblader_ocp.parameters import Parameters
-
     from rollerblader_ocp.ocp.constraint import KeepOut
+    from rollerblader_ocp.paper.model import paper_model
+    from rollerblader_ocp.paper.oracle import FullModel
+    from rollerblader_ocp.paper.parameters import Parameters
 
     text = (ROOT / "problems" / "keep_out.toml").read_text()
     assert [k.body for k in problem_from(tmp_path, text).keep_out] == ["platform"]
@@ -234,8 +233,7 @@ def test_the_papers_platform_and_skates_keep_their_meaning(tmp_path):
 def test_a_described_robot_entering_a_disk_between_nodes_fails_verification(tmp_path):
     from types import SimpleNamespace
 
-    from rollerblader_ocp.application import failure_reason
-
+    from rollerblader_ocp.app.solve import failure_reason
     from rollerblader_ocp.ocp.control_model import control_model
     from rollerblader_ocp.ocp.verify import verify
 

@@ -286,7 +286,8 @@ def _cmd_solve(args, limits: Limits) -> int:
 def _cmd_plot(args, limits: Limits) -> int:
     from rollerblader_ocp.app import plot
 
-    name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation)
+    name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation,
+                                   limits=limits)
     name = "".join(c if c.isprintable() else "?" for c in name)[:100]  # read from a file
     print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -443,3 +445,29 @@ def test_committed_described_periodic_results_repeat_their_stride(name, robot, s
         np.testing.assert_allclose(rows[k * n, 1:4], g, atol=1e-5)
         np.testing.assert_allclose(Z[k * len(tr.u), :3], g, atol=1e-5)
     assert np.max(np.abs(Z[-1, :3] - rows[-1, 1:4])) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["periodic_forward", "snakeboard_periodic"])
+def test_plot_redraws_the_periodic_figures_as_solve_drew_them(tmp_path, capsys, name):
+    # issue 21: `plot` redraws every figure a command wrote, periodic.png and periods.png too
+    result = tmp_path / name
+    shutil.copytree(ROOT / "results" / name, result)
+    for figure in ("periodic.png", "periods.png"):
+        (result / figure).unlink()
+    assert main(["plot", str(result), "--no-animation"]) == 0
+    assert "periodic.png" in capsys.readouterr().out
+    for figure in ("periodic.png", "periods.png"):
+        assert (result / figure).read_bytes() == (ROOT / "results" / name / figure).read_bytes()
+
+
+def test_plot_refuses_a_periodic_result_whose_problem_changed(tmp_path, capsys):
+    result = tmp_path / "snakeboard_periodic"
+    shutil.copytree(ROOT / "results" / "snakeboard_periodic", result)
+    summary = json.loads((result / "solution.json").read_text())
+    summary["problem_sha256"] = "0" * 64  # as if the file had been edited since the solve
+    (result / "solution.json").write_text(json.dumps(summary, indent=2) + "\n")
+    before = (result / "periodic.png").read_bytes()
+    assert main(["plot", str(result), "--no-animation"]) == 2
+    err = capsys.readouterr().err
+    assert "has changed since the solve" in err and err.count("\n") == 1
+    assert (result / "periodic.png").read_bytes() == before

@@ -247,20 +247,29 @@ def _periodic(problem, gaits: dict, solution: OcpSolution, periods: int | None,
               limits: Limits):
     """K periods of the optimum and of the baseline's steady cycle (None if not finite, or if
     not even one period fits the ``integration_steps`` limit)."""
-    from rollerblader_ocp.ocp.control_model import control_model
-    from rollerblader_ocp.ocp.periods import periodic_motion
-
     periods = periods or min(COMPARISON_PERIODS, _periods_allowed(problem, limits))
     if periods < 1 or not (np.isfinite(solution.X).all() and np.isfinite(solution.U).all()):
         return None
+    return periodic_motion_of(problem, gaits, solution.X[0], solution.U, solution.baseline,
+                              periods)
+
+
+def periodic_motion_of(problem, gaits: dict, z0: np.ndarray, U: np.ndarray,
+                       baseline: dict | None, periods: int):
+    """K periods of a periodic problem's optimum (from its start state ``z0`` and controls
+    ``U``) beside the baseline's steady cycle: what ``periodic.png`` and ``periods.png``
+    show, for ``solve`` and for ``plot``; None for an unusable optimum (its figures say so).
+    """
+    from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.ocp.periods import periodic_motion
+
     gait = gaits.get(problem.baseline) if problem.baseline else None
     gait = replace(gait, params=problem.params) if gait is not None else None
     model = control_model(problem.model, problem.params, problem.robot)
     try:
-        return periodic_motion(model, solution.X[0], solution.U, problem.horizon,
-                               periods, problem.weights, gait,
-                               problem.start.pose, solution.baseline)
-    except ComputationError:  # an unusable optimum: its own figures say so
+        return periodic_motion(model, z0, U, problem.horizon, periods, problem.weights, gait,
+                               problem.start.pose, baseline)
+    except ComputationError:
         return None
 
 
@@ -309,6 +318,6 @@ def _solved(
 
 
 __all__ = [
-    "COMPARISON_PERIODS", "SolveReport", "evaluation", "failure_reason", "solution_figures",
-    "solve_problem", "stiffness_hint"
+    "COMPARISON_PERIODS", "SolveReport", "evaluation", "failure_reason", "periodic_motion_of",
+    "solution_figures", "solve_problem", "stiffness_hint",
 ]

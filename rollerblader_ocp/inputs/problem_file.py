@@ -156,6 +156,39 @@ def resolve(
     return _overridden(source, raw, overrides, guesses, limits)
 
 
+def reopen(name_or_file: str, recorded: Mapping[str, object],
+           limits: Limits | None = None) -> ProblemSource:
+    """A problem as a result recorded it: the file with the result's overrides applied.
+
+    Parameters
+    ----------
+    name_or_file : str
+        The problem file (``summary["problem_file"]``) or its name.
+    recorded : mapping
+        ``summary["overrides"]``: the ``--set`` pairs and, after ``--guess``,
+        ``guess.candidates``, as :func:`resolve` recorded them.
+    limits : Limits, optional
+        Size limits.
+
+    Returns
+    -------
+    ProblemSource
+        Hashed as :func:`resolve` hashed it, so ``sha256`` equals the result's
+        ``problem_sha256`` exactly when the file and the overrides are the same.
+    """
+    limits = limits or Limits()
+    source, raw = _read_problem(name_or_file, limits)
+    if not isinstance(recorded, Mapping) or not all(isinstance(k, str) for k in recorded):
+        raise InputError(f"{source.path}: recorded overrides must be a table of keys, got "
+                         f"{shown(recorded)}")
+    pairs = dict(recorded)
+    if not pairs:
+        return source
+    data = set_values(source.data, pairs, source.path)
+    return ProblemSource(source.name, source.path, problem_sha256(raw, pairs), data, pairs, (),
+                         source.sha256)
+
+
 def _read_problem(name_or_file: str, limits: Limits) -> tuple[ProblemSource, bytes]:
     """The problem file as it is, and its bytes (see :func:`resolve`)."""
     path = _locate(name_or_file)

@@ -17,6 +17,7 @@ from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
 from rollerblader_ocp.inputs.schema import read_parameters
+from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
@@ -40,7 +41,7 @@ from rollerblader_ocp.robot.description import RobotDescription
 from rollerblader_ocp.robot.registry import DEFAULT_ROBOT
 from rollerblader_ocp.robot.schema import problem_robot
 
-GaitLoader = Callable[[str], GaitProblem]
+GaitLoader = Callable[[str], GaitProblem | RobotSimulationProblem]
 RobotLoader = Callable[[str], RobotDescription]
 Boundary = BoundaryState | GaitBoundary
 
@@ -58,13 +59,21 @@ def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:
                         f"gait {name} at t = {time:g} s")
 
 
-def _gait(table: Table, key: str, name: str, load_gait: GaitLoader) -> GaitProblem:
-    """The gait ``name`` that ``key`` refers to; a failure names the file and the key."""
+def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
+          robot: RobotDescription | None = None) -> GaitProblem | RobotSimulationProblem:
+    """The gait ``name`` that ``key`` refers to, a gait file of the problem's own robot
+    (``robot``; None for the paper's); a failure names the file and the key."""
     try:
-        return load_gait(name)
+        gait = load_gait(name)
     except InputError as exc:
         raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
             from None
+    owner = gait.robot.name if isinstance(gait, RobotSimulationProblem) else DEFAULT_ROBOT
+    wanted = robot.name if robot is not None else DEFAULT_ROBOT
+    if owner != wanted:
+        raise table.fail(key, f"a gait file of robot {wanted!r}; gait {shown(name)} drives "
+                         f"robot {owner!r}", name)
+    return gait
 
 
 def _check_period(table: Table, key: str, gait: GaitProblem, period: float) -> None:
@@ -285,7 +294,8 @@ def _guesses(root: Table) -> tuple[str, ...]:
 
 
 def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...],
-                 periodic: bool, load_gait: GaitLoader) -> None:
+                 periodic: bool, load_gait: GaitLoader,
+                 robot: RobotDescription | None = None) -> None:
     """Fail early on an unknown gait in ``[guess]`` or ``[ocp] baseline``; for a periodic
     problem (fixed period only), on a gait whose shape does not repeat after the period."""
     ocp_table = Table(path, data["ocp"], "ocp.")
@@ -295,8 +305,8 @@ def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...
     guess_table = Table(path, data.get("guess", {}), "guess.")
     for g in guesses:
         if g.startswith(("gait:", "shape:")):
-            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait)
-            if periodic and g.startswith("gait:"):  # guessed from its steady cycle
+            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait, robot)
+            if periodic and g.startswith("gait:") and robot is None:  # from its steady cycle
                 _check_period(guess_table, "candidates", gait, settings["horizon"])
     if settings["baseline"] is not None:
         gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait)
@@ -374,7 +384,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     except InputError as exc:
         raise ProblemFileError(str(exc)) from None
     root.finish()
-    _check_gaits(path, data, settings, guesses, isinstance(start, PeriodicStart), load_gait)
+    _check_gaits(path, data, settings, guesses, isinstance(start, PeriodicStart), load_gait,
+                 robot)
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,

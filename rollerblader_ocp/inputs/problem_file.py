@@ -559,7 +559,7 @@ def load_ocp_problem(
                 ref = resolve(name, limits)
                 if problem_kind(ref) != "simulation":
                     raise ProblemFileError(f"{ref.path} is not a gait (simulation) file")
-                gaits[name] = load_gait_problem(ref)
+                gaits[name] = load_simulation(ref, limits)
             except InputError as exc:  # the parser adds the file and the key
                 raise ProblemFileError(str(exc)) from None
         return gaits[name]

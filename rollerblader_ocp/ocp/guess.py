@@ -8,6 +8,7 @@ import numpy as np
 
 from rollerblader_ocp.core.layout import QDOT, Q
 from rollerblader_ocp.core.se2 import compose
+from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
 from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel, FullControlModel
@@ -47,7 +48,8 @@ def _straight(problem: OcpProblem, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return q, np.tile((q1 - q0) / problem.horizon, (len(t), 1))
 
 
-def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: GaitProblem):
+def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
+                gait: GaitProblem | RobotSimulationProblem):
     """The gait's shape path with the straight guess's pose, velocities slaved, zero inputs.
 
     Notes
@@ -59,8 +61,12 @@ def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: G
     """
     q, qdot = _straight(problem, t)
     r, rdot, _ = gait.gait.evaluate(t)
-    q[:, 3:], qdot[:, 3:] = r, rdot
-    return _slaved(model, q, qdot), np.zeros((len(t) - 1, 4))
+    if isinstance(gait, RobotSimulationProblem):  # its channels drive some coordinates
+        driven = [3 + gait.robot.coordinates.index(name) for name in gait.gait.names]
+        q[:, driven], qdot[:, driven] = r, rdot
+    else:
+        q[:, 3:], qdot[:, 3:] = r, rdot
+    return _slaved(model, q, qdot), np.zeros((len(t) - 1, model.full.u.numel()))
 
 
 WAVE_FRACTION = 0.25
@@ -112,14 +118,18 @@ def _slaved(model: ControlModel, q: np.ndarray, qdot_free: np.ndarray) -> np.nda
     return X
 
 
-def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: GaitProblem):
+def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
+               gait: GaitProblem | RobotSimulationProblem):
     """The driven gait, started at the problem's start pose, sampled on the node grid.
 
     Notes
     -----
     The controls are the inverse-dynamics inputs that drive the gait, at the
-    interval midpoints (never on the singular instants of the paper's gaits).
+    interval midpoints (never on the singular instants of the paper's gaits); a described
+    robot's gait (:func:`robot_gait_guess`) starts with zero inputs.
     """
+    if isinstance(gait, RobotSimulationProblem):
+        return robot_gait_guess(problem, model, t, gait)
     p0 = gait.p0
     if problem.periodic:  # start on the gait's steady cycle under the same friction
         start = problem.start.pose
@@ -137,3 +147,26 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray, gait: Ga
     mid = 0.5 * (t[:-1] + t[1:])
     U = gait_inputs(sim_problem, mid)
     return X, U
+
+
+def robot_gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
+                     gait: RobotSimulationProblem):
+    """A described robot's gait simulated by its own route from the problem's start pose
+    over the horizon, sampled on the node grid, with zero inputs.
+
+    Notes
+    -----
+    Each node is a state the robot reaches under the gait (the constraints hold, the body
+    moves as the shape drives it); the inputs that would drive it are left to Ipopt, as for
+    the ``straight`` and ``wave`` guesses.
+    """
+    start = problem.start.pose if problem.periodic else tuple(problem.start.q[:3])
+    sim = simulate_robot(replace(gait, g0=tuple(float(v) for v in start),
+                                 duration=problem.horizon),
+                         steps_per_second=max(400, int(np.ceil(4 * len(t) / problem.horizon))))
+    traj = sim.trajectory
+    X = np.empty((len(t), model.nx))
+    for k, tk in enumerate(t):
+        j = int(np.argmin(np.abs(traj.t - tk)))
+        X[k] = model.encode_loose(traj.q[j], traj.qdot[j])
+    return X, np.zeros((len(t) - 1, model.full.u.numel()))

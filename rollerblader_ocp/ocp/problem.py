@@ -436,11 +436,9 @@ class OcpProblem:
                 raise InputError(f"{which}: robot {robot.name!r} needs a state of "
                                  f"{3 + len(robot.links)} coordinates "
                                  f"({', '.join(('x', 'y', 'theta') + robot.coordinates)})")
-        gaits = [g for g in self.guesses if g.startswith(("gait:", "shape:"))]
-        if gaits or self.baseline is not None:
-            raise InputError(f"gait guesses and baselines drive the paper's robot; robot "
-                             f"{robot.name!r} takes 'straight', 'wave' and 'result:<dir>' "
-                             "guesses")
+        if self.baseline is not None:
+            raise InputError(f"baselines are the steady cycles of the paper's gait files; "
+                             f"robot {robot.name!r} has none")
 
     @property
     def frictionless(self) -> bool:

@@ -318,3 +318,65 @@ def test_the_memory_limit_is_a_share_of_the_machine():
     total_kb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 1024
     assert compiled.compile_memory_kb() == pytest.approx(
         max(1 << 20, total_kb * compiled.COMPILE_MEMORY_SHARE), rel=1e-6)
+
+
+def forge_truncation(library, size: int) -> None:
+    """Truncate a cached library to ``size`` bytes and rewrite its manifest to match."""
+    import hashlib
+    import json
+
+    os.truncate(library, size)
+    data = library.read_bytes()
+    manifest = library.with_suffix(".json")
+    forged = json.loads(manifest.read_text())
+    forged.update(size=len(data), sha256=hashlib.sha256(data).hexdigest())
+    manifest.write_text(json.dumps(forged))
+
+
+SOLVE_IN_A_CHILD = (
+    "import sys\n"
+    "sys.path.insert(0, {tests!r})\n"
+    "from test_compiled import solved, unicycle\n"
+    "nlp, res = solved(unicycle(), 'auto')\n"
+    "print(nlp.evaluated)\n"
+    "print(res.success)\n")
+
+
+@pytest.mark.parametrize("cut", ["4 KiB", "half", "90 %"])
+def test_a_truncated_library_with_a_forged_manifest_does_not_crash_the_solve(fresh_cache,
+                                                                                cut):
+    """Issue 28: a library truncated with its manifest rewritten to match killed the solve
+    with SIGBUS (exit 135). The bytes loaded are a private copy checked as a whole ELF
+    file; the library is discarded, the solve goes on in the virtual machine and says why."""
+    solved(unicycle(), "always")
+    library = fresh_cache / f"{key_of(unicycle())}.so"
+    size = library.stat().st_size
+    forge_truncation(library, {"4 KiB": 4096, "half": size // 2, "90 %": size * 9 // 10}[cut])
+    code = SOLVE_IN_A_CHILD.format(tests=os.path.dirname(__file__))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+    assert out.returncode == 0, (out.returncode, out.stderr[-500:])
+    evaluated, success = out.stdout.strip().splitlines()[-2:]
+    assert evaluated.startswith("virtual machine (the cached library is cut short")
+    assert evaluated.endswith("; discarded)") and success == "True"
+    assert not library.exists() and not list(fresh_cache.glob(".load-*"))
+
+
+def test_a_library_truncated_while_loaded_does_not_crash_the_process(fresh_cache):
+    """The loader maps a private copy, so truncating the cached file under a running solve
+    (and forging its manifest) cannot fault the pages it runs."""
+    code = (
+        "import os, sys\n"
+        f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
+        "from test_compiled import solved, unicycle, key_of, forge_truncation, fresh_cache\n"
+        "from pathlib import Path\n"
+        "import numpy as np\n"
+        "nlp, res = solved(unicycle(), 'always')\n"
+        f"library = Path({str(fresh_cache)!r}) / (key_of(unicycle()) + '.so')\n"
+        "forge_truncation(library, 4096)\n"
+        "again = nlp.solve(np.full((21, 3), 0.01), np.full((20, 2), 0.1))\n"
+        "print(nlp.evaluated.split(' (')[0], again.cost == res.cost)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+    assert out.returncode == 0, (out.returncode, out.stderr[-500:])
+    assert out.stdout.strip().splitlines()[-1] == "compiled now True"

@@ -5,8 +5,10 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
 
 * ``<key>.so`` - the compiled library, installed by an atomic rename, so a reader never
   sees half of one;
-* ``<key>.json`` - its manifest: size and SHA-256 of the library, checked before every load
-  (loading a truncated library kills the process with a bus error), and the compiler;
+* ``<key>.json`` - its manifest: size and SHA-256 of the library, and the compiler. Every
+  load copies the library privately and checks the copy against the manifest and as a
+  whole ELF file (a manifest can be rewritten to match a truncated library, and loading a
+  truncated library kills the process with a bus error), see :func:`private_copy`;
 * ``<key>.failed`` - why compiling it failed, so that ``auto`` does not try again;
 * ``<key>.seen`` - one byte per time the NLP was built without a library (the hot counter
   of the ``auto`` policy);
@@ -28,6 +30,7 @@ import os
 import re
 import shutil
 import stat
+import struct
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -100,29 +103,142 @@ def _digest(path: Path) -> tuple[int, str]:
     return size, digest.hexdigest()
 
 
+def _manifest(key: str) -> tuple[object, object] | None:
+    """``(size, sha256)`` from the manifest of ``key``, or None."""
+    try:
+        manifest = json.loads(_read(_entry(key, ".json")) or "null")
+    except ValueError:
+        return None
+    if not isinstance(manifest, dict):
+        return None
+    return manifest.get("size"), manifest.get("sha256")
+
+
+def _owned(info: os.stat_result) -> bool:
+    """A regular file of this user that nobody else may write."""
+    return (stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid()
+            and not info.st_mode & 0o022)
+
+
+def elf_incomplete(path: Path) -> str:
+    """Why the shared library at ``path`` is not a whole ELF file, or "".
+
+    A manifest can be rewritten together with the library it describes, so its SHA-256 alone
+    does not prove that the library is whole. The loader maps every segment from its file
+    offset; a segment past the end of the file faults (SIGBUS) when touched. So the ELF
+    header, the program headers, every segment's bytes and the section-header table must
+    lie within the file.
+    """
+    try:
+        fd = _open(path, os.O_RDONLY)
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})"
+    with os.fdopen(fd, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        head = fh.read(64)
+        if len(head) < 52 or head[:4] != b"\x7fELF" or head[4] not in (1, 2) \
+                or head[5] not in (1, 2):
+            return "is not an ELF file"
+        wide, order = head[4] == 2, "<" if head[5] == 1 else ">"
+        if wide and len(head) < 64:
+            return "is not an ELF file"
+        if wide:
+            phoff, shoff = struct.unpack_from(order + "QQ", head, 32)
+            phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 54)
+        else:
+            phoff, shoff = struct.unpack_from(order + "II", head, 28)
+            phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 42)
+        if phnum == 0 or phentsize < (56 if wide else 32):
+            return "has no program headers"
+        if phoff + phnum * phentsize > size:
+            return f"is cut short: its program headers end past its {size} bytes"
+        if shoff + shnum * shentsize > size:
+            return f"is cut short: its section headers end past its {size} bytes"
+        fh.seek(phoff)
+        table = fh.read(phnum * phentsize)
+        for i in range(phnum):
+            at = i * phentsize
+            if wide:
+                offset, filesz = (struct.unpack_from(order + "Q", table, at + 8)[0],
+                                  struct.unpack_from(order + "Q", table, at + 32)[0])
+            else:
+                offset, filesz = (struct.unpack_from(order + "I", table, at + 4)[0],
+                                  struct.unpack_from(order + "I", table, at + 16)[0])
+            if offset + filesz > size:
+                return f"is cut short: segment {i} ends at byte {offset + filesz} of {size}"
+    return ""
+
+
 def library(key: str) -> Path | None:
     """The installed library of ``key``, or None.
 
     A library is loaded into the process, so one that is not a regular file owned by this
-    user, that others may write, or that does not match its manifest (size and SHA-256) is
-    ignored, and replaced when compiled again.
+    user, that others may write, that does not match its manifest (size and SHA-256) or
+    that is not a whole ELF file is ignored, and replaced when compiled again. Load it
+    through :func:`private_copy`, never from this path.
     """
     path = _entry(key, ".so")
     try:
         info = os.lstat(path)
     except OSError:
         return None
-    if not stat.S_ISREG(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o022:
+    if not _owned(info):
         return None
     try:
-        manifest = json.loads(_read(_entry(key, ".json")) or "null")
-        if not isinstance(manifest, dict):
+        if _manifest(key) != _digest(path):
             return None
-        if (manifest.get("size"), manifest.get("sha256")) != _digest(path):
-            return None
-    except (OSError, ValueError):
+    except OSError:
         return None
-    return path
+    return None if elf_incomplete(path) else path
+
+
+@contextlib.contextmanager
+def private_copy(key: str) -> Iterator[tuple[Path | None, str]]:
+    """A private copy of the library of ``key`` to load: ``(path, "")``, or ``(None, why)``.
+
+    The loader maps the file it opens; if that file changed afterwards (truncated by
+    another process, or replaced together with its manifest) the process would die of a
+    bus error. So the library is copied, in one read, into a directory only this process
+    uses, and the copy - the bytes that are then loaded - is checked: its size and SHA-256
+    against the manifest, and that it is a whole ELF file (:func:`elf_incomplete`). The
+    copy is removed when the block ends; a library already loaded stays mapped.
+    """
+    scratch: list[Path] = []
+    try:
+        copy, why = _copied(key, scratch)
+        yield copy, why
+    finally:
+        for directory in scratch:
+            shutil.rmtree(directory, ignore_errors=True)
+
+
+def _copied(key: str, scratch: list[Path]) -> tuple[Path | None, str]:
+    """Copy the library of ``key`` into a new directory (appended to ``scratch``) and check
+    the copy; ``(copy, "")`` or ``(None, why)``."""
+    source = _entry(key, ".so")
+    try:
+        fd = _open(source, os.O_RDONLY)
+    except OSError as exc:
+        return None, f"cannot be read ({exc.strerror or exc})"
+    try:
+        with os.fdopen(fd, "rb") as fh:
+            if not _owned(os.fstat(fh.fileno())):
+                return None, "is not a file of this user that only this user may write"
+            scratch.append(Path(tempfile.mkdtemp(
+                prefix=f".load-{key[:12]}-{os.getpid()}-", dir=source.parent)))
+            copy = scratch[-1] / "nlp.so"
+            digest, size = hashlib.sha256(), 0
+            with open(copy, "wb") as out:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(block)
+                    out.write(block)
+                    size += len(block)
+    except OSError as exc:
+        return None, f"cannot be copied ({exc.strerror or exc})"
+    if _manifest(key) != (size, digest.hexdigest()):
+        return None, "does not match its manifest"
+    why = elf_incomplete(copy)
+    return (None, why) if why else (copy, "")
 
 
 def _ensure() -> Path:
@@ -218,4 +334,5 @@ def discard(key: str) -> None:
 
 
 __all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "failed",
-           "install", "library", "record_failure", "sighted"]
+           "elf_incomplete", "install", "library", "private_copy", "record_failure",
+           "sighted"]

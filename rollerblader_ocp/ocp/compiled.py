@@ -41,6 +41,7 @@ import platform
 import re
 import shutil
 import signal
+import stat
 import subprocess
 import threading
 import time
@@ -179,12 +180,14 @@ class Evaluation:
         if self.policy == "never":
             return ca.nlpsol(name, "ipopt", nlp, opts), "virtual machine"
         key = self.key(nlp, opts.get("ipopt", {}))
-        found = cache.library(key)
-        if found is not None:
-            solver = _load(name, found, opts, key)
-            if solver is not None:
-                return solver, f"compiled ({key[:12]})"
+        solver, rejected = _load(name, opts, key)
+        if solver is not None:
+            return solver, f"compiled ({key[:12]})"
         vm = ca.nlpsol(name, "ipopt", nlp, opts)
+        if rejected and self.policy == "auto":  # counted: the next build compiles it again
+            if counted:
+                cache.sighted(key)
+            return vm, f"virtual machine (the cached library {rejected}; discarded)"
         if self.policy == "auto" and (before := cache.failed(key)):
             return vm, f"virtual machine (compiling failed before: {before[:200]})"
         if self.policy == "auto":
@@ -200,10 +203,10 @@ class Evaluation:
                      f"minute); later builds load them from {cache.cache_dir()}")
         built, why = self._compile(vm, key)
         if built is not None:
-            solver = _load(name, built, opts, key)
+            solver, rejected = _load(name, opts, key)
             if solver is not None:
                 return solver, f"compiled now ({key[:12]}, {time.perf_counter() - start:.0f} s)"
-            why = "the library did not load"
+            why = f"the library {rejected or 'did not load'}"
         if self.policy == "always":
             raise ComputationError(f"cannot compile the NLP: {why}")
         return vm, f"virtual machine ({why})"
@@ -285,13 +288,29 @@ def _kill(proc: subprocess.Popen) -> None:
         proc.wait(timeout=30)
 
 
-def _load(name: str, library, opts: dict, key: str) -> ca.Function | None:
-    """``nlpsol`` from a compiled library; None (and the library discarded) if it fails."""
-    try:
-        return ca.nlpsol(name, "ipopt", str(library), opts)
-    except RuntimeError:
-        cache.discard(key)
-        return None
+def _load(name: str, opts: dict, key: str) -> tuple[ca.Function | None, str]:
+    """``nlpsol`` from the cached library of ``key``: ``(solver, "")``; ``(None, "")`` if
+    there is none; ``(None, why)`` if it failed a check or did not load, and then it is
+    discarded.
+
+    The library is loaded from a private copy checked against its manifest and as a whole
+    ELF file (:func:`rollerblader_ocp.files.cache.private_copy`): a library truncated, even
+    with its manifest rewritten to match, or changed while loaded, would kill the process
+    with a bus error.
+    """
+    try:  # no library, or something not the tool's to delete (a directory, a FIFO)
+        if not stat.S_ISREG(os.lstat(cache.cache_dir() / f"{key}.so").st_mode):
+            return None, ""
+    except OSError:
+        return None, ""
+    with cache.private_copy(key) as (copy, why):
+        if copy is not None:
+            try:
+                return ca.nlpsol(name, "ipopt", str(copy), opts), ""
+            except RuntimeError:
+                why = "did not load"
+    cache.discard(key)
+    return None, why
 
 
 __all__ = ["COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS",

@@ -224,3 +224,53 @@ def test_robots_name_prints_the_geometry_with_the_parameters_applied(capsys):
     assert main(["robots", "trailer"]) == 0
     assert "cart: revolute beta on body at (-0.15, 0), direction (-1, 0), passive" in \
         capsys.readouterr().out
+
+
+ARM = LEG.replace('"leg"', '"arm"').replace('"alpha"', '"phi_f"').replace('"tau"', '"tau_f"')
+
+
+@pytest.mark.parametrize("extra, key", [
+    *[(LEG.replace('coordinate = "alpha"', f'coordinate = "{name}"'), "links[0].coordinate")
+      for name in ("dx", "dy", "dtheta", "kind", "x", "y", "theta", "time", "gait", "t", "p",
+                   "xi_x", "xi_theta", "xdot", "thetadot", "all", "contacts")],
+    (LEG.replace('input = "tau"', 'input = "kind"'), "links[0].input"),
+    (LEG.replace('input = "tau"', 'input = "ydot"'), "links[0].input"),
+    (ARM + LEG.replace('input = "tau"', 'input = "phi_fdot"'), "links[1].input"),
+    (ARM + LEG.replace('coordinate = "alpha"', 'coordinate = "phi_fdot"'),
+     "links[1].coordinate"),
+    (LEG.replace('coordinate = "alpha"', 'coordinate = "q"') + ARM.replace(
+        'name = "arm"', 'name = "qdot"'), "links[1].name"),
+    (LEG.replace('input = "tau"', 'input = ""'), "links[0].input"),
+    (LEG.replace('coordinate = "alpha"', 'coordinate = ""'), "links[0].coordinate"),
+])
+def test_a_name_that_clashes_with_a_problem_key_or_column_is_refused_naming_the_key(extra, key):
+    """Issue 28: a coordinate `dx` was also [end]'s displacement, `kind` made every solve
+    unposable, `xdot` or an input `phi_fdot` next to `phi_f` gave trajectory.csv duplicate
+    headers, and `input = ""` made a joint passive; each is refused in one line naming the
+    file and the key."""
+    with pytest.raises(ProblemFileError) as info:
+        build(SLEIGH + extra)
+    text = str(info.value)
+    assert "\n" not in text and text.startswith("probe.toml: ") and f"key '{key}'" in text
+
+
+def test_a_clashing_name_is_refused_by_the_robots_command(tmp_path, capsys):
+    bad = tmp_path / "clash.toml"
+    bad.write_text(SLEIGH + LEG.replace('coordinate = "alpha"', 'coordinate = "kind"'))
+    assert main(["robots", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "clash.toml" in err
+    assert "key 'links[0].coordinate'" in err and "'kind' is reserved" in err
+
+
+def test_the_reserved_names_are_the_readers_and_writers_names():
+    """One place: the problem readers and the CSV writers use these constants."""
+    from rollerblader_ocp.inputs import ocp_file, robot_tables
+    from rollerblader_ocp.robot import description as d
+
+    assert robot_tables.POSE_NAMES is d.POSE_NAMES is ocp_file.POSE_NAMES
+    assert robot_tables.DISPLACEMENT_NAMES is d.DISPLACEMENT_NAMES
+    assert set(d.RESERVED) >= {"x", "y", "theta", "dx", "dy", "dtheta", "kind", "gait", "time",
+                               "t", "p", "xi_x", "xi_y", "xi_theta", "body"}
+    for robot in ("snakeboard", "chaplygin_sleigh", "trailer", "rollerblader"):
+        load_robot(robot)  # the committed robots keep their names

@@ -36,7 +36,11 @@ from rollerblader_ocp.ocp.problem import (
     is_guess,
 )
 from rollerblader_ocp.paper.parameters import Parameters
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import (
+    DISPLACEMENT_NAMES,
+    POSE_NAMES,
+    RobotDescription,
+)
 from rollerblader_ocp.robot.registry import DEFAULT_ROBOT
 from rollerblader_ocp.robot.schema import problem_robot
 
@@ -46,8 +50,6 @@ Boundary = BoundaryState | GaitBoundary
 
 DEFAULT_SHAPE_BOUNDS = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
 FREE = (-math.inf, math.inf)
-POSE_NAMES = ("x", "y", "theta")
-DISPLACEMENT_NAMES = ("dx", "dy", "dtheta")
 
 
 def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:

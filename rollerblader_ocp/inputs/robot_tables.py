@@ -15,10 +15,12 @@ from rollerblader_ocp.core.errors import ProblemFileError
 from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.ocp.problem import Bounds, RobotState
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import (
+    DISPLACEMENT_NAMES,
+    POSE_NAMES,
+    RobotDescription,
+)
 
-POSE_NAMES = ("x", "y", "theta")
-DISPLACEMENT_NAMES = ("dx", "dy", "dtheta")
 FREE = (-math.inf, math.inf)
 
 

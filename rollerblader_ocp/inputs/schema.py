@@ -12,6 +12,12 @@ from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.paper.parameters import MIN_PARAMETER, Parameters
+from rollerblader_ocp.robot.description import (
+    BODY_VELOCITY_NAMES,
+    MOMENTUM_NAME,
+    POSE_NAMES,
+    rate_name,
+)
 from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
 
 DEFAULT_STEPS_PER_SECOND = 1000
@@ -140,9 +146,9 @@ def robot_gait_problem(name: str, path: Path, data: dict, robot):
                        route)
     sim.finish()
     init = root.table("initial", required=False) or Table(path, {}, "initial.")
-    g0 = tuple(init.number(k, 0.0) for k in ("x", "y", "theta"))
-    p0 = init.number("p", 0.0) if route == "reduced" else 0.0
-    xi0 = tuple(init.number(k) if init.has(k) else None for k in ("xi_x", "xi_y", "xi_theta")) \
+    g0 = tuple(init.number(k, 0.0) for k in POSE_NAMES)
+    p0 = init.number(MOMENTUM_NAME, 0.0) if route == "reduced" else 0.0
+    xi0 = tuple(init.number(k) if init.has(k) else None for k in BODY_VELOCITY_NAMES) \
         if route == "full" else (0.0, 0.0, 0.0)
     gait_table = root.table("gait", required=False) or Table(path, {}, "gait.")
     driven, channels, undriven = [], [], []
@@ -195,6 +201,6 @@ def _undriven(init: Table, coordinate: str, route: str, bounds: tuple[float, flo
                         "on the full route, by the shape-velocity constraints on the "
                         "kinematic one)")
     value = init.number(coordinate, lo=bounds[0], hi=bounds[1])
-    rate_key = f"{coordinate}dot"
+    rate_key = rate_name(coordinate)
     rate = init.number(rate_key) if route == "full" and init.has(rate_key) else None
     return coordinate, value, rate

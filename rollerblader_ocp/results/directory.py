@@ -47,6 +47,12 @@ from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.paper.model import paper_model
 from rollerblader_ocp.paper.parameters import DISSIPATIVE, Parameters
+from rollerblader_ocp.robot.description import (
+    BODY_VELOCITY_NAMES,
+    MOMENTUM_NAME,
+    TIME_NAME,
+    rate_name,
+)
 
 SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
 """Columns of a simulation's ``trajectory.csv``."""
@@ -64,7 +70,7 @@ def solution_columns(model) -> tuple[str, ...]:
     """The columns of a solve's ``trajectory.csv`` for ``model``: ``t``, ``q``, ``qdot``
     and ``u`` by name (:data:`SOLUTION_COLUMNS` for the paper's robot)."""
     q = model.layout.names
-    return ("t", *q, *(f"{n}dot" for n in q), *model.input_layout.names)
+    return (TIME_NAME, *q, *(rate_name(n) for n in q), *model.input_layout.names)
 
 
 def solution_layout(model) -> Layout:
@@ -245,10 +251,10 @@ def write_robot_simulation(target: Path, result, summary: dict, figures: Figures
     ``q``, ``qdot``, the body velocity ``xi`` and, on the reduced route, ``p``."""
     traj = result.trajectory
     names = traj.model.layout.names
-    columns = ["t", *names, *(f"{n}dot" for n in names), *XI.names]
+    columns = [TIME_NAME, *names, *(rate_name(n) for n in names), *BODY_VELOCITY_NAMES]
     parts = [traj.t, traj.q, traj.qdot, result.xi]
     if result.p is not None:
-        columns.append("p")
+        columns.append(MOMENTUM_NAME)
         parts.append(result.p)
     with atomic_directory(target) as tmp:
         write_csv(tmp / "trajectory.csv", columns, np.column_stack(parts))

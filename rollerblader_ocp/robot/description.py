@@ -18,6 +18,7 @@ import re
 from dataclasses import dataclass, field, replace
 
 from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.layout import XI, Q
 from rollerblader_ocp.core.limits import MAX_MAGNITUDE
 
 Value = float | str
@@ -26,9 +27,57 @@ Value = float | str
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,31}")
 """Names of robots, parameters, links, coordinates, inputs and contacts."""
 
-RESERVED = ("x", "y", "theta", "p", "t", "body", "xi_x", "xi_y", "xi_theta")
-"""Names a link, coordinate, input or contact may not take (the pose, momentum, time, the
-body and the body velocities)."""
+POSE_NAMES = tuple(Q.names[i] for i in Q.index("pose"))
+"""The pose ``x, y, theta``: keys of a problem's ``[start]``, ``[end]``, ``[bounds]`` and
+``[initial]``, and columns of ``trajectory.csv``."""
+
+DISPLACEMENT_NAMES = tuple(f"d{n}" for n in POSE_NAMES)
+"""``[end]``'s displacement ``dx, dy, dtheta`` in the start's body frame."""
+
+BOUNDARY_KEYS = ("kind", "gait", "time")
+"""The other keys of ``[start]`` and ``[end]``: ``kind = "rest" | "gait" | "periodic"``, and a
+gait boundary's gait and time."""
+
+BODY_VELOCITY_NAMES = XI.names
+"""The body velocity ``xi_x, xi_y, xi_theta``: keys of ``[initial]`` and ``[velocities]``
+``slaved``, columns of a simulation's ``trajectory.csv``."""
+
+TIME_NAME, MOMENTUM_NAME = "t", "p"
+"""The time column of ``trajectory.csv``; the momentum (column, and ``[initial] p``)."""
+
+KEEP_OUT_GROUPS = ("body", "contacts", "all")
+"""What ``[[keep_out]] body`` may name besides a contact."""
+
+RATE_SUFFIX = "dot"
+"""A coordinate's rate is ``<coordinate>dot``: a column of ``trajectory.csv`` and a key of
+``[initial]`` (:func:`rate_name`)."""
+
+RESERVED = (*POSE_NAMES, *DISPLACEMENT_NAMES, *BOUNDARY_KEYS, TIME_NAME, MOMENTUM_NAME,
+            *KEEP_OUT_GROUPS, *BODY_VELOCITY_NAMES)
+"""Names a link, coordinate, input or contact may not take: every key the problem and
+simulation files read besides the robot's own names, and every column ``trajectory.csv``
+writes besides them. The readers (``inputs``) and writers (``results``) use these
+constants, so the set cannot fall behind them."""
+
+
+def rate_name(name: str) -> str:
+    """The rate of coordinate ``name``: ``<name>dot``."""
+    return f"{name}{RATE_SUFFIX}"
+
+
+def name_clash(name: str, coordinates: tuple[str, ...]) -> str:
+    """Why a link, coordinate, input or contact may not be called ``name`` on a robot with
+    these joint ``coordinates``, or "": a reserved name, or the rate ``<q>dot`` of the pose
+    or of a coordinate (a duplicate column of ``trajectory.csv``, an ambiguous
+    ``[initial]`` key)."""
+    if name in RESERVED:
+        return (f"{name!r} is reserved (a problem-file key or a trajectory.csv column: "
+                f"{', '.join(RESERVED)})")
+    for q in (*POSE_NAMES, *coordinates):
+        if name == rate_name(q):
+            return (f"{name!r} is the rate of {q!r} (its trajectory.csv column and "
+                    f"[initial] key)")
+    return ""
 
 JOINTS = ("revolute", "prismatic")
 CONTACTS = ("skate", "wheel")
@@ -228,14 +277,14 @@ class RobotDescription:
         entries += [(c.name, "contact") for c in self.contacts]
         for name, what in entries:
             check_name(name, f"{what} name" if what.startswith("the") else f"a {what} name")
-            if name in RESERVED:
-                raise InputError(f"robot {self.name!r}: {what} name {name!r} is reserved "
-                                 f"({', '.join(RESERVED)})")
+            clash = name_clash(name, self.coordinates)
+            if clash:
+                raise InputError(f"robot {self.name!r}: {what} name {clash}")
             if name in seen:
                 raise InputError(f"robot {self.name!r}: name {name!r} is used twice "
                                  f"({seen[name]} and {what})")
             seen[name] = what
-        allowed = set(self.coordinates) | {"xi_x", "xi_y", "xi_theta"}
+        allowed = set(self.coordinates) | set(BODY_VELOCITY_NAMES)
         for name in self.slaved:
             if name not in allowed:
                 raise InputError(f"robot {self.name!r}: slaved velocity {shown(name)} is not "
@@ -367,4 +416,7 @@ def _unit(direction: tuple[float, float], what: str) -> None:
                          f"(length {math.hypot(dx, dy):.6g})")
 
 
-__all__ = ["C_ROLL", "Contact", "Inertial", "Joint", "Link", "RobotDescription", "check_name"]
+__all__ = ["BODY_VELOCITY_NAMES", "BOUNDARY_KEYS", "C_ROLL", "DISPLACEMENT_NAMES",
+           "KEEP_OUT_GROUPS", "MOMENTUM_NAME", "POSE_NAMES", "RATE_SUFFIX", "RESERVED",
+           "TIME_NAME", "Contact", "Inertial", "Joint", "Link", "RobotDescription",
+           "check_name", "name_clash", "rate_name"]

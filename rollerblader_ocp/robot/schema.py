@@ -22,6 +22,8 @@ from rollerblader_ocp.robot.description import (
     Link,
     RobotDescription,
     Value,
+    check_name,
+    name_clash,
 )
 
 QUANTITY = "a number or a parameter name (optionally -name)"
@@ -79,6 +81,8 @@ def _link(table: Table) -> Link:
         raise table.fail("bounds", "[lo, hi] in metres (a prismatic joint has no default "
                          "range; missing)")
     bounds = table.interval("bounds", (-1.5707963267948966, 1.5707963267948966))
+    if table.has("input") and table.data["input"] == "":
+        raise table.fail("input", "an input name (leave the key out for a passive joint)", "")
     joint = Joint(kind, table.string("coordinate"), quantity_pair(table, "anchor", (0.0, 0.0)),
                   table.numbers("direction", 2, (1.0, 0.0)),
                   table.string("input", "") or None, bounds)
@@ -94,6 +98,25 @@ def _contact(table: Table) -> Contact:
                       table.numbers("direction", 2, (1.0, 0.0)), quantity(table, "mass", 0.0))
     table.finish()
     return contact
+
+
+def _check_names(links: list[Table], contacts: list[Table],
+                 coordinates: tuple[str, ...]) -> None:
+    """Refuse, naming the key, a name that is not an identifier or that clashes with a
+    problem-file key or a derived column
+    (:func:`~rollerblader_ocp.robot.description.name_clash`)."""
+    keyed = [(t, k) for t in links for k in ("name", "coordinate", "input") if t.has(k)]
+    keyed += [(t, "name") for t in contacts]
+    for table, key in keyed:
+        value = table.data[key]
+        try:
+            check_name(value, "a name")
+        except InputError as exc:
+            raise ProblemFileError(f"{table.source}: key '{table.prefix}{key}': {exc}") \
+                from None
+        clash = name_clash(value, coordinates)
+        if clash:
+            raise ProblemFileError(f"{table.source}: key '{table.prefix}{key}': {clash}")
 
 
 def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
@@ -130,9 +153,12 @@ def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
     if vel is not None:
         slaved = vel.strings("slaved", ())
         vel.finish()
-    links = tuple(_link(t) for t in _tables(root, "links", MAX_LINKS))
-    contacts = tuple(_contact(t) for t in _tables(root, "contacts", MAX_CONTACTS))
+    link_tables = _tables(root, "links", MAX_LINKS)
+    links = tuple(_link(t) for t in link_tables)
+    contact_tables = _tables(root, "contacts", MAX_CONTACTS)
+    contacts = tuple(_contact(t) for t in contact_tables)
     root.finish()
+    _check_names(link_tables, contact_tables, tuple(lk.joint.coordinate for lk in links))
     try:
         return RobotDescription(name, inertial, links, contacts, params, slaved, box,
                                 summary, reference, str(Path(path).resolve()))

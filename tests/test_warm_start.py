@@ -46,3 +46,60 @@ def test_a_bad_result_guess_is_refused(tmp_path, capsys):
                  "--set", f'guess.candidates=["result:{tmp_path / "nowhere"}"]']) == 2
     err = capsys.readouterr().err
     assert "guess 'result:" in err and err.count("\n") == 1
+
+
+@pytest.fixture(scope="module")
+def saved_optimum(tmp_path_factory):
+    """One small solve to corrupt (module scope: solved once)."""
+    import contextlib
+    import io
+
+    where = tmp_path_factory.mktemp("warm")
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["solve", str(write_small(where)), "--json", "--quiet", "--no-animation",
+                     "--out", str(where / "a")]) == 0
+    return where
+
+
+def corrupt(saved, tmp_path, what: str):
+    import shutil
+
+    result = tmp_path / "bad"
+    shutil.copytree(saved / "a", result)
+    if what == "cost":
+        summary = json.loads((result / "solution.json").read_text())
+        summary["cost"] = float("nan")
+        (result / "solution.json").write_text(json.dumps(summary))  # writes NaN
+        return result
+    path = result / "trajectory.csv"
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[3].split(",")
+    row[header.index("f_d1")] = what
+    lines[3] = ",".join(row)
+    path.write_text("\n".join(lines) + "\n")
+    return result
+
+
+@pytest.mark.parametrize("what, names", [
+    ("nan", ("trajectory.csv", "column 'f_d1'", "row 3")),
+    ("inf", ("trajectory.csv", "column 'f_d1'")),
+    ("-inf", ("trajectory.csv", "column 'f_d1'")),
+    ("cost", ("solution.json", "key 'cost'")),
+])
+def test_a_non_finite_input_or_cost_in_a_warm_start_is_refused_before_any_solve(
+        saved_optimum, tmp_path, capsys, monkeypatch, what, names):
+    """Issue 28: NaN or inf in the inputs column or "cost": NaN ran and failed in Ipopt
+    (Invalid_Number_Detected); now it is refused like NaN in q, one line, exit 2."""
+    from rollerblader_ocp.ocp import transcription
+
+    result = corrupt(saved_optimum, tmp_path, what)
+    monkeypatch.setattr(transcription.IpoptNlp, "solve",
+                        lambda *a, **k: pytest.fail("solved with a corrupt warm start"))
+    code = main(["solve", str(write_small(tmp_path)), "--quiet", "--no-animation",
+                 "--out", str(tmp_path / "x"), "--set",
+                 f'guess.candidates=["result:{result}"]'])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "guess 'result:" in err and all(n in err for n in names), err
+    assert not (tmp_path / "x").exists()

@@ -273,7 +273,7 @@ def _warm_starts(guesses: Sequence[str]) -> dict:
         if spec.startswith("result:"):
             where = Path(spec.removeprefix("result:"))
             try:
-                warm[spec] = WarmStart(results.read_solution(where),
+                warm[spec] = WarmStart(results.read_solution(where, warm_start=True),
                                        results.read_warm_start(where))
             except InputError as exc:
                 raise InputError(f"guess {spec!r}: {exc}") from None

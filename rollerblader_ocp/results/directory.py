@@ -422,6 +422,18 @@ def _trajectory(path: Path, data: np.ndarray, model) -> Trajectory:
     return Trajectory(t, q, qdot, u[:-1], model)
 
 
+def _check_finite_inputs(path: Path, data: np.ndarray, model) -> None:
+    """Refuse a non-finite input in the rows of a solution CSV, naming the column and row."""
+    layout = solution_layout(model)
+    u = layout.take(data, "u")
+    bad = np.argwhere(~np.isfinite(u))
+    if len(bad):
+        row, k = (int(i) for i in bad[0])
+        name = layout.names[layout.index("u")[k]]
+        raise InputError(f"{path}: column '{name}': expected finite numbers, got "
+                         f"{float(u[row, k])!r} in row {row + 1}")
+
+
 def _read_fine(result_dir: Path, summary: dict, nodes: Trajectory) -> Trajectory | None:
     """``trajectory_fine.csv`` if present: ``fine_refine * (nodes - 1) + 1`` rows on the nodes."""
     path, jpath = result_dir / "trajectory_fine.csv", result_dir / "solution.json"
@@ -449,7 +461,7 @@ def _read_history(summary: dict, path: Path) -> IterationHistory | None:
     return IterationHistory.from_dict(data, f"{path}: key 'history'")
 
 
-def read_solution(result_dir: Path) -> MotionRecord:
+def read_solution(result_dir: Path, warm_start: bool = False) -> MotionRecord:
     """Read and validate ``solution.json``, ``trajectory.csv`` and ``trajectory_fine.csv``.
 
     ``trajectory_fine.csv`` is optional (older results have none); when present it is
@@ -463,7 +475,9 @@ def read_solution(result_dir: Path) -> MotionRecord:
         If the directory is not a complete, consistent result: wrong columns, a row count
         that differs from ``solution.json``'s ``nodes`` (or ``fine_refine``), non-numeric
         or (in ``t``, ``q``) non-finite entries, ill-typed summary keys (``history``
-        included), non-regular files.
+        included), non-regular files. With ``warm_start`` (a ``result:`` guess, read as
+        strictly as a problem file): also a non-finite ``cost`` or input, naming the key or
+        the column.
     """
     result_dir = Path(result_dir)
     if not result_dir.is_dir():
@@ -483,10 +497,14 @@ def read_solution(result_dir: Path) -> MotionRecord:
                                      and _valid_baseline(baseline)):
         raise InputError(f"{jpath}: key 'baseline': expected null or a table with an "
                          f"'effort' (a number, or null), got {shown(baseline)}")
+    if warm_start and not math.isfinite(cost):
+        raise InputError(f"{jpath}: key 'cost': expected a finite number, got {shown(cost)}")
     model = _model(summary, jpath)
     cpath = result_dir / "trajectory.csv"
-    trajectory = _trajectory(cpath, _read_rows(cpath, nodes, columns=solution_columns(model)),
-                             model)
+    rows = _read_rows(cpath, nodes, columns=solution_columns(model))
+    if warm_start:
+        _check_finite_inputs(cpath, rows, model)
+    trajectory = _trajectory(cpath, rows, model)
     return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
                         ok=bool(flags[0] and flags[1]), obstacles=_read_obstacles(summary, jpath),
                         fine=_read_fine(result_dir, summary, trajectory),

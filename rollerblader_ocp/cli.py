@@ -286,6 +286,10 @@ def _cmd_plot(args, limits: Limits) -> int:
 
 
 def _cmd_sweep(args, limits: Limits) -> int:
+    if args.scheduler is not None:
+        from rollerblader_ocp.inputs.sweep_file import scheduler_address
+
+        scheduler_address(args.scheduler)  # a malformed address, at parse time
     from rollerblader_ocp.app import sweep
 
     if args.scheduler is not None and args.serial:

@@ -258,3 +258,45 @@ def test_continuation_warm_starts_even_when_the_sweep_sets_the_guesses(tmp_path)
         assert float(b["cost"]) == pytest.approx(float(a["cost"]), rel=1e-6)
     assert sum(int(r["iterations"]) for r in warm.rows[1:]) < sum(
         int(r["iterations"]) for r in cold.rows[1:])
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1", "tcp://", "tcp://127.0.0.1:99999",
+                                     "tcp://127.0.0.1:0", "http://127.0.0.1:8786",
+                                     "tcp://127.0.0.1:1/path", "tcp://a b:1", "tcp://:8786",
+                                     "tcp://127.0.0.1:8786\x1b[2J"])
+def test_a_malformed_scheduler_is_refused_at_parse_time(tmp_path, capsys, monkeypatch, address):
+    """Issue 28: a malformed --scheduler (even a port of 99999) waited out Dask's 20 s
+    connect time-out; now one line before anything is read or written."""
+    from rollerblader_ocp.inputs import problem_file
+
+    monkeypatch.setattr(problem_file, "load_sweep", lambda *a: pytest.fail("read the sweep"))
+    out = tmp_path / "new"
+    assert main(["sweep", str(tiny(tmp_path)), "--scheduler", address, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler: expected tcp://HOST:PORT" in err, err
+    assert "\x1b" not in err and not out.exists()
+
+
+def test_an_unreachable_scheduler_is_refused_quickly_and_writes_nothing(tmp_path, capsys):
+    """Issue 28: an unreachable scheduler left a sweep directory of pending rows after a
+    20 s wait; now it is probed (2 s) before the directory is made, and --force over a
+    finished sweep leaves it byte-identical."""
+    from rollerblader_ocp.results import directory as results
+
+    sweep, new = str(tiny(tmp_path)), tmp_path / "new"
+    start = time.perf_counter()
+    assert main(["sweep", sweep, "--scheduler", "tcp://127.0.0.1:1", "--out", str(new)]) == 2
+    elapsed = time.perf_counter() - start
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:1': cannot connect" in err
+    assert elapsed < 5.0 and not new.exists()
+    old = tmp_path / "old"  # a finished sweep, as the tool leaves one
+    results.prepare_sweep(old, resume=False, force=False)
+    results.write_sweep_table(old, ("index", "status"), [{"index": 0, "status": "ok"}])
+    (old / "points" / "p0000").mkdir()
+    (old / "points" / "p0000" / "solution.json").write_text('{"cost": 1.0}\n')
+    before = {p: p.read_bytes() for p in old.rglob("*") if p.is_file()}
+    assert main(["sweep", sweep, "--force", "--scheduler", "tcp://127.0.0.1:1", "--out",
+                 str(old)]) == 2
+    assert "cannot connect" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in old.rglob("*") if p.is_file()} == before

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.app.solve import solve_problem
-from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted
-from rollerblader_ocp.inputs.sweep_file import SweepPoint
+from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted, shown
+from rollerblader_ocp.inputs.sweep_file import SweepPoint, scheduler_address
 from rollerblader_ocp.ocp.method import MAP_THREADS_ENV
 
 COLUMNS = ("index", "label", "status", "verified", "cost", "T", "dx", "speed", "baseline",
@@ -175,6 +175,34 @@ class SerialExecutor:
 
     def close(self) -> None:
         """Nothing to release."""
+
+
+SCHEDULER_PROBE_S = 2.0
+"""How long ``--scheduler`` may take to accept a connection before the sweep is refused
+(Dask's own client waits 20 s, and would do so after the sweep directory was made)."""
+
+
+def probe_scheduler(address: str, timeout: float = SCHEDULER_PROBE_S) -> None:
+    """Refuse a ``--scheduler`` that does not accept a TCP connection within ``timeout``.
+
+    Raises
+    ------
+    InputError
+        A malformed address, a host that does not resolve, a refused connection or no answer
+        within ``timeout`` seconds.
+    """
+    import socket
+
+    _, host, port = scheduler_address(address)
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except TimeoutError:
+        raise InputError(f"--scheduler {shown(address)}: no answer within {timeout:g} s; "
+                         "nothing written") from None
+    except OSError as exc:
+        raise InputError(f"--scheduler {shown(address)}: cannot connect "
+                         f"({exc.strerror or exc}); nothing written") from None
 
 
 class DaskExecutor:

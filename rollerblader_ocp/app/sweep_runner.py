@@ -13,12 +13,13 @@ from rollerblader_ocp.app.sweep_engine import (
     PointTask,
     SerialExecutor,
     point_row,
+    probe_scheduler,
     summary_row,
 )
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
-from rollerblader_ocp.inputs.sweep_file import SweepPoint, SweepSpec
+from rollerblader_ocp.inputs.sweep_file import SweepPoint, SweepSpec, scheduler_address
 from rollerblader_ocp.ocp.compiled import evaluation_for
 from rollerblader_ocp.results import directory as results
 
@@ -125,11 +126,15 @@ def run_sweep(
     import os
 
     limits = limits or Limits()
+    if scheduler is not None:
+        scheduler_address(scheduler)  # a malformed address, before anything is read
     policy = evaluation_for(compile_policy).policy  # refused before any point runs
     spec, path, base = problem_file.load_sweep(sweep, limits)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= limits.sweep_workers:
         raise InputError(f"--workers {workers}: expected 1 to {limits.sweep_workers}")
+    if scheduler is not None and not serial:  # before anything is made or removed
+        probe_scheduler(scheduler)
     target = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
     check_points(spec, base, limits)
     results.prepare_sweep(target, resume=resume, force=force)

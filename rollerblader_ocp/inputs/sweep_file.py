@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -284,3 +285,27 @@ def _latin_hypercube(axes, samples: int, seed: int, fixed=()) -> list[SweepPoint
             cols.append(lo + u * (hi - lo))
     return [SweepPoint(k, tuple((a.key, float(c[k])) for a, c in zip(axes, cols, strict=True)),
                        fixed) for k in range(samples)]
+
+
+SCHEDULER_SCHEMES = ("tcp", "tls")
+"""The Dask protocols ``--scheduler`` may name (``HOST:PORT`` alone is ``tcp``)."""
+
+_SCHEDULER = re.compile(r"(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|"
+                        r"[A-Za-z0-9](?:[A-Za-z0-9.-]{0,252}[A-Za-z0-9])?):(?P<port>[0-9]{1,5})")
+
+
+def scheduler_address(text: str) -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a ``--scheduler`` address ``[tcp|tls://]HOST:PORT``.
+
+    Raises
+    ------
+    InputError
+        Anything else (no port, a port outside 1 to 65535, another protocol, a path).
+    """
+    match = _SCHEDULER.fullmatch(text) if isinstance(text, str) else None
+    scheme = (match.group("scheme") or "tcp") if match else ""
+    port = int(match.group("port")) if match else 0
+    if match is None or scheme not in SCHEDULER_SCHEMES or not 1 <= port <= 65535:
+        raise InputError(f"--scheduler: expected tcp://HOST:PORT (or tls://, a port 1 to "
+                         f"65535), got {shown(text)}")
+    return scheme, match.group("host").strip("[]"), port

@@ -29,6 +29,7 @@ from rollerblader_ocp.core.errors import (
     ComputationError,
     InputError,
     Interrupted,
+    printable,
     shown,
 )
 from rollerblader_ocp.core.limits import Limits
@@ -172,7 +173,7 @@ def _cmd_list(args, limits: Limits) -> int:
     from rollerblader_ocp.app import listing  # numerics load here, with signals trapped
 
     for name, description in listing.list_problems():
-        print(f"{name:22s} {description}")
+        print(f"{name:22s} {printable(description)}")  # read from a file
     return EXIT_OK
 
 
@@ -184,16 +185,16 @@ def _cmd_robots(args, limits: Limits) -> int:
         return EXIT_OK
     for item in listing.list_robots(limits):
         if isinstance(item, tuple):
-            print(f"{item[0]:18s} (unusable: {_one_line(item[1])})")
+            print(f"{item[0]:18s} (unusable: {printable(_one_line(item[1]))})")
             continue
         print(f"{item.name:18s} {item.dof:2d} dof {len(item.inputs):2d} inputs "
               f"{len(item.contacts):2d} contacts  fiber {item.fiber[0]}  "
-              f"{', '.join(item.models):26s} {item.summary}")
+              f"{', '.join(item.models):26s} {printable(item.summary)}")  # from a file
     return EXIT_OK
 
 
 def _print_robot(c) -> None:
-    print(f"{c.name}: {c.summary}")
+    print(f"{c.name}: {printable(c.summary)}")  # read from a file
     fiber = f"{c.fiber[0]} over the joint bounds"
     if len(c.fiber) > 1:
         fiber += f" ({', '.join(str(d) for d in c.fiber[1:])} on a singular set met by the samples)"
@@ -212,7 +213,7 @@ def _print_robot(c) -> None:
     rows += [("not available", why) for why in c.refusals]
     rows += [("geometry" if k == 0 else "", line) for k, line in enumerate(c.geometry)]
     for key, value in rows:
-        print(f"  {key:16s} {value}")
+        print(f"  {key:16s} {printable(value)}")
 
 
 def _cmd_simulate(args, limits: Limits) -> int:
@@ -257,7 +258,7 @@ def _cmd_solve(args, limits: Limits) -> int:
                                   else "FAILED: " + report.reason))
     print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
           f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
-          f"guess {solution.guess!r}; {solution.evaluation}")
+          f"guess {solution.guess!r}; {printable(solution.evaluation)}")
     x, y, theta = v.final_pose
     print(f"  re-simulated final pose x = {x:.6g} m, y = {y:.6g} m, theta = {theta:.6g} rad;"
           f" pose error {v.final_pose_error:.2e}, state error {v.final_state_error:.2e}")
@@ -280,7 +281,7 @@ def _cmd_plot(args, limits: Limits) -> int:
     from rollerblader_ocp.app import plot
 
     name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation)
-    name = "".join(c if c.isprintable() else "?" for c in name)[:100]  # read from a file
+    name = printable(name, 100)  # read from a file
     print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
     return EXIT_OK
 

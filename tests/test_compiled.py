@@ -380,3 +380,14 @@ def test_a_library_truncated_while_loaded_does_not_crash_the_process(fresh_cache
                          timeout=120, env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
     assert out.returncode == 0, (out.returncode, out.stderr[-500:])
     assert out.stdout.strip().splitlines()[-1] == "compiled now True"
+
+
+def test_a_failed_note_with_terminal_escapes_reaches_evaluation_sanitised(fresh_cache):
+    """Issue 28: a cache `.failed` note with escapes reached the solve's `evaluation`."""
+    key = key_of(unicycle())
+    fresh_cache.mkdir()
+    (fresh_cache / f"{key}.failed").write_text("gcc\x1b[2J\x1b]0;owned\x07\rdied\nhere\n")
+    nlp = MultipleShooting(N, 2, 1, Evaluation("auto")).build(unicycle())
+    assert nlp.evaluated.isprintable()
+    assert nlp.evaluated == ("virtual machine (compiling failed before: "
+                             "gcc?[2J?]0;owned? died here)")

@@ -274,3 +274,42 @@ def test_the_reserved_names_are_the_readers_and_writers_names():
                                "t", "p", "xi_x", "xi_y", "xi_theta", "body"}
     for robot in ("snakeboard", "chaplygin_sleigh", "trailer", "rollerblader"):
         load_robot(robot)  # the committed robots keep their names
+
+
+HOSTILE_TEXT = "evil\x1b]0;owned\x07\x1b[2J\rgone\nsecond line\x9b31m"
+
+
+def test_a_summary_with_terminal_escapes_never_reaches_the_terminal_raw(tmp_path, capsys,
+                                                                         monkeypatch):
+    """Issue 28: a robot's summary with ESC sequences, CR, BEL or newlines went raw to
+    stdout from `robots`; it is printed through core.errors.printable, as plot's names."""
+    import json as _json
+
+    from rollerblader_ocp.files.locations import ROBOTS_ENV
+
+    robots = tmp_path / "robots"
+    robots.mkdir()
+    text = f"summary = {_json.dumps(HOSTILE_TEXT)}\n" + SLEIGH.replace("summary =", "#")
+    (robots / "hostile.toml").write_text(text)
+    assert build(text).summary == HOSTILE_TEXT  # the file is valid; only printing is guarded
+    monkeypatch.setenv(ROBOTS_ENV, str(robots))
+    for argv in (["robots"], ["robots", "hostile"], ["robots", str(robots / "hostile.toml")]):
+        assert main(argv) == 0
+        out = capsys.readouterr().out
+        assert not any(c in out for c in "\x1b\x07\r\x9b"), (argv, out)
+        line = next(ln for ln in out.splitlines() if ln.startswith("hostile"))
+        assert "evil?]0;owned??[2J?gone?second line?31m" in line
+
+
+def test_a_cache_note_with_terminal_escapes_is_sanitised(tmp_path, monkeypatch):
+    """A `.failed` note read from the cache reaches `evaluation` (printed by solve) only
+    through the same sanitiser."""
+    from rollerblader_ocp.files import cache
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    (tmp_path / "cache").mkdir()
+    key = "0" * 64
+    (tmp_path / "cache" / f"{key}.failed").write_text(HOSTILE_TEXT + "\n")
+    note = cache.failed(key)
+    assert note is not None and note.startswith("evil?]0;owned")
+    assert note.isprintable()

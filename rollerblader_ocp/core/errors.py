@@ -96,7 +96,18 @@ def shown(value: object, limit: int = MAX_VALUE_CHARS) -> str:
     return f"{text[:half]} ... {text[-half:]} ({len(text)} characters)"
 
 
+def printable(text: object, limit: int | None = None) -> str:
+    """``text`` safe for a terminal: every character that is not printable (ESC of an
+    escape sequence, CR, BEL, a newline, ...) becomes ``?``; cut to ``limit`` characters.
+
+    The one sanitiser for names, summaries and notes read from files before they are
+    printed (``plot``'s result name, ``robots``' summaries, a cache note in ``evaluation``).
+    """
+    out = "".join(c if c.isprintable() else "?" for c in str(text))
+    return out if limit is None else out[:limit]
+
+
 __all__ = [
     "EXIT_BAD_INPUT", "EXIT_BUG", "EXIT_FAILED", "EXIT_OK", "ComputationError", "InputError",
-    "Interrupted", "ProblemFileError", "RollerbladerError", "shown",
+    "Interrupted", "ProblemFileError", "RollerbladerError", "printable", "shown",
 ]

@@ -36,7 +36,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from rollerblader_ocp.core import interrupts
-from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, printable, shown
 from rollerblader_ocp.files.paths import refuse_system_path
 from rollerblader_ocp.files.writer import write_text_atomic
 
@@ -267,8 +267,8 @@ def sighted(key: str) -> int:
 
 def failed(key: str) -> str | None:
     """Why compiling ``key`` failed before, or None."""
-    text = _read(_entry(key, ".failed"), 400)
-    return text.strip() if text else None
+    text = _read(_entry(key, ".failed"), 400)  # shown to the user: no terminal escapes
+    return printable(" ".join(text.split())) if text and text.strip() else None
 
 
 def record_failure(key: str, why: str) -> None:

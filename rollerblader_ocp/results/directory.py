@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, printable, shown
 from rollerblader_ocp.core.layout import QDOT, XI, Layout, Q, R, U
 from rollerblader_ocp.files import reader
 from rollerblader_ocp.files.paths import refuse_system_path
@@ -544,7 +544,7 @@ def read_shape_path(result_dir: Path) -> ShapePath:
     if not rows or any(len(row) != len(header) for row in rows):
         raise InputError(f"{path}: expected rows of {len(header)} numbers after the header")
     shape = np.asarray(rows)[:, [header.index(n) for n in R.names]]
-    name = "".join(c if c.isprintable() else "?" for c in result_dir.resolve().name)[:60]
+    name = printable(result_dir.resolve().name, 60)
     return ShapePath(name, shape, str(path))
 
 

@@ -38,9 +38,11 @@ from rollerblader_ocp.files.locations import (
 from rollerblader_ocp.files.reader import check_nesting, data_depth, read_bounded_text, read_toml
 from rollerblader_ocp.inputs import schema
 from rollerblader_ocp.inputs.ocp_file import ocp_problem
+from rollerblader_ocp.inputs.sweep_file import parse_sweep
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.robot.registry import load_robot
+from rollerblader_ocp.robot.schema import problem_robot
 
 SET_FLAG = "--set"
 GUESS_FLAG = "--guess"
@@ -152,6 +154,39 @@ def resolve(
     if not overrides and not guesses:
         return source
     return _overridden(source, raw, overrides, guesses, limits)
+
+
+def reopen(name_or_file: str, recorded: Mapping[str, object],
+           limits: Limits | None = None) -> ProblemSource:
+    """A problem as a result recorded it: the file with the result's overrides applied.
+
+    Parameters
+    ----------
+    name_or_file : str
+        The problem file (``summary["problem_file"]``) or its name.
+    recorded : mapping
+        ``summary["overrides"]``: the ``--set`` pairs and, after ``--guess``,
+        ``guess.candidates``, as :func:`resolve` recorded them.
+    limits : Limits, optional
+        Size limits.
+
+    Returns
+    -------
+    ProblemSource
+        Hashed as :func:`resolve` hashed it, so ``sha256`` equals the result's
+        ``problem_sha256`` exactly when the file and the overrides are the same.
+    """
+    limits = limits or Limits()
+    source, raw = _read_problem(name_or_file, limits)
+    if not isinstance(recorded, Mapping) or not all(isinstance(k, str) for k in recorded):
+        raise InputError(f"{source.path}: recorded overrides must be a table of keys, got "
+                         f"{shown(recorded)}")
+    pairs = dict(recorded)
+    if not pairs:
+        return source
+    data = set_values(source.data, pairs, source.path)
+    return ProblemSource(source.name, source.path, problem_sha256(raw, pairs), data, pairs, (),
+                         source.sha256)
 
 
 def _read_problem(name_or_file: str, limits: Limits) -> tuple[ProblemSource, bytes]:
@@ -482,8 +517,6 @@ def load_simulation(source: ProblemSource, limits: Limits | None = None):
     """The simulation problem of a resolved simulation file: a :class:`GaitProblem` for the
     paper's robot, a :class:`~rollerblader_ocp.motion.robot_simulation.RobotSimulationProblem` for
     a file naming a described robot (``robot = "..."``, ``[parameters]`` applied)."""
-    from rollerblader_ocp.robot.schema import problem_robot
-
     root = schema.Table(source.path, source.data)
     robot = problem_robot(root, lambda name: load_robot(name, limits,
                                                         relative_to=source.path.parent))
@@ -566,8 +599,6 @@ def load_sweep(name_or_file: str, limits: Limits | None = None):
     InputError
         A bad sweep (naming the file and the key).
     """
-    from rollerblader_ocp.inputs.sweep_file import parse_sweep
-
     limits = limits or Limits()
     if not name_or_file or len(name_or_file) > 4096 or "\0" in name_or_file:
         raise ProblemFileError(f"{cut(name_or_file)}: not a sweep name or file")

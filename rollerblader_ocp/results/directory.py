@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.core.errors import InputError, printable, shown
 from rollerblader_ocp.core.layout import QDOT, XI, Layout, Q, R, U
 from rollerblader_ocp.files import reader
 from rollerblader_ocp.files.paths import refuse_system_path
@@ -48,6 +48,12 @@ from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.paper.model import paper_model
 from rollerblader_ocp.paper.parameters import DISSIPATIVE, Parameters
+from rollerblader_ocp.robot.description import (
+    BODY_VELOCITY_NAMES,
+    MOMENTUM_NAME,
+    TIME_NAME,
+    rate_name,
+)
 from rollerblader_ocp.robot.registry import DEFAULT_ROBOT, load_robot, named_robots
 
 SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
@@ -66,7 +72,7 @@ def solution_columns(model) -> tuple[str, ...]:
     """The columns of a solve's ``trajectory.csv`` for ``model``: ``t``, ``q``, ``qdot``
     and ``u`` by name (:data:`SOLUTION_COLUMNS` for the paper's robot)."""
     q = model.layout.names
-    return ("t", *q, *(f"{n}dot" for n in q), *model.input_layout.names)
+    return (TIME_NAME, *q, *(rate_name(n) for n in q), *model.input_layout.names)
 
 
 def solution_layout(model) -> Layout:
@@ -247,10 +253,10 @@ def write_robot_simulation(target: Path, result, summary: dict, figures: Figures
     ``q``, ``qdot``, the body velocity ``xi`` and, on the reduced route, ``p``."""
     traj = result.trajectory
     names = traj.model.layout.names
-    columns = ["t", *names, *(f"{n}dot" for n in names), *XI.names]
+    columns = [TIME_NAME, *names, *(rate_name(n) for n in names), *BODY_VELOCITY_NAMES]
     parts = [traj.t, traj.q, traj.qdot, result.xi]
     if result.p is not None:
-        columns.append("p")
+        columns.append(MOMENTUM_NAME)
         parts.append(result.p)
     with atomic_directory(target) as tmp:
         write_csv(tmp / "trajectory.csv", columns, np.column_stack(parts))
@@ -418,6 +424,18 @@ def _trajectory(path: Path, data: np.ndarray, model) -> Trajectory:
     return Trajectory(t, q, qdot, u[:-1], model)
 
 
+def _check_finite_inputs(path: Path, data: np.ndarray, model) -> None:
+    """Refuse a non-finite input in the rows of a solution CSV, naming the column and row."""
+    layout = solution_layout(model)
+    u = layout.take(data, "u")
+    bad = np.argwhere(~np.isfinite(u))
+    if len(bad):
+        row, k = (int(i) for i in bad[0])
+        name = layout.names[layout.index("u")[k]]
+        raise InputError(f"{path}: column '{name}': expected finite numbers, got "
+                         f"{float(u[row, k])!r} in row {row + 1}")
+
+
 def _read_fine(result_dir: Path, summary: dict, nodes: Trajectory) -> Trajectory | None:
     """``trajectory_fine.csv`` if present: ``fine_refine * (nodes - 1) + 1`` rows on the nodes."""
     path, jpath = result_dir / "trajectory_fine.csv", result_dir / "solution.json"
@@ -445,7 +463,7 @@ def _read_history(summary: dict, path: Path) -> IterationHistory | None:
     return IterationHistory.from_dict(data, f"{path}: key 'history'")
 
 
-def read_solution(result_dir: Path) -> MotionRecord:
+def read_solution(result_dir: Path, warm_start: bool = False) -> MotionRecord:
     """Read and validate ``solution.json``, ``trajectory.csv`` and ``trajectory_fine.csv``.
 
     ``trajectory_fine.csv`` is optional (older results have none); when present it is
@@ -459,7 +477,9 @@ def read_solution(result_dir: Path) -> MotionRecord:
         If the directory is not a complete, consistent result: wrong columns, a row count
         that differs from ``solution.json``'s ``nodes`` (or ``fine_refine``), non-numeric
         or (in ``t``, ``q``) non-finite entries, ill-typed summary keys (``history``
-        included), non-regular files.
+        included), non-regular files. With ``warm_start`` (a ``result:`` guess, read as
+        strictly as a problem file): also a non-finite ``cost`` or input, naming the key or
+        the column.
     """
     result_dir = Path(result_dir)
     if not result_dir.is_dir():
@@ -479,10 +499,14 @@ def read_solution(result_dir: Path) -> MotionRecord:
                                      and _valid_baseline(baseline)):
         raise InputError(f"{jpath}: key 'baseline': expected null or a table with an "
                          f"'effort' (a number, or null), got {shown(baseline)}")
+    if warm_start and not math.isfinite(cost):
+        raise InputError(f"{jpath}: key 'cost': expected a finite number, got {shown(cost)}")
     model = _model(summary, jpath)
     cpath = result_dir / "trajectory.csv"
-    trajectory = _trajectory(cpath, _read_rows(cpath, nodes, columns=solution_columns(model)),
-                             model)
+    rows = _read_rows(cpath, nodes, columns=solution_columns(model))
+    if warm_start:
+        _check_finite_inputs(cpath, rows, model)
+    trajectory = _trajectory(cpath, rows, model)
     return MotionRecord(name=name, trajectory=trajectory, cost=float(cost), baseline=baseline,
                         ok=bool(flags[0] and flags[1]), obstacles=_read_obstacles(summary, jpath),
                         fine=_read_fine(result_dir, summary, trajectory),
@@ -548,7 +572,7 @@ def read_shape_path(result_dir: Path, names: Sequence[str] = R.names) -> ShapePa
     if not rows or any(len(row) != len(header) for row in rows):
         raise InputError(f"{path}: expected rows of {len(header)} numbers after the header")
     shape = np.asarray(rows)[:, [header.index(n) for n in names]]
-    name = "".join(c if c.isprintable() else "?" for c in result_dir.resolve().name)[:60]
+    name = printable(result_dir.resolve().name, 60)
     return ShapePath(name, shape, str(path))
 
 

@@ -9,9 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import ProblemFileError
 from rollerblader_ocp.inputs import problem_file as io
+from rollerblader_ocp.motion.robot_simulation import simulate_robot
+from rollerblader_ocp.ocp.control_model import control_model
+from rollerblader_ocp.ocp.guess import gait_guess, shape_guess
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.problem import RobotState
 from rollerblader_ocp.ocp.solve import solve
@@ -55,7 +59,7 @@ def test_parameters_of_a_described_robot_override_its_description(tmp_path):
     (("psi = 0.0\n", ""), "key 'start.psi'"),
     (("weights = [1.0, 1.0, 1.0]", "weights = [1.0, 1.0]"), "key 'cost.weights'"),
     (('candidates = ["wave", "straight"]', 'candidates = ["gait:paper_forward"]'),
-     "gait guesses and baselines drive the paper's robot"),
+     "gait 'paper_forward' drives robot 'rollerblader'"),
     (("phi_f = [-0.8, 0.8]", "gamma = [-0.8, 0.8]"), "unknown key 'bounds.gamma'"),
     (("[end]", "[end]\nd1 = 0.1"), "unknown key 'end.d1'"),
 ])
@@ -263,3 +267,61 @@ def test_snakeboard_keep_out_result_goes_around_its_disk():
                          delimiter=",", names=True)
     assert np.min(np.hypot(data["x"] - 0.25, data["y"]) - 0.06) >= -1e-6  # at the nodes
     assert np.max(np.abs(data["y"])) > 0.05  # the board centre detours
+
+
+# ---------------------------------------------------------------- gait and shape guesses
+def _snakeboard_with(guess: str):
+    source = io.resolve("snakeboard_forward",
+                        overrides=["ocp.intervals=20", f"guess.candidates=[\"{guess}\"]"])
+    problem, gaits = io.load_ocp_problem(source)
+    model = control_model(problem.model, problem.params, problem.robot)
+    t = np.linspace(0.0, problem.horizon, problem.intervals + 1)
+    return problem, gaits, model, t
+
+
+def test_a_shape_guess_follows_the_robots_own_gait_file_with_consistent_velocities():
+    # shape:snakeboard_drive: psi = sin(2 pi t), phi_f = 0.5 sin(2 pi t), phi_b = -phi_f
+    problem, gaits, model, t = _snakeboard_with("shape:snakeboard_drive")
+    X, U = shape_guess(problem, model, t, gaits["snakeboard_drive"])
+    assert X.shape == (21, model.nx) and U.shape == (20, 3) and not U.any()
+    Q, QD = model.to_full(X)
+    for k, tk in enumerate(t):
+        q, qdot = Q[k], QD[k]
+        s = np.sin(2 * np.pi * tk)
+        np.testing.assert_allclose(q[3:], [s, 0.5 * s, -0.5 * s], atol=1e-12)
+        np.testing.assert_allclose(q[:3], [0.5 * tk / 4.0, 0.0, 0.0], atol=1e-12)  # straight
+        W = np.asarray(model.full.constraint_forms(q), dtype=float)
+        np.testing.assert_allclose(W @ qdot, 0.0, atol=1e-12)  # the wheels roll
+
+
+def test_a_gait_guess_is_the_robots_simulation_from_the_problems_start():
+    problem, gaits, model, t = _snakeboard_with("gait:snakeboard_drive")
+    X, U = gait_guess(problem, model, t, gaits["snakeboard_drive"])
+    sim = simulate_robot(gaits["snakeboard_drive"], steps_per_second=400)  # same start, rest
+    assert not U.any()
+    Q, QD = model.to_full(X)
+    for k, tk in enumerate(t):
+        q, qdot = Q[k], QD[k]
+        j = int(np.argmin(np.abs(sim.trajectory.t - tk)))
+        np.testing.assert_allclose(q, sim.trajectory.q[j], atol=1e-9)
+        W = np.asarray(model.full.constraint_forms(q), dtype=float)
+        np.testing.assert_allclose(W @ qdot, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize(("guess", "owner"), [("gait:paper_forward", "rollerblader"),
+                                              ("shape:wheeled_skater_stroke", "wheeled_skater")])
+def test_a_gait_file_of_another_robot_is_refused_naming_both(capsys, guess, owner):
+    assert main(["solve", "snakeboard_forward", "--set", "guess.candidates=[]",
+                 "--guess", guess, "--out", "/nonexistent/never"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "key 'guess.candidates'" in err
+    assert "a gait file of robot 'snakeboard'" in err and f"drives robot '{owner}'" in err
+
+
+@pytest.mark.slow
+def test_the_snakeboard_from_its_drive_gait_reaches_the_waves_optimum(tmp_path):
+    report = solve_problem("snakeboard_forward", out=tmp_path / "sb", animation=False,
+                           overrides=['guess.candidates=["shape:snakeboard_drive"]'])
+    assert report.ok
+    wave = json.loads((ROOT / "results" / "snakeboard_forward" / "solution.json").read_text())
+    assert report.summary["cost"] == pytest.approx(wave["cost"], rel=1e-8)

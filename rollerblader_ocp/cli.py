@@ -453,10 +453,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments without the program name; ``sys.argv[1:]`` if omitted.
     """
+    program = argv is None  # the process ends when this returns
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
-        with interrupts.trapped():  # also while the numerical libraries load
+        with interrupts.trapped(program=program):  # also while the libraries load
             args = _build_parser().parse_args(argv)
             limits = Limits().with_overrides(args.limit)
             return COMMANDS[args.command](args, limits)

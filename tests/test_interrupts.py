@@ -172,3 +172,67 @@ def test_interrupting_a_described_robot_simulation_keeps_the_previous_result(tmp
         assert _listing(out) == before, f"previous result changed at {fraction:.2f} of the run"
         interrupted += 1
     assert interrupted >= 3
+
+
+def test_a_signal_after_the_result_is_committed_no_longer_interrupts(tmp_path, monkeypatch):
+    # exit 130/143 promises "nothing written": once the result is in place (or while it is
+    # being put there), the run has finished and a signal cannot make it say otherwise
+    target = tmp_path / "res"
+    with interrupts.trapped():
+        with atomic_directory(target, final=True) as tmp:
+            (tmp / "solution.json").write_text("new")
+        assert interrupts.finished()
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.2)
+    from rollerblader_ocp.files import writer
+
+    commit = writer._commit
+
+    def signalled_commit(tmp, target):
+        os.kill(os.getpid(), signal.SIGINT)  # during the commit (deferred)
+        time.sleep(0.2)
+        commit(tmp, target)
+
+    monkeypatch.setattr(writer, "_commit", signalled_commit)
+    with interrupts.trapped():
+        with atomic_directory(target, final=True) as tmp:
+            (tmp / "solution.json").write_text("newer")
+    assert (target / "solution.json").read_text() == "newer"
+    assert not interrupts.finished()  # the next run starts afresh
+    # a commit that is not the run's result (a cache entry, a sweep's table) does not
+    with pytest.raises(Interrupted), interrupts.trapped():
+        with atomic_directory(tmp_path / "cache"):
+            pass
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)
+
+
+def test_a_sweep_point_committed_does_not_finish_the_sweep(tmp_path):
+    with pytest.raises(Interrupted), interrupts.trapped(), interrupts.incremental():
+        with atomic_directory(tmp_path / "p0000", final=True) as tmp:
+            (tmp / "solution.json").write_text("point")
+        assert not interrupts.finished()
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(1.0)
+
+
+def test_an_inner_trapped_block_keeps_a_signal_the_outer_one_received(tmp_path):
+    # the command line traps around each command's own trapped(): a signal some library
+    # swallowed during start-up must still stop the run before its commit
+    target = tmp_path / "res"
+    target.mkdir()
+    (target / "solution.json").write_text("previous")
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(Interrupted), interrupts.trapped():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except BaseException:  # noqa: BLE001 - a careless library during start-up
+            pass
+        with interrupts.trapped():
+            assert signal.getsignal(signal.SIGINT) is not before
+            with atomic_directory(target, final=True) as tmp:
+                (tmp / "solution.json").write_text("new")
+    assert (target / "solution.json").read_text() == "previous"
+    assert signal.getsignal(signal.SIGINT) is before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]

@@ -87,7 +87,7 @@ def _reports(report: Callable[[Sequence[float]], dict], shapes, out: Path | None
         raise InputError(f"--velocity: {exc}") from None
     text = to_markdown(reports)
     if out is not None:
-        results.write_text_atomic(Path(out), text)
+        results.write_text_atomic(Path(out), text, final=True)
     return ControllabilityReport(reports, text, Path(out) if out is not None else None)
 
 

@@ -16,6 +16,7 @@ from rollerblader_ocp.app.sweep_engine import (
     probe_scheduler,
     summary_row,
 )
+from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
@@ -162,7 +163,8 @@ def run_sweep(
             results.write_sweep_table(target, columns, [rows[k] for k in sorted(rows)])
             tracker.update(chain_rows)
 
-        executor.run(todo, done)
+        with interrupts.incremental():  # a point's result does not finish the sweep
+            executor.run(todo, done)
     finally:
         executor.close()
     ordered = [rows[k] for k in sorted(rows)]

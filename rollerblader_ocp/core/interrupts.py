@@ -14,6 +14,14 @@ was.  A signal that arrives inside a long CasADi evaluation surfaces as CasADi's
 * :func:`deferred` marks the few renames that commit a result directory: a signal
   received there raises right after it, so a commit is never half done; a signal received
   earlier and lost by some library's ``except`` raises before the commit starts.
+
+A run is finished once its result is committed (``deferred(final=True)``, what the
+writers of result directories and reports use): a signal that arrives later, or during
+that commit, no longer interrupts it, since exit 130/143 promises that nothing was
+written.  Inside :func:`incremental` (a sweep, whose points are results of their own) a
+commit does not finish the run.  Blocks of :func:`trapped` nest: only the outermost one
+installs and restores the handlers, so a signal that arrived in an outer block is not
+forgotten by an inner one.
 """
 
 from __future__ import annotations
@@ -27,13 +35,20 @@ from rollerblader_ocp.core.errors import Interrupted
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-_state = {"received": None, "native": 0, "deferred": 0}
+_FRESH = {"received": None, "native": 0, "deferred": 0, "depth": 0, "incremental": 0,
+          "finished": False}
+_state = dict(_FRESH)
 
 
 def _handler(signum: int, _frame) -> None:
     _state["received"] = signum
-    if not _state["native"] and not _state["deferred"]:
+    if not _state["native"] and not _state["deferred"] and not _state["finished"]:
         raise Interrupted(signum)
+
+
+def finished() -> bool:
+    """Whether the run's result is committed (later signals no longer interrupt it)."""
+    return _state["finished"]
 
 
 def requested() -> bool:
@@ -44,23 +59,32 @@ def requested() -> bool:
 def check() -> None:
     """Raise :class:`Interrupted` if a signal arrived (outside :func:`native`/`deferred`)."""
     signum = _state["received"]
-    if signum is not None and not _state["native"] and not _state["deferred"]:
+    if (signum is not None and not _state["native"] and not _state["deferred"]
+            and not _state["finished"]):
         raise Interrupted(signum)
 
 
 @contextlib.contextmanager
-def trapped() -> Iterator[None]:
+def trapped(*, program: bool = False) -> Iterator[None]:
     """Install the handlers for SIGINT and SIGTERM for the duration of the block.
 
-    Outside the main thread (where Python cannot install handlers) this does nothing.
+    Outside the main thread (where Python cannot install handlers) this does nothing.  A
+    block inside another only shares it (the signal state is the outer block's).  With
+    ``program`` (the command line, whose process ends right after), the signals are
+    ignored after the outermost block instead of getting their previous handlers back, so
+    a signal between the end of the run and the end of the process does not kill it with
+    a code that says "interrupted" after a result was written.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.getsignal(s) for s in SIGNALS}
-    _state.update(received=None, native=0, deferred=0)
-    for s in SIGNALS:
-        signal.signal(s, _handler)
+    outermost = _state["depth"] == 0
+    if outermost:
+        previous = {s: signal.getsignal(s) for s in SIGNALS}
+        _state.update(_FRESH)
+        for s in SIGNALS:
+            signal.signal(s, _handler)
+    _state["depth"] += 1
     try:
         yield
     except Exception:
@@ -68,13 +92,15 @@ def trapped() -> Iterator[None]:
         # sweep, CVODES) and turns the handler's exception into a RuntimeError: once a
         # signal has arrived, whatever error it caused is the interruption.
         signum = _state["received"]
-        if signum is not None:
+        if signum is not None and not _state["finished"]:
             raise Interrupted(signum) from None
         raise
     finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        _state.update(received=None, native=0, deferred=0)
+        _state["depth"] -= 1
+        if outermost:
+            for s, h in previous.items():
+                signal.signal(s, signal.SIG_IGN if program else h)
+            _state.update(_FRESH)
 
 
 @contextlib.contextmanager
@@ -89,19 +115,35 @@ def native() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def deferred() -> Iterator[None]:
+def deferred(*, final: bool = False) -> Iterator[None]:
     """A critical section (a commit): a signal received inside raises right after it.
 
     A signal already received (one some library code caught and dropped) raises before the
-    section starts, so a run that was interrupted never commits.
+    section starts, so a run that was interrupted never commits.  With ``final`` the section
+    commits the run's result: once it completed (outside :func:`incremental`), the run is
+    finished and neither a signal received inside nor a later one interrupts it.
     """
     check()
     _state["deferred"] += 1
     try:
         yield
+        if final and not _state["incremental"] and _state["depth"]:
+            _state["finished"] = True
     finally:
         _state["deferred"] -= 1
     check()
 
 
-__all__ = ["SIGNALS", "check", "deferred", "native", "requested", "trapped"]
+@contextlib.contextmanager
+def incremental() -> Iterator[None]:
+    """A run that commits results one after the other (a sweep's points): none of its
+    commits finishes it, so a signal after one still stops the run."""
+    _state["incremental"] += 1
+    try:
+        yield
+    finally:
+        _state["incremental"] -= 1
+
+
+__all__ = ["SIGNALS", "check", "deferred", "finished", "incremental", "native", "requested",
+           "trapped"]

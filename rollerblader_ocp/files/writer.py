@@ -49,7 +49,7 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
-def atomic_directory(target: Path) -> Iterator[Path]:
+def atomic_directory(target: Path, *, final: bool = False) -> Iterator[Path]:
     """Yield a temporary directory that replaces ``target`` only if the block succeeds.
 
     Notes
@@ -59,6 +59,8 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     leaves a half-written ``target`` and removes its temporary directory; one killed
     outright is cleaned up by the next run into the same target.  The directory gets
     the usual permissions (``0777`` minus the umask) and the :data:`MARKER` file.
+    With ``final`` the directory is the run's result: once it is in place, the run is
+    finished and a later signal no longer interrupts it (:func:`interrupts.deferred`).
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -68,7 +70,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
         os.chmod(tmp, 0o777 & ~_umask())
         yield tmp
         (tmp / MARKER).write_text("rollerblader-ocp result directory\n", encoding="utf-8")
-        with interrupts.deferred():
+        with interrupts.deferred(final=final):
             _commit(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -101,8 +103,9 @@ def _commit(tmp: Path, target: Path, attempts: int = 5) -> None:
         return
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary sibling file and a rename."""
+def write_text_atomic(path: Path, text: str, *, final: bool = False) -> None:
+    """Write ``text`` to ``path`` through a temporary sibling file and a rename (``final``:
+    the file is the run's result, as for :func:`atomic_directory`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-{os.getpid()}-", dir=path.parent)
@@ -110,7 +113,7 @@ def write_text_atomic(path: Path, text: str) -> None:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
         os.chmod(tmp, 0o666 & ~_umask())
-        with interrupts.deferred():
+        with interrupts.deferred(final=final):
             os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -241,7 +241,7 @@ def write_simulation(target: Path, result: SimulationResult, summary: dict,
                      figures: Figures) -> Path:
     """Write a simulation's result directory atomically; ``summary`` gets ``figures``."""
     rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
-    with atomic_directory(target) as tmp:
+    with atomic_directory(target, final=True) as tmp:
         write_csv(tmp / "trajectory.csv", SIMULATION_COLUMNS, rows)
         summary["figures"] = [p.name for p in figures(tmp)]
         write_json(tmp / "simulation.json", summary)
@@ -258,7 +258,7 @@ def write_robot_simulation(target: Path, result, summary: dict, figures: Figures
     if result.p is not None:
         columns.append(MOMENTUM_NAME)
         parts.append(result.p)
-    with atomic_directory(target) as tmp:
+    with atomic_directory(target, final=True) as tmp:
         write_csv(tmp / "trajectory.csv", columns, np.column_stack(parts))
         summary["figures"] = [p.name for p in figures(tmp)]
         write_json(tmp / "simulation.json", summary)
@@ -316,7 +316,7 @@ def write_solution(target: Path, trajectory: Trajectory, summary: dict, figures:
     columns = solution_columns(trajectory.model)
     if fine is not None:
         summary["fine_refine"] = fine_refine(trajectory, fine)
-    with atomic_directory(target) as tmp:
+    with atomic_directory(target, final=True) as tmp:
         write_csv(tmp / "trajectory.csv", columns, rows)
         if point is not None:
             write_json(tmp / WARM_START, {key: [float(v) for v in point[key]]
@@ -346,7 +346,7 @@ def write_geometry(target: Path, summary: dict, fields: dict, figures: Figures) 
     figures : callable
         Draws the figures into the directory it is given; returns their paths.
     """
-    with atomic_directory(target) as tmp:
+    with atomic_directory(target, final=True) as tmp:
         summary["figures"] = [p.name for p in figures(tmp)]
         summary["fields_file"] = GEOMETRY_FIELDS
         (tmp / GEOMETRY_FIELDS).write_text(json.dumps(fields, separators=(",", ":")) + "\n",

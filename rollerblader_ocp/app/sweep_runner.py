@@ -19,6 +19,7 @@ from rollerblader_ocp.app.sweep_engine import (
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.files import writer
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.inputs.sweep_file import SweepPoint, SweepSpec, scheduler_address
 from rollerblader_ocp.ocp.compiled import evaluation_for
@@ -167,6 +168,8 @@ def run_sweep(
             executor.run(todo, done)
     finally:
         executor.close()
+        # a worker stopped with the cluster leaves the temporary of the point it was writing
+        writer.remove_dead(target / results.SWEEP_POINTS)
     ordered = [rows[k] for k in sorted(rows)]
     summary = _summary(spec, path, base, executor.description, time.perf_counter() - start,
                        ordered, target)

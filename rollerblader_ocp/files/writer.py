@@ -42,6 +42,19 @@ def remove_stale(parent: Path, name: str) -> None:
                 shutil.rmtree(entry, ignore_errors=True)
 
 
+def remove_dead(parent: Path) -> None:
+    """Remove every temporary ``.tmp-*-<pid>-*`` in ``parent`` whose process is gone (the
+    worker processes of a stopped sweep die without their own clean-up)."""
+    with contextlib.suppress(OSError):
+        for entry in Path(parent).iterdir():
+            m = _TMP.match(entry.name)
+            if m and not _pid_alive(int(m["pid"])):
+                if entry.is_dir() and not entry.is_symlink():
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    entry.unlink(missing_ok=True)
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -121,4 +134,4 @@ def write_text_atomic(path: Path, text: str, *, final: bool = False) -> None:
         raise
 
 
-__all__ = ["MARKER", "atomic_directory", "remove_stale", "write_text_atomic"]
+__all__ = ["MARKER", "atomic_directory", "remove_dead", "remove_stale", "write_text_atomic"]

@@ -1,0 +1,87 @@
+"""Issue 27's hand run: interrupts at random instants of every command, over a previous result.
+
+    python tests/interrupt_campaign.py [--runs 20] [--seed 0] [--only NAME ...]
+
+For each case of ``tests/test_interrupt_commands.py`` (the same previous results and runs),
+sends ``--runs`` signals at instants uniform over one uninterrupted run's duration,
+alternating SIGINT and SIGTERM, and prints per command how many runs were interrupted, how
+many finished first, how many previous results changed and how many temporaries and
+processes were left (the last three must be 0).  Not collected by pytest (no ``test_``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import signal
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from test_interrupt_commands import CASES, baseline, interrupt  # noqa: E402
+
+DEFAULT = ["simulate-full", "simulate-kinematic", "simulate-reduced", "solve", "sweep-serial",
+           "geometry", "controllability"]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--only", nargs="*", choices=sorted(CASES), default=DEFAULT)
+    args = parser.parse_args()
+    rng = random.Random(args.seed)
+    os.environ.setdefault("ROLLERBLADER_COMPILE", "never")
+    rows, bad = [], 0
+    with tempfile.TemporaryDirectory(prefix="interrupt-campaign-") as root:
+        os.environ.setdefault("ROLLERBLADER_CACHE", str(Path(root) / "cache"))
+        for name in args.only:
+            case, directory = CASES[name], Path(root) / name
+            base = baseline(case, directory)
+            counts = dict(interrupted=0, finished=0, other=0, changed=0, temporaries=0,
+                          processes=0)
+            for k in range(args.runs):
+                signum = (signal.SIGINT, signal.SIGTERM)[k % 2]
+                at = rng.uniform(0.0, base.duration)
+                got = interrupt(case, directory, base, at, signum)
+                if got.code == 128 + signum:
+                    counts["interrupted"] += 1
+                    counts["changed"] += got.changed is not None
+                elif got.code == 0:
+                    counts["finished"] += 1
+                else:
+                    counts["other"] += 1
+                    print(f"  {name}: exit {got.code} at {at:.2f} s: "
+                          f"{got.stderr.strip()[-300:]}", file=sys.stderr)
+                if got.changed and got.code != 0:
+                    print(f"  {name}: {signal.Signals(signum).name} at {at:.2f} s: "
+                          f"previous result {got.changed}", file=sys.stderr)
+                counts["temporaries"] += len(got.temporaries)
+                counts["processes"] += len(got.children)
+                for leftover in got.temporaries:  # one failure must not count twice
+                    if leftover.is_dir():
+                        import shutil
+
+                        shutil.rmtree(leftover, ignore_errors=True)
+                    else:
+                        leftover.unlink(missing_ok=True)
+            bad += counts["changed"] + counts["temporaries"] + counts["processes"] \
+                + counts["other"]
+            rows.append((name, base.duration, counts))
+            print(f"  {name} done", file=sys.stderr, flush=True)
+    head = (f"{'command':<20} {'run s':>6} {'runs':>5} {'interrupted':>11} {'finished':>8} "
+            f"{'other':>5} {'changed':>7} {'tmp left':>8} {'procs left':>10}")
+    print(head)
+    print("-" * len(head))
+    for name, duration, c in rows:
+        print(f"{name:<20} {duration:>6.1f} {args.runs:>5} {c['interrupted']:>11} "
+              f"{c['finished']:>8} {c['other']:>5} {c['changed']:>7} {c['temporaries']:>8} "
+              f"{c['processes']:>10}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

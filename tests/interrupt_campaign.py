@@ -41,14 +41,16 @@ def main() -> int:
         for name in args.only:
             case, directory = CASES[name], Path(root) / name
             base = baseline(case, directory)
-            counts = dict(interrupted=0, finished=0, other=0, changed=0, temporaries=0,
-                          processes=0)
+            counts = dict(interrupted=0, early=0, finished=0, other=0, changed=0,
+                          temporaries=0, processes=0)
             for k in range(args.runs):
                 signum = (signal.SIGINT, signal.SIGTERM)[k % 2]
                 at = rng.uniform(0.0, base.duration)
                 got = interrupt(case, directory, base, at, signum)
-                if got.code == 128 + signum:
-                    counts["interrupted"] += 1
+                if got.code in (128 + signum, -signum):
+                    # -signum: killed before the handlers were installed (interpreter
+                    # start-up); a shell reports it as 128 + signum too
+                    counts["interrupted" if got.code > 0 else "early"] += 1
                     counts["changed"] += got.changed is not None
                 elif got.code == 0:
                     counts["finished"] += 1
@@ -72,12 +74,13 @@ def main() -> int:
                 + counts["other"]
             rows.append((name, base.duration, counts))
             print(f"  {name} done", file=sys.stderr, flush=True)
-    head = (f"{'command':<20} {'run s':>6} {'runs':>5} {'interrupted':>11} {'finished':>8} "
+    head = (f"{'command':<20} {'run s':>6} {'runs':>5} {'interrupted':>11} {'early':>5} "
+            f"{'finished':>8} "
             f"{'other':>5} {'changed':>7} {'tmp left':>8} {'procs left':>10}")
     print(head)
     print("-" * len(head))
     for name, duration, c in rows:
-        print(f"{name:<20} {duration:>6.1f} {args.runs:>5} {c['interrupted']:>11} "
+        print(f"{name:<20} {duration:>6.1f} {args.runs:>5} {c['interrupted']:>11} {c['early']:>5} "
               f"{c['finished']:>8} {c['other']:>5} {c['changed']:>7} {c['temporaries']:>8} "
               f"{c['processes']:>10}")
     return 1 if bad else 0

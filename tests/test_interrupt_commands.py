@@ -267,6 +267,10 @@ def _check(name: str, factory, signum: int, fractions: tuple[float, ...]) -> Non
         assert got.children == [], f"{where}: processes left {got.children}"
         if got.code == 0:
             continue
+        assert got.changed is None, f"{where}: exit {got.code}, previous result {got.changed}"
+        if got.code == -signum:  # before the handlers were installed: a shell's 128 + signum
+            interrupted += 1
+            continue
         assert got.code == 128 + signum, f"{where}: exit {got.code}\n{got.stderr}"
         assert got.stderr.strip().splitlines()[-1] == DONE, where
         assert got.changed is None, f"{where}: previous result {got.changed}"

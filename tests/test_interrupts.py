@@ -167,8 +167,10 @@ def test_interrupting_a_described_robot_simulation_keeps_the_previous_result(tmp
             assert _simulate(out, ROOT, "--duration", "2").wait(timeout=120) == 0
             assert _listing(out) == before
             continue
-        assert code == 128 + signum, err
-        assert err.strip().splitlines()[-1] == "rollerblader-ocp: interrupted; nothing written"
+        assert code in (128 + signum, -signum), err  # -signum: before the handlers existed
+        if code == 128 + signum:
+            assert err.strip().splitlines()[-1] == \
+                "rollerblader-ocp: interrupted; nothing written"
         assert _listing(out) == before, f"previous result changed at {fraction:.2f} of the run"
         interrupted += 1
     assert interrupted >= 3

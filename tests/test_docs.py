@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import fields
 from pathlib import Path
+
+import pytest
 
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.ocp.ipopt_options import ALLOWED, REFUSED
@@ -54,3 +57,17 @@ def test_the_robot_tutorial_runs_as_written(tmp_path, monkeypatch, capsys):
     assert "solved and verified" in outputs[2]
     assert "**STLC**" in outputs[3]
     assert (tmp_path / "forward" / "motion.png").exists()
+
+
+@pytest.mark.slow
+def test_the_readme_python_example_runs_as_written(tmp_path, capsys):
+    # the README's only Python block, with its output directory moved into tmp_path
+    readme = (DOCS.parent / "README.md").read_text()
+    (block,) = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    assert 'out="/tmp/snakeboard_forward"' in block
+    code = block.replace('out="/tmp/snakeboard_forward"', f'out="{tmp_path / "sb"}"')
+    exec(compile(code, "README.md", "exec"), {})  # noqa: S102 - our own documentation
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("True 0.84343139")  # the committed optimum, 0.8434313912
+    assert printed[-1] == "STLC"
+    assert (tmp_path / "sb" / "solution.json").is_file()

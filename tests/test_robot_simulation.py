@@ -184,3 +184,13 @@ def test_a_route_the_robot_cannot_have_is_named_by_its_contacts(tmp_path, capsys
     path.write_text('robot = "snakeboard"\n[simulation]\nduration = 1.0\nroute = "kinematic"\n')
     assert main(["simulate", str(path)]) == 2
     assert "the kinematic route needs three or more contacts, it has 2" in capsys.readouterr().err
+
+
+def test_a_refusal_by_the_model_names_the_problem_file(capsys):
+    # found by the long hostile campaign: the model's own refusal named only the robot
+    assert main(["simulate", "sleigh_coast", "--set", "parameters.m=1e-300",
+                 "--out", "/nonexistent/never"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "problems/sleigh_coast.toml: robot 'chaplygin_sleigh': the mass matrix" in err
+    assert err.rstrip().endswith("(with --set parameters.m)")

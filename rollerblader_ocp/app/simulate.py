@@ -105,9 +105,10 @@ def simulate_problem(
             check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = output_dir(out, gait_problem.name, force, "simulation.json")
         if isinstance(gait_problem, RobotSimulationProblem):
-            return _simulate_robot(gait_problem, source, target, steps_per_second)
+            with problem_file.attributed(source):  # a refusal by the model names the file
+                return _simulate_robot(gait_problem, source, target, steps_per_second)
         try:
-            with console.captured() as messages:
+            with console.captured() as messages, problem_file.attributed(source):
                 result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
         except ComputationError as exc:
             raise ComputationError(f"{source.path}: {exc}") from None

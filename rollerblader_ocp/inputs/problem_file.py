@@ -489,13 +489,16 @@ def _flag(key: str, source: ProblemSource) -> str:
 
 @contextmanager
 def attributed(source: ProblemSource) -> Iterator[None]:
-    """Re-raise an :class:`InputError` about ``source`` with :func:`override_note` added."""
+    """Re-raise an :class:`InputError` raised while ``source`` is used, naming the file (when
+    the message does not already) and with :func:`override_note` added: a refusal from the
+    model or the simulator ("the mass matrix ... is singular") says which problem caused it."""
     try:
         yield
     except InputError as exc:
-        note = override_note(str(exc), source)
-        if note:
-            exc.args = (f"{exc}{note}",)
+        message = str(exc)
+        if str(source.path) not in message and display_path(source.path) not in message:
+            message = f"{source.path}: {message}"
+        exc.args = (f"{message}{override_note(message, source)}",)
         raise
 
 

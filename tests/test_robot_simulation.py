@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -194,3 +195,48 @@ def test_a_refusal_by_the_model_names_the_problem_file(capsys):
     assert err.count("\n") == 1
     assert "problems/sleigh_coast.toml: robot 'chaplygin_sleigh': the mass matrix" in err
     assert err.rstrip().endswith("(with --set parameters.m)")
+
+
+def _snakeboard_gait_file(tmp_path, phi_f: str) -> str:
+    path = tmp_path / "held.toml"
+    path.write_text(f"""robot = "snakeboard"
+[simulation]
+duration = 1.0
+route = "reduced"
+[initial]
+p = 0.0
+[gait.psi]
+offset = 0.0
+amplitude = 0.5
+period = 1.0
+phase = 0.0
+[gait.phi_f]
+{phi_f}
+period = 1.0
+phase = 0.0
+[gait.phi_b]
+offset = -1.5707963267948966
+amplitude = 0.0
+period = 1.0
+phase = 0.0
+""")
+    return str(path)
+
+
+@pytest.mark.parametrize(("phi_f", "t_hit"), [
+    ("offset = 1.5707963267948966\namplitude = 0.0", 0.0),  # held on the set
+    # swept through it between two samples: 1.3 + 0.4 sin(2 pi t) = pi/2
+    ("offset = 1.3\namplitude = 0.4", math.asin((math.pi / 2 - 1.3) / 0.4) / (2 * math.pi)),
+])
+def test_a_reduced_route_through_the_singular_set_is_refused_with_shape_and_time(
+        tmp_path, capsys, phi_f, t_hit):
+    # issue 28: both axles across the board (phi_f = -phi_b = pi/2) make the wheels'
+    # constraints parallel; the reduced route used to run through it and exit 0
+    assert main(["simulate", _snakeboard_gait_file(tmp_path, phi_f), "--out",
+                 str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "held.toml: the driven shape meets the singular set" in err
+    t = float(re.search(r"at t = ([0-9.e+-]+) s", err).group(1))
+    assert t == pytest.approx(t_hit, abs=2e-3)
+    assert "phi_f = 1.571, phi_b = -1.571" in err
+    assert not (tmp_path / "out").exists()

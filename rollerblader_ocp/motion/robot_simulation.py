@@ -193,6 +193,11 @@ def simulate_robot(problem: RobotSimulationProblem, steps_per_second: int = 200
     n = max(1, int(math.ceil(problem.duration * steps_per_second)))
     grid = np.linspace(0.0, problem.duration, n + 1)
     p = None
+    if problem.route == "reduced":  # the path is known before the integration: check it
+        hit = _singular_crossing(model, problem.gait, grid)
+        if hit is not None:
+            raise InputError(f"the driven shape meets the singular set: "
+                             f"{_singular_text(model, hit)}")
     try:
         if problem.route == "reduced":
             g, gdot, p = _reduced_route(model, problem, grid)
@@ -232,6 +237,53 @@ def _singular_shape(model: MechanicalModel, grid: np.ndarray, rs: np.ndarray):
         ratio = sv[generic - 1] / sv[0] if sv[0] > 0 else 0.0
         if ratio < SINGULAR_RATIO:
             return float(t), r, float(ratio)
+    return None
+
+
+def _ratio(model: MechanicalModel, rs: np.ndarray) -> np.ndarray:
+    """The singular-set measure of :func:`_singular_shape` at each row of ``rs`` (n, nr)."""
+    generic = 3 - min(fiber_dimensions(model))
+    Wb = body_constraints(model.W, model.q, len(model.robot.coordinates))
+    rs = np.atleast_2d(np.asarray(rs, dtype=float))
+    blocks = np.asarray(Wb.map(len(rs))(rs.T), dtype=float)  # (m, n * nq) side by side
+    m, width = blocks.shape[0], blocks.shape[1] // len(rs)
+    stacked = blocks.reshape(m, len(rs), width).transpose(1, 0, 2)[:, :, :3]
+    sv = np.linalg.svd(stacked, compute_uv=False)
+    top = sv[:, 0]
+    return np.where(top > 0, sv[:, generic - 1] / np.where(top > 0, top, 1.0), 0.0)
+
+
+def _singular_crossing(model: MechanicalModel, gait: RobotGait, grid: np.ndarray):
+    """Where a driven shape path (every coordinate driven) meets or crosses the singular set:
+    ``(t, r, ratio)`` or None.
+
+    Notes
+    -----
+    The measure of :func:`_singular_shape` is evaluated on the output grid, and each of its
+    local minima below 0.05 is refined by a golden-section search between its neighbours,
+    so a path that sweeps through the set between two samples (the measure dips to 0 there
+    and back) is found as well as one that stays on it.
+    """
+    if 3 - min(fiber_dimensions(model)) == 0:
+        return None
+    rs = gait.evaluate(grid)[0]
+    ratio = _ratio(model, rs)
+    for k in range(len(grid)):
+        if ratio[k] < SINGULAR_RATIO:  # on the set at a sample
+            return float(grid[k]), rs[k], float(ratio[k])
+        left, right = ratio[max(k - 1, 0)], ratio[min(k + 1, len(grid) - 1)]
+        if ratio[k] > 0.05 or ratio[k] > left or ratio[k] > right:
+            continue
+        a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        for _ in range(60):  # golden section on the measure along the path
+            c, d = b - 0.618033988749895 * (b - a), a + 0.618033988749895 * (b - a)
+            fc, fd = _ratio(model, gait.evaluate(np.array([c, d]))[0])
+            a, b = (a, d) if fc < fd else (c, b)
+        tm = 0.5 * (a + b)
+        rm = gait.evaluate(np.array([tm]))[0][0]
+        value = float(_ratio(model, rm[None, :])[0])
+        if value < SINGULAR_RATIO:
+            return float(tm), rm, value
     return None
 
 

@@ -313,3 +313,16 @@ def test_a_cache_note_with_terminal_escapes_is_sanitised(tmp_path, monkeypatch):
     note = cache.failed(key)
     assert note is not None and note.startswith("evil?]0;owned")
     assert note.isprintable()
+
+
+def test_a_model_refusal_of_a_robot_file_names_the_file(tmp_path, capsys):
+    # issue 28 item 8: two skates on one point make dependent constraints; the refusal
+    # came without the file
+    text = (ROOT / "robots" / "chaplygin_sleigh.toml").read_text()
+    path = tmp_path / "two_skates.toml"
+    path.write_text(text + '\n[[contacts]]\nname = "skate2"\nkind = "skate"\n'
+                           'point = ["-a", 0.0]\ndirection = [1.0, 0.0]\n')
+    assert main(["robots", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"{path}: the 2 rolling constraints are dependent" in err

@@ -42,7 +42,13 @@ def robot_capabilities(name_or_file: str, limits: Limits | None = None):
     """
     from rollerblader_ocp.model.capabilities import capabilities
 
-    return capabilities(registry.load_robot(name_or_file, limits))
+    robot = registry.load_robot(name_or_file, limits)
+    try:
+        return capabilities(robot)
+    except InputError as exc:  # the model's refusal: name the file it comes from
+        message = str(exc)
+        raise InputError(message if robot.source in message else f"{robot.source}: {message}"
+                         ) from None
 
 
 __all__ = ["list_problems", "list_robots", "robot_capabilities"]

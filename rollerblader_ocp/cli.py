@@ -335,20 +335,12 @@ def _numbers(text: str, count: int | None, flag: str) -> list[float]:
 
 def _cmd_controllability(args, limits: Limits) -> int:
     from rollerblader_ocp.app import controllability
-    from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
 
-    if args.robot is not None and args.robot != DEFAULT_ROBOT:
-        shapes = [_numbers(s, None, "--shape") for s in (args.shape or [])] or None
-        velocity = _numbers(args.velocity, None, "--velocity") if args.velocity else None
-        report = controllability.controllability_report(
-            shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
-            limits=limits, robot=args.robot)
-    else:
-        shapes = [_numbers(s, 4, "--shape") for s in (args.shape or ["0,0.1,0,0.1"])]
-        velocity = _numbers(args.velocity, 5, "--velocity") if args.velocity else None
-        report = controllability.controllability_report(
-            shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
-            limits=limits)
+    shapes = [_numbers(s, None, "--shape") for s in (args.shape or [])] or None
+    velocity = _numbers(args.velocity, None, "--velocity") if args.velocity else None
+    report = controllability.controllability_report(
+        shapes, args.model, args.degree, velocity, out=args.out, force=args.force,
+        limits=limits, robot=args.robot)
     if args.json:
         reports = report.reports
         print(json.dumps(reports[0] if len(reports) == 1 else {"reports": reports}))

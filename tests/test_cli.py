@@ -238,12 +238,13 @@ def test_controllability_json_and_markdown(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
-        (["--shape", "1,2"], "--shape: expected 4 comma-separated numbers"),
+        (["--shape", "1,2"], "--shape: robot 'rollerblader' needs 4 numbers (gamma1, d1,"),
         (["--degree", "0"], "--degree: expected an integer >= 1"),
-        (["--model", "lagrangian"], "--model: expected full or reduced"),
+        (["--model", "lagrangian"], "--model: expected full or reduced or kinematic"),
         (["--model", "reduced"], "singular set"),
         (["--velocity", "0,0,0,1,0"], "--velocity: "),
-        (["--shape", "0,-0.1,0,0.1"], "--shape: d1 = -0.1: a leg extension must be > 0"),
+        (["--shape", "0,-0.1,0,0.1"], "--shape: d1 = -0.1: an extension must be > 0"),
+        (["--shape", "4,0.1,0,0.1"], "--shape: gamma1 = 4: expected |gamma1| < pi"),
     ],
 )
 def test_controllability_bad_input(tmp_path, capsys, argv, fragment):

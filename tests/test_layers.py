@@ -72,4 +72,4 @@ def test_no_general_layer_imports_the_paper_package_beyond_the_listed_exceptions
     direct = sorted((a, b) for a in general for b in graph.find_modules_directly_imported_by(a)
                     if b in paper)
     # the remaining work of "one robot identity" (docs/architecture.md); it may only shrink
-    assert len(direct) <= 11, direct
+    assert len(direct) <= 10, direct

@@ -30,36 +30,42 @@ MAX_SHAPES = 10
 
 
 def controllability_report(
-    shapes: Sequence[Sequence[float]], model: str = "full", degree: int = 5,
+    shapes: Sequence[Sequence[float]] | None, model: str = "full", degree: int = 5,
     velocity: Sequence[float] | None = None, out: Path | None = None, force: bool = False,
     limits: Limits | None = None, robot: str | None = None,
 ) -> ControllabilityReport:
     """Controllability at rest at each shape (LARC, Sussmann's condition with its certificate,
     necessary conditions); Markdown written to ``out``.
 
-    ``robot`` names a description (``robots/``) or a file; None is the paper's robot.
+    ``robot`` names a description (``robots/``) or a file, the paper's robot by default; every
+    robot is posed the same way (:func:`~rollerblader_ocp.controllability.robot.robot_report`).
+    ``shapes`` None is the shape nearest 0 within the joint bounds (the paper's start
+    ``(0, 0.1, 0, 0.1)`` for its robot).
 
     Raises
     ------
     InputError
-        Bad model, degree beyond the bracket limit, a shape on the reduced model's
-        singular set, a non-equilibrium velocity, an unusable ``out``, a bad robot.
+        Bad model, degree beyond the bracket limit, a shape the robot cannot take or on the
+        reduced model's singular set, a non-equilibrium velocity, an unusable ``out``, a bad
+        robot.
     """
-    from rollerblader_ocp.paper.controllability import rollerblader_report
+    from rollerblader_ocp.controllability.robot import robot_report
 
     limits = limits or Limits()
-    if robot is not None and robot != registry.DEFAULT_ROBOT:
-        return _robot_controllability(registry.load_robot(robot, limits), shapes, model, degree,
-                                      velocity, out, force, limits)
+    described = registry.load_robot(robot or registry.DEFAULT_ROBOT, limits)
     with interrupts.trapped():
-        check_request(model, shapes, degree)
-        generators = 5  # the drift and four inputs, in both models
-        check_brackets(generators, degree, limits)
+        if shapes is None:  # each joint coordinate nearest 0 within its bounds
+            shapes = [[min(max(0.0, lk.joint.bounds[0]), lk.joint.bounds[1])
+                       for lk in described.links]]
+        check_request(model, shapes, degree, ("full", "reduced", "kinematic"))
+        for shape in shapes:
+            check_shape(described, shape, "--shape")
+        inputs = len(described.inputs) if model != "kinematic" else \
+            len(described.coordinates) - max(len(described.contacts) - 3, 0)
+        check_brackets(1 + inputs, degree, limits)
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
-        for shape in shapes:
-            check_shape(shape, "--shape")
-        return _reports(lambda shape: rollerblader_report(shape, model, degree, velocity),
+        return _reports(lambda shape: robot_report(described, shape, model, degree, velocity),
                         shapes, out)
 
 
@@ -89,29 +95,6 @@ def _reports(report: Callable[[Sequence[float]], dict], shapes, out: Path | None
     if out is not None:
         results.write_text_atomic(Path(out), text, final=True)
     return ControllabilityReport(reports, text, Path(out) if out is not None else None)
-
-
-def _robot_controllability(robot, shapes, model: str, degree: int, velocity, out, force,
-                           limits: Limits) -> ControllabilityReport:
-    """:func:`controllability_report` for a described robot."""
-    from rollerblader_ocp.controllability.robot import robot_report
-
-    with interrupts.trapped():
-        if shapes is None:  # the middle of the joint bounds
-            shapes = [[0.5 * (lk.joint.bounds[0] + lk.joint.bounds[1]) for lk in robot.links]]
-        check_request(model, shapes, degree, ("full", "reduced", "kinematic"))
-        names = ", ".join(robot.coordinates) or "none"
-        for shape in shapes:
-            if len(shape) != len(robot.coordinates):
-                raise InputError(f"--shape: robot {robot.name!r} needs {len(robot.coordinates)} "
-                                 f"numbers ({names}), got {len(shape)}")
-        inputs = len(robot.inputs) if model != "kinematic" else \
-            len(robot.coordinates) - max(len(robot.contacts) - 3, 0)
-        check_brackets(1 + inputs, degree, limits)
-        if out is not None:
-            results.check_output(Path(out), force=force, directory=False)
-        return _reports(lambda shape: robot_report(robot, shape, model, degree, velocity),
-                        shapes, out)
 
 
 __all__ = ["ControllabilityReport", "MAX_SHAPES", "check_request", "controllability_report"]

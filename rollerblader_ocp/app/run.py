@@ -11,6 +11,7 @@ from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import MAX_MAGNITUDE
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.results import directory as results
+from rollerblader_ocp.robot.description import RobotDescription
 
 
 def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
@@ -19,24 +20,31 @@ def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
                                 flag="--out" if out else "result directory")
 
 
-def check_shape(shape: Sequence[float], flag: str) -> None:
-    """Refuse an unphysical shape: leg extensions must be > 0 and ``|gamma| < pi``.
+def check_shape(robot: RobotDescription, shape: Sequence[float], flag: str) -> None:
+    """Refuse a shape the robot cannot take: a joint angle needs ``|angle| < pi``, and a
+    prismatic joint whose bounds are positive (a leg's extension) a value > 0.
 
     Raises
     ------
     InputError
-        Naming ``flag`` and the offending value.
+        Naming ``flag``, the coordinate and the offending value.
     """
+    names = ", ".join(robot.coordinates) or "none"
     values = [float(v) for v in shape]
-    if len(values) != 4 or not all(np.isfinite(values)):
-        raise InputError(f"{flag}: expected 4 finite numbers (gamma1, d1, gamma2, d2)")
-    gamma1, d1, gamma2, d2 = values
-    for name, d in (("d1", d1), ("d2", d2)):
-        if not 0.0 < d <= MAX_MAGNITUDE:
-            raise InputError(f"{flag}: {name} = {d:g}: a leg extension must be > 0 [m]")
-    for name, g in (("gamma1", gamma1), ("gamma2", gamma2)):
-        if not abs(g) < np.pi:
-            raise InputError(f"{flag}: {name} = {g:g}: expected |gamma| < pi [rad]")
+    if len(values) != len(robot.coordinates):
+        raise InputError(f"{flag}: robot {robot.name!r} needs {len(robot.coordinates)} numbers "
+                         f"({names}), got {len(values)}")
+    if not all(np.isfinite(values)):
+        raise InputError(f"{flag}: expected finite numbers ({names}), got "
+                         f"{', '.join(f'{v:g}' for v in values)}")
+    for link, value in zip(robot.links, values, strict=True):
+        name = link.joint.coordinate
+        if link.joint.kind == "revolute" and not abs(value) < np.pi:
+            raise InputError(f"{flag}: {name} = {value:g}: expected |{name}| < pi [rad]")
+        if link.joint.kind == "prismatic" and link.joint.bounds[0] > 0.0 \
+                and not 0.0 < value <= MAX_MAGNITUDE:
+            raise InputError(f"{flag}: {name} = {value:g}: an extension must be > 0 [m] "
+                             "(its joint bounds are positive)")
 
 
 def provenance(source: problem_file.ProblemSource) -> dict:

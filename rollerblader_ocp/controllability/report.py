@@ -137,18 +137,14 @@ def _reading_lines(rep: dict) -> list[str]:
         else:
             out.append(f"- `{g}` is moved by no bracket up to this degree.")
     mom = phys["momentum"]
-    if "robot" in rep:  # a described robot: the group reading alone
-        return out
     if mom is None:
-        out += ["", "The shape lies on the singular set sin(gamma1) = sin(gamma2) = 0: both "
-                "legs point along the body y axis, the two skates impose the same constraint on "
-                "the platform, S_q is two-dimensional and the reduced model (connection, "
-                "momentum, sigma) is undefined. To first order the constraints force "
-                "d1dot + d2dot = 0 here (both read ydot_body = d1dot = -d2dot), so extending both "
-                "legs together is the hardest motion to generate: the legs must first turn "
-                "away from the body y axis."]
+        if rep.get("reduced_model", True):
+            out += ["", "The shape lies on the reduced model's singular set: the contacts' "
+                    "constraints on the body are dependent there (their group block loses "
+                    "rank), S_q is two-dimensional and the reduced model (connection, "
+                    "momentum, sigma) is undefined."]
         return out
-    names = ("gamma1dot", "d1dot", "gamma2dot", "d2dot")
+    names = tuple(f"{c}dot" for c in rep["configuration"])
     rows = ["", "Connection (eq. 15, p = 0): xi = -A(r) rdot, with rows xi_x, xi_y, xi_theta "
             "and columns " + ", ".join(names) + ":", ""]
     rows += [f"    {label:9s} {_fmt_row(r)}" for label, r in

@@ -139,9 +139,40 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     else:
         raise InputError(f"model must be 'full', 'reduced' or 'kinematic', got {model!r}")
     result = check(system, x0, max_degree)
-    return {**base, **result.as_dict(),
-            "physical_reading": {**group_reading(system, x0, max_degree), "momentum": None}}
+    return {**base, **result.as_dict(), "reduced_model": has_reduced_model(full),
+            "physical_reading": {**group_reading(system, x0, max_degree),
+                                 "momentum": momentum_reading(full, shape)}}
 
 
-__all__ = ["full_robot_system", "kinematic_robot_system", "reduced_robot_system",
-           "robot_report"]
+def has_reduced_model(full: MechanicalModel) -> bool:
+    """Whether the robot's constrained fiber has dimension 1 (:class:`ReducedModel` exists)."""
+    try:
+        ReducedModel(full)
+    except InputError:
+        return False
+    return True
+
+
+def momentum_reading(full: MechanicalModel, shape) -> dict | None:
+    """The reduced model's reading at ``shape`` (eq. 15-16): ``-A``, ``sigma_rr`` and its
+    eigenvalues, ``sigma_pr``, ``sigma_pp``; None for a robot without a reduced model or at a
+    shape on its singular set (where the connection is undefined)."""
+    if not has_reduced_model(full):  # a fiber of another dimension: no momentum equation
+        return None
+    red = ReducedModel(full)
+    if float(red.singularity_measure(np.asarray(shape, dtype=float))) < 1e-6:
+        return None
+    s_rr, s_pr, s_pp = (np.asarray(v, dtype=float) for v in red.sigma(shape))
+    A = np.asarray(red.connection(shape), dtype=float)
+    eig = np.linalg.eigvalsh(0.5 * (s_rr + s_rr.T))
+    return {
+        "connection_minus_A": (-A).tolist(),
+        "sigma_rr": s_rr.tolist(),
+        "sigma_rr_eigenvalues": eig.tolist(),
+        "sigma_pr": s_pr.ravel().tolist(),
+        "sigma_pp": float(s_pp.item()),
+    }
+
+
+__all__ = ["full_robot_system", "kinematic_robot_system", "momentum_reading",
+           "reduced_robot_system", "robot_report"]

@@ -132,9 +132,10 @@ def test_rollerblader_drawing_points_match_the_oracle(described, rng):
                     strict=True))
     theirs = dict(zip(oracle.drawing_geometry.name_out(), ev(oracle.drawing_geometry, q),
                       strict=True))
-    for mine, oracle_name in (("centre", "centre"), ("leg1_anchor", "joint1"),
-                              ("leg2_anchor", "joint2"), ("skate1", "tip1"), ("skate2", "tip2"),
-                              ("skate1_roll", "roll1"), ("skate2_roll", "roll2")):
+    for mine, oracle_name in (("centre", "centre"), ("leg1:anchor", "joint1"),
+                              ("leg2:anchor", "joint2"), ("skate1:point", "tip1"),
+                              ("skate2:point", "tip2"), ("skate1:roll", "roll1"),
+                              ("skate2:roll", "roll2")):
         assert close(ours[mine], theirs[oracle_name]), mine
 
 
@@ -311,3 +312,23 @@ def test_roller_racer_reduced_kinematics_are_the_classic_ones():
         assert abs(xi[1]) < 1e-15
         expected = -(xi[0] * math.sin(phi) + P["d2"] * phid) / (P["d1"] * math.cos(phi) + P["d2"])
         assert xi[2] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("name", ["q", "qdot", "u", "v", "centre", "front_wheels_roll",
+                                  "rotor_origin", "front_axle_anchor"])
+def test_element_names_cannot_clash_with_derived_or_argument_names(name):
+    # issue 22: a contact named like a Function argument (q) or like another element's
+    # derived name (front_wheels_roll beside front_wheels) was "Duplicate IO name" (exit 3)
+    from rollerblader_ocp.figures.robot_drawing import DescribedDrawing
+    from rollerblader_ocp.motion.trajectory import robot_geometry
+
+    robot = load_robot("snakeboard")
+    contacts = (robot.contacts[0], replace(robot.contacts[1], name=name))
+    model = MechanicalModel(replace(robot, contacts=contacts))
+    keys = model.drawing_geometry.name_out()
+    assert len(set(keys)) == len(keys) and f"{name}:point" in keys
+    assert model.contact_positions.name_out() == ["front_wheels:point", f"{name}:point"]
+    geo = robot_geometry(model, np.zeros((1, model.nq)))
+    drawing = DescribedDrawing(model)
+    assert drawing.drawable(geo) and all(k in geo for pair in model.segments for k in pair)
+    assert close(geo[f"{name}:point"], [-0.4, 0.0])

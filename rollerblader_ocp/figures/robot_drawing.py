@@ -32,7 +32,7 @@ from rollerblader_ocp.figures.figure import (
     save,
     time_axis,
 )
-from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.mechanics import MechanicalModel, point_key, roll_key
 
 CONTACT_FRACTION = 0.3
 """Drawn length of a skate or a wheel, as a fraction of the larger side of the body box."""
@@ -60,7 +60,7 @@ class DescribedDrawing:
         self.reach = 0.75 * scale
         self.segments = model.segments
         self.contacts = tuple((c.name, c.kind) for c in robot.contacts)
-        self.traces = tuple(name for name, _ in self.contacts)
+        self.traces = tuple(point_key(name) for name, _ in self.contacts)
         self.keys = tuple(model.drawing_geometry.name_out())
         kinds = sorted({kind for _, kind in self.contacts})
         bars = " and ".join({"skate": "skates", "wheel": "wheel pairs"}[k] for k in kinds)
@@ -80,7 +80,8 @@ class DescribedDrawing:
         """Segments (2 x 2 arrays) of every contact: one per skate, two per wheel pair."""
         bars, half = [], 0.5 * self.contact_length
         for name, kind in self.contacts:
-            point, roll = np.asarray(geo[name], float), np.asarray(geo[f"{name}_roll"], float)
+            point = np.asarray(geo[point_key(name)], float)
+            roll = np.asarray(geo[roll_key(name)], float)
             normal = np.array([-roll[1], roll[0]])
             offsets = (0.0,) if kind == "skate" else (-0.5 * self.width, 0.5 * self.width)
             scale = 1.0 if kind == "skate" else 0.6
@@ -94,8 +95,8 @@ class DescribedDrawing:
         out = []
         for name, kind in self.contacts:
             if kind == "wheel":
-                point, roll = np.asarray(geo[name], float), np.asarray(geo[f"{name}_roll"],
-                                                                       float)
+                point = np.asarray(geo[point_key(name)], float)
+                roll = np.asarray(geo[roll_key(name)], float)
                 normal = 0.5 * self.width * np.array([-roll[1], roll[0]])
                 out.append(np.array([point - normal, point + normal]))
         return out
@@ -137,7 +138,7 @@ class DescribedDrawing:
     def extent(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
         """Corners of every drawn part over the finite rows of ``geometry``."""
         rows = [np.asarray(geometry[k], dtype=float).reshape(-1, 2) for k in self.keys
-                if not k.endswith("_roll") and k not in ("heading", "lateral")]
+                if not k.endswith(roll_key("")) and k not in ("heading", "lateral")]
         centre = np.asarray(geometry["centre"], dtype=float).reshape(-1, 2)
         heading = np.asarray(geometry["heading"], dtype=float).reshape(-1, 2)
         body = np.hypot(self.length, self.width) / 2 + 0.5 * self.contact_length

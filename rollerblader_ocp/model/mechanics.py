@@ -308,9 +308,12 @@ class MechanicalModel(ConstrainedLagrangian):
 
     @cached_property
     def contact_positions(self) -> ca.Function:
-        """``(q) -> s_i``: every contact's position, named after the contact."""
+        """``(q) -> s_i``: every contact's position, named ``<contact>:point``.
+
+        The output names contain ``:``, which no robot element's name can: a contact named
+        like the argument (``q``) cannot clash with it."""
         return ca.Function("contact_positions", [self.q], self.points, ["q"],
-                           [c.name for c in self.robot.contacts])
+                           [point_key(c.name) for c in self.robot.contacts])
 
     @cached_property
     def contact_velocities(self) -> ca.Function:
@@ -320,10 +323,14 @@ class MechanicalModel(ConstrainedLagrangian):
 
     @cached_property
     def drawing_geometry(self) -> ca.Function:
-        """``(q) -> (centre, heading, lateral, <link>_origin..., <contact>..., <contact>_roll...)``.
+        """``(q) -> (centre, heading, lateral, <link>:origin, <link>:anchor, ...,
+        <contact>:point, <contact>:roll, ...)``.
 
         Notes
         -----
+        Every name derived from a robot element contains ``:``, which an element's name (an
+        identifier) cannot: no element can clash with another's derived name, with the body's
+        three or with the argument ``q``.
         The points and unit directions a figure draws: the body frame, each link
         frame's origin and each contact with its rolling direction, all from the model's
         own kinematics.  :attr:`segments` says which points a figure joins.
@@ -333,12 +340,12 @@ class MechanicalModel(ConstrainedLagrangian):
         names = ["centre", "heading", "lateral"]
         for link in self.robot.links:
             outs.append(self.frames[link.name].origin)
-            names.append(f"{link.name}_origin")
+            names.append(origin_key(link.name))
             outs.append(self.frames[link.parent].point(self.robot.pair(link.joint.anchor)))
-            names.append(f"{link.name}_anchor")
+            names.append(anchor_key(link.name))
         for c, s, e in zip(self.robot.contacts, self.points, self.directions, strict=True):
             outs += [s, e]
-            names += [c.name, f"{c.name}_roll"]
+            names += [point_key(c.name), roll_key(c.name)]
         return ca.Function("drawing_geometry", [self.q], outs, ["q"], names)
 
     @cached_property
@@ -351,14 +358,34 @@ class MechanicalModel(ConstrainedLagrangian):
         out = []
         children: dict[str, list[str]] = {}
         for link in self.robot.links:
-            out.append((f"{link.name}_anchor", f"{link.name}_origin"))
-            children.setdefault(link.parent, []).append(f"{link.name}_anchor")
+            out.append((anchor_key(link.name), origin_key(link.name)))
+            children.setdefault(link.parent, []).append(anchor_key(link.name))
         for c in self.robot.contacts:
-            children.setdefault(c.parent, []).append(c.name)
+            children.setdefault(c.parent, []).append(point_key(c.name))
         for link in self.robot.links:
-            out += [(f"{link.name}_origin", child) for child in children.get(link.name, [])]
+            out += [(origin_key(link.name), child) for child in children.get(link.name, [])]
         out += [("centre", child) for child in children.get("body", [])]
         return tuple(out)
+
+
+def point_key(contact: str) -> str:
+    """The drawing-geometry key of a contact's position (``:`` is in no element's name)."""
+    return f"{contact}:point"
+
+
+def roll_key(contact: str) -> str:
+    """The drawing-geometry key of a contact's rolling direction."""
+    return f"{contact}:roll"
+
+
+def origin_key(link: str) -> str:
+    """The drawing-geometry key of a link frame's origin."""
+    return f"{link}:origin"
+
+
+def anchor_key(link: str) -> str:
+    """The drawing-geometry key of a link's joint anchor in its parent."""
+    return f"{link}:anchor"
 
 
 def _unit(direction) -> tuple[float, float]:
@@ -367,4 +394,4 @@ def _unit(direction) -> tuple[float, float]:
     return dx / n, dy / n
 
 
-__all__ = ["Frame", "MechanicalModel"]
+__all__ = ["Frame", "MechanicalModel", "anchor_key", "origin_key", "point_key", "roll_key"]

@@ -313,3 +313,42 @@ def test_a_cache_note_with_terminal_escapes_is_sanitised(tmp_path, monkeypatch):
     note = cache.failed(key)
     assert note is not None and note.startswith("evil?]0;owned")
     assert note.isprintable()
+
+
+TWIN_SKATES = """
+summary = "a body on two parallel skates, no joints"
+[body]
+mass = 10.0
+inertia = 0.5
+[[contacts]]
+name = "front"
+point = [0.3, 0.0]
+[[contacts]]
+name = "back"
+point = [-0.3, 0.0]
+"""
+
+
+def test_a_robot_without_links_is_described_coasts_and_is_refused_by_solve(tmp_path, capsys):
+    # issue 22: two parallel skates on the body (no links) failed with "Sparsities of v and
+    # vdef must match" (exit 3) in robots, simulate and solve
+    (tmp_path / "twin.toml").write_text(TWIN_SKATES)
+    assert main(["robots", str(tmp_path / "twin.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "inputs u         (none)" in out and "full, minimal, reduced" in out
+    sim = tmp_path / "coast.toml"
+    sim.write_text('robot = "twin.toml"\n[simulation]\nduration = 1.0\n[initial]\np = 1.0\n')
+    assert main(["simulate", str(sim), "--out", str(tmp_path / "coast")]) == 0
+    rows = np.genfromtxt(tmp_path / "coast" / "trajectory.csv", delimiter=",", names=True)
+    # p = m |xi_Q| v: it coasts straight on at a constant speed
+    assert rows["x"][-1] == pytest.approx(rows["xdot"][0], rel=1e-9)
+    assert np.ptp(rows["y"]) == 0.0 and np.ptp(rows["theta"]) == 0.0
+    ocp = tmp_path / "go.toml"
+    ocp.write_text('robot = "twin.toml"\n[ocp]\nmodel = "full"\nhorizon = 1.0\nintervals = 10\n'
+                   '[start]\nx = 0.0\ny = 0.0\ntheta = 0.0\n[end]\ndx = 0.5\ndy = 0.0\n'
+                   'dtheta = 0.0\n')
+    capsys.readouterr()
+    assert main(["solve", str(ocp), "--out", str(tmp_path / "go")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "go.toml" in err and "has no inputs" in err
+    assert not (tmp_path / "go").exists()

@@ -363,6 +363,10 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
             f"{path}: key 'ocp.baseline': robot {robot.name!r} has no baselines (the steady "
             "cycle of a driven gait and its inverse-dynamics effort are computed for the "
             "paper's gait files only); remove the key")
+    if robot is not None and not robot.inputs:
+        raise ProblemFileError(
+            f"{path}: key 'robot': robot {robot.name!r} has no inputs (no actuated joint), so "
+            "there is nothing to optimize; simulate its motion instead")
     if robot is not None:
         tables = _robot_tables(root, robot)
         start, end, bounds, params = (tables[k] for k in ("start", "end", "bounds", "params"))

@@ -150,7 +150,9 @@ class ReducedModel:
         I_inv_q = ca.substitute(self.I_inv, self.r, rq)
         H = ca.vertcat(-ca.mtimes(Rb, A_q), ca.SX.eye(nr))
         K = ca.vertcat(ca.mtimes(Rb, I_inv_q), ca.SX.zeros(nr))
-        qdot_rp = ca.mtimes(H, self.rdot) + K * self.p
+        # Dense: with no joints (nr = 0) the lift can have structural zeros (two parallel skates
+        # on the body: xi = (p / m, 0, 0)), which substitute() refuses for the dense qdot.
+        qdot_rp = ca.densify(ca.mtimes(H, self.rdot) + K * self.p)
         drift = ca.jtimes(qdot_rp, q, qdot_rp)  # Hdot rdot + Kdot p
         resid = ca.mtimes(f.M, drift) + ca.substitute(f.c, qdot, qdot_rp)
         at_id = {"x": q[0], "y": q[1], "theta": q[2]}

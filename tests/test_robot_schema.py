@@ -352,3 +352,30 @@ def test_a_robot_without_links_is_described_coasts_and_is_refused_by_solve(tmp_p
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "go.toml" in err and "has no inputs" in err
     assert not (tmp_path / "go").exists()
+
+
+PASSIVE_ARM = """
+[[links]]
+name = "arm"
+joint = "revolute"
+coordinate = "alpha"
+anchor = [0.3, 0.0]
+"""
+CASTER = """
+[[contacts]]
+name = "caster"
+parent = "arm"
+point = [-0.1, 0.0]
+"""
+
+
+def test_a_passive_link_without_mass_or_inertia_is_refused_naming_the_link():
+    # issue 22: a massless, inertia-free passive caster was accepted and simulated
+    for text in (SLEIGH + PASSIVE_ARM + CASTER, SLEIGH + PASSIVE_ARM):
+        with pytest.raises(ProblemFileError, match="key 'links\\[0\\]': passive link 'arm' "
+                           ".*no mass and no inertia") as info:
+            build(text)
+        assert "\n" not in str(info.value) and "probe.toml" in str(info.value)
+    # what it carries counts: a point mass on its contact gives the coordinate dynamics
+    build(SLEIGH + PASSIVE_ARM + CASTER + "mass = 0.1\n")
+    build(SLEIGH + PASSIVE_ARM + "inertia = 0.01\n" + CASTER)

@@ -162,10 +162,38 @@ def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
     root.finish()
     _check_names(link_tables, contact_tables, tuple(lk.joint.coordinate for lk in links))
     try:
-        return RobotDescription(name, inertial, links, contacts, params, slaved, box,
-                                summary, reference, str(Path(path).resolve()), geometry)
+        robot = RobotDescription(name, inertial, links, contacts, params, slaved, box,
+                                 summary, reference, str(Path(path).resolve()), geometry)
     except InputError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None
+    _check_passive_links(path, robot)
+    return robot
+
+
+def _check_passive_links(path: Path, robot: RobotDescription) -> None:
+    """Refuse a passive link that carries no mass and no inertia (itself, the links below it
+    and their contacts' point masses): no input and no inertia, its coordinate has no
+    dynamics (a constraint may still fix its rate, but nothing else does)."""
+    carried: dict[str, float] = {}
+    for link in robot.links:
+        carried[link.name] = (abs(robot.value(link.inertial.mass))
+                              + abs(robot.value(link.inertial.inertia)))
+    for contact in robot.contacts:
+        if contact.parent in carried:
+            carried[contact.parent] += abs(robot.value(contact.mass))
+    children: dict[str, list[str]] = {}
+    for link in robot.links:
+        children.setdefault(link.parent, []).append(link.name)
+
+    def total(name: str) -> float:
+        return carried[name] + sum(total(child) for child in children.get(name, []))
+
+    for i, link in enumerate(robot.links):
+        if link.joint.input is None and total(link.name) == 0.0:
+            raise ProblemFileError(
+                f"{path}: key 'links[{i}]': passive link {link.name!r} (coordinate "
+                f"{link.joint.coordinate!r}, no input) carries no mass and no inertia, so its "
+                "coordinate has no dynamics; give it a mass or an inertia, or an input")
 
 
 def _geometry(root: Table) -> GeometryDefaults:

@@ -100,6 +100,30 @@ def test_bad_sweeps_are_refused(data, fragment):
         parse_sweep(data, "bad", 1000)
 
 
+@pytest.mark.parametrize(("extra", "fragment"), [
+    ('pareto = ["-speeed", "cost"]', "pareto: no column 'speeed' in sweep.csv"),
+    ('pareto = ["status", "cost"]', "pareto: no column 'status'"),
+    ('[mark]\nlabel = "paper"\n"end.dy" = 0.1', "mark: unknown key 'end.dy'"),
+    ('[mark]\nlabel = 3', "mark.label: expected a string"),
+    ('[description]\ntext = "x"', "description: expected a string"),
+])
+def test_bad_pareto_mark_and_description_are_refused_naming_file_and_key(tmp_path, capsys,
+                                                                          extra, fragment):
+    # issue 22: each was accepted (pareto columns that do not exist, unknown keys and
+    # non-string labels in [mark], a table as description)
+    path = tiny(tmp_path)
+    text = path.read_text().replace('description = "test sweep"\n', "")
+    if extra.startswith("pareto"):  # a top-level key: before the first table
+        path.write_text(extra + "\n" + text)
+    else:
+        path.write_text(text + extra + "\n")
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--serial", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "tiny.toml" in err
+    assert not out.exists()
+
+
 def test_pareto_front_of_known_points():
     # maximise the first column, minimise the second
     v = np.array([[1.0, 1.0], [2.0, 3.0], [2.0, 2.0], [0.5, 0.5], [3.0, 10.0], [1.0, 2.0]])

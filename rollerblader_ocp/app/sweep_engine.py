@@ -19,12 +19,8 @@ from pathlib import Path
 from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted, shown
 from rollerblader_ocp.core.limits import Limits
-from rollerblader_ocp.inputs.sweep_file import SweepPoint, scheduler_address
+from rollerblader_ocp.inputs.sweep_file import COLUMNS, SweepPoint, scheduler_address
 from rollerblader_ocp.ocp.method import MAP_THREADS_ENV
-
-COLUMNS = ("index", "label", "status", "verified", "cost", "T", "dx", "speed", "baseline",
-           "iterations", "wall_time_s", "guess", "warm_start", "path", "reason")
-"""The columns of ``sweep.csv`` after the axis columns."""
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,11 @@ TOP_KEYS = {"description", "base", "set", "axis", "samples", "seed", "continuati
             "pareto"}
 AXIS_KEYS = {"key", "values", "range", "scale"}
 MAX_AXES = 4
+COLUMNS = ("index", "label", "status", "verified", "cost", "T", "dx", "speed", "baseline",
+           "iterations", "wall_time_s", "guess", "warm_start", "path", "reason")
+"""The columns of ``sweep.csv`` after the axis columns."""
+NUMERIC_COLUMNS = ("cost", "T", "dx", "speed", "baseline", "iterations", "wall_time_s")
+"""The columns a ``pareto`` front may name besides the axes'."""
 
 
 @dataclass(frozen=True)
@@ -231,9 +236,12 @@ def parse_sweep(data: dict, name: str, max_points: int) -> SweepSpec:
     continuation = data.get("continuation", False)
     if not isinstance(continuation, bool):
         raise InputError(f"continuation: expected true or false, got {shown(continuation)}")
-    spec = SweepSpec(name, str(data.get("description", "")), base, axes,
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise InputError(f"description: expected a string, got {shown(description)}")
+    spec = SweepSpec(name, description, base, axes,
                      _fixed(data.get("set", {}), axes), samples, seed, continuation,
-                     _mark(data.get("mark", {})), _pareto(data.get("pareto")))
+                     _mark(data.get("mark", {}), axes), _pareto(data.get("pareto"), axes))
     if spec.size > max_points:
         raise InputError(f"the sweep has {spec.size} points, more than the limit of "
                          f"{max_points} (raise it with --limit sweep_points=N)")
@@ -253,22 +261,35 @@ def _fixed(table: object, axes) -> tuple[tuple[str, object], ...]:
     return tuple(table.items())
 
 
-def _mark(mark: object) -> tuple[tuple[str, object], ...]:
+def _mark(mark: object, axes) -> tuple[tuple[str, object], ...]:
     if not isinstance(mark, dict):
         raise InputError("mark: expected a table such as { label = \"paper gait\", "
                          "\"end.dx\" = 0.207 }")
+    swept = [a.key for a in axes]
     for k, v in mark.items():
-        if k != "label":
+        if k == "label":
+            if not isinstance(v, str):
+                raise InputError(f"mark.label: expected a string, got {shown(v)}")
+        elif k in swept:
             _number(v, f"mark.{k}")
+        else:
+            raise InputError(f"mark: unknown key {shown(k)} (expected label or a swept key: "
+                             f"{', '.join(swept)})")
     return tuple(mark.items())
 
 
-def _pareto(pareto: object) -> tuple[str, str] | None:
+def _pareto(pareto: object, axes) -> tuple[str, str] | None:
     if pareto is None:
         return None
     if (not isinstance(pareto, list) or len(pareto) != 2
             or not all(isinstance(p, str) and p.lstrip("-") for p in pareto)):
         raise InputError("pareto: expected two column names, e.g. [\"-speed\", \"cost\"]")
+    known = (*(a.key for a in axes), *NUMERIC_COLUMNS)
+    for column in pareto:
+        if column.removeprefix("-") not in known:
+            raise InputError(f"pareto: no column {shown(column.removeprefix('-'))} in "
+                             f"sweep.csv (expected a swept key or one of "
+                             f"{', '.join(NUMERIC_COLUMNS)})")
     return (pareto[0], pareto[1])
 
 

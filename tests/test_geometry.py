@@ -384,6 +384,10 @@ def test_geometry_cli_writes_figures_fields_and_summary(tmp_path, capsys):
         (["--range", "gamma1=0:0"], "expected lo < hi"),
         (["--grid", "500"], "exceeds the limit of 201 points per axis"),
         (["--loop", "0.02,0.0"], "singular set"),
+        # issue 22: a negative radius ran (the loop reversed)
+        (["--loop", "0.5,-0.4,-0.02,0.02"], "--loop [0.5, -0.4, -0.02, 0.02]: the radii RA,RB "
+                                            "must be > 0"),
+        (["--loop", "0.5,-0.4,0.02,0"], "the radii RA,RB must be > 0"),
         (["--result", "/nonexistent/dir"], "--result /nonexistent/dir: not a result directory"),
     ],
 )

@@ -173,6 +173,9 @@ def _default_loop(shape_slice: ShapeSlice, loop: Sequence[float] | None) -> Shap
         raise InputError(f"--loop {shown(loop)}: expected numbers A0,B0[,RA,RB]") from None
     if len(values) not in (2, 4):
         raise InputError(f"--loop: expected A0,B0 or A0,B0,RA,RB, got {len(values)} numbers")
+    if any(not r > 0.0 for r in values[2:]):  # nan too; a sign would reverse the loop
+        raise InputError(f"--loop {shown(loop)}: the radii RA,RB must be > 0 (the check runs "
+                         "the loop both ways itself)")
     radii = values[2:] or [LOOP_RADIUS[space.unit(a)] for a in shape_slice.axes]
     try:
         return ShapeLoop(shape_slice, tuple(values[:2]), tuple(radii))

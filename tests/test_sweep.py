@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import signal
@@ -159,6 +160,63 @@ def test_serial_sweep_then_resume_and_cli(tmp_path, capsys):
     assert main(["sweep", str(tiny(tmp_path)), "--serial", "--out", str(out), "--resume",
                  "--quiet"]) == 0
     assert _table(out) == rows
+
+
+def test_resume_keeps_a_point_only_when_its_problem_hash_matches(tmp_path):
+    # issue 22 (fast half): the stored point's problem_sha256 against the point's own now
+    from rollerblader_ocp.app.sweep_runner import _resumed, check_points
+    from rollerblader_ocp.core.limits import Limits
+    from rollerblader_ocp.inputs import problem_file
+
+    sweep = tiny(tmp_path, "[0.2, 0.25]")
+    spec, _, base = problem_file.load_sweep(str(sweep), Limits())
+    hashes = check_points(spec, base, Limits())
+    assert len(set(hashes.values())) == 2
+    point, second = spec.points()
+    stored = tmp_path / "out" / "points" / point.label
+    stored.mkdir(parents=True)
+
+    def store(sha):
+        (stored / "solution.json").write_text(json.dumps(
+            {"success": True, "verified": True, "problem_sha256": sha, "cost": 1.5}))
+
+    store(hashes[0])
+    row, stale = _resumed(point, tmp_path / "out", hashes[0], base, Limits(), None)
+    assert row["status"] == "ok" and row["cost"] == 1.5 and not stale
+    for other in (hashes[1], None):  # another point's problem, or no hash recorded
+        store(other)
+        assert _resumed(point, tmp_path / "out", hashes[0], base, Limits(), None) \
+            == (None, True)
+    # a continuation point solved from its neighbour's result: the same NLP, kept
+    neighbour = str(tmp_path / "out" / "points" / "p9999")
+    warm = problem_file.resolve(base, Limits(), overrides=[
+        o for o in point.overrides if not o.startswith("guess.candidates")]
+        + [f'guess.candidates=["result:{neighbour}"]'])
+    store(warm.sha256)
+    assert _resumed(point, tmp_path / "out", hashes[0], base, Limits(), None) == (None, True)
+    assert _resumed(point, tmp_path / "out", hashes[0], base, Limits(), neighbour)[0] \
+        is not None
+
+
+@pytest.mark.slow
+def test_resume_solves_again_the_points_whose_problem_changed(tmp_path, capsys):
+    # issue 22: --resume after the sweep's set (ocp.intervals) changed kept the old points,
+    # so one table mixed two NLPs; a point is kept only when its problem_sha256 matches
+    out, sweep = tmp_path / "out", tiny(tmp_path, "[0.2]")
+    assert main(["sweep", str(sweep), "--serial", "--out", str(out), "--quiet"]) == 0
+    first = json.loads((out / "points" / "p0000" / "solution.json").read_text())
+    capsys.readouterr()
+    assert main(["sweep", str(sweep), "--serial", "--out", str(out), "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "1 points, 0 to solve, on" in err and "again" not in err
+    sweep.write_text(sweep.read_text().replace('"ocp.intervals" = 12', '"ocp.intervals" = 10'))
+    assert main(["sweep", str(sweep), "--serial", "--out", str(out), "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "1 points, 1 to solve (1 solved again: their problem changed since)" in err
+    again = json.loads((out / "points" / "p0000" / "solution.json").read_text())
+    assert again["problem_sha256"] != first["problem_sha256"]
+    assert again["overrides"]["ocp.intervals"] == 10
+    assert _table(out)[0]["status"] == "ok"
 
 
 def test_dask_local_cluster_gives_the_serial_table(tmp_path):

@@ -141,8 +141,14 @@ def _tries(overrides: Sequence[str], warm_from: str | None) -> list[list[str]]:
     own = list(overrides)
     if not warm_from:
         return [own]
-    others = [o for o in own if o.split("=", 1)[0].strip() != "guess.candidates"]
-    return [[*others, f'guess.candidates=["result:{warm_from}"]'], own]
+    return [warm_overrides(own, warm_from), own]
+
+
+def warm_overrides(overrides: Sequence[str], warm_from: str) -> list[str]:
+    """A point's overrides warm-started from the result in ``warm_from`` (its sweep's own
+    ``guess.candidates`` replaced): the problem a continuation point is first solved as."""
+    others = [o for o in overrides if o.split("=", 1)[0].strip() != "guess.candidates"]
+    return [*others, f'guess.candidates=["result:{warm_from}"]']
 
 
 def solve_chain(tasks: Sequence[PointTask]) -> list[dict]:

@@ -15,6 +15,7 @@ from rollerblader_ocp.app.sweep_engine import (
     point_row,
     probe_scheduler,
     summary_row,
+    warm_overrides,
 )
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError
@@ -42,8 +43,16 @@ class SweepReport:
         return sum(r["status"] != "ok" for r in self.rows)
 
 
-def check_points(spec: SweepSpec, base: str, limits: Limits) -> None:
-    """Load every point's problem now, so a bad axis value fails before any solve."""
+def check_points(spec: SweepSpec, base: str, limits: Limits) -> dict[int, str]:
+    """Load every point's problem now, so a bad axis value fails before any solve.
+
+    Returns
+    -------
+    dict
+        Every point's problem hash (``problem_sha256``: the base file and the point's
+        overrides, the sweep's ``set`` included), by index.
+    """
+    hashes = {}
     for point in spec.points():
         try:
             source = problem_file.resolve(base, limits, overrides=point.overrides)
@@ -53,18 +62,34 @@ def check_points(spec: SweepSpec, base: str, limits: Limits) -> None:
         except InputError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in point.values)
             raise InputError(f"sweep point {point.label} ({where}): {exc}") from None
+        hashes[point.index] = source.sha256
+    return hashes
 
 
-def _resumed(point: SweepPoint, target: Path) -> dict | None:
-    """The row of a point whose verified result with the same overrides exists."""
+def _resumed(point: SweepPoint, target: Path, sha256: str, base: str, limits: Limits,
+             warm_from: str | None) -> tuple[dict | None, bool]:
+    """The row of a point whose verified result of the same problem exists, and whether a
+    verified result was found but of another problem (a changed ``set``, ``base`` or base
+    file: its ``problem_sha256`` differs, so it is solved again).
+
+    A continuation point solved from its neighbour's result records the hash of that
+    problem (the point's own but for ``guess.candidates``): that one counts as the same.
+    """
     summary = results.point_summary(target / results.SWEEP_POINTS / point.label)
     if not summary or not (summary.get("success") and summary.get("verified")):
-        return None
-    recorded = summary.get("overrides") or {}
-    wanted = dict(point.values)
-    if any(k not in recorded or recorded[k] != v for k, v in wanted.items()):
-        return None
-    return summary_row(point, summary, float(summary.get("wall_time_s") or 0.0))
+        return None, False
+    recorded = summary.get("problem_sha256")
+    same = recorded == sha256
+    if not same and warm_from is not None and isinstance(recorded, str):
+        try:
+            warm = problem_file.resolve(base, limits,
+                                        overrides=warm_overrides(point.overrides, warm_from))
+            same = recorded == warm.sha256
+        except InputError:
+            same = False
+    if not same:
+        return None, True
+    return summary_row(point, summary, float(summary.get("wall_time_s") or 0.0)), False
 
 
 class _Progress:
@@ -138,11 +163,19 @@ def run_sweep(
     if scheduler is not None and not serial:  # before anything is made or removed
         probe_scheduler(scheduler)
     target = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
-    check_points(spec, base, limits)
+    hashes = check_points(spec, base, limits)
     results.prepare_sweep(target, resume=resume, force=force)
     rows = {p.index: _pending(p) for p in spec.points()}
+    changed = 0
     if resume:
-        rows.update({p.index: r for p in spec.points() if (r := _resumed(p, target))})
+        for chain in spec.chains():
+            for k, p in enumerate(chain):
+                warm_from = (str(target / results.SWEEP_POINTS / chain[k - 1].label)
+                             if k > 0 else None)
+                row, stale = _resumed(p, target, hashes[p.index], base, limits, warm_from)
+                changed += stale
+                if row is not None:
+                    rows[p.index] = row
     todo = [[PointTask(p, base, str(target / results.SWEEP_POINTS / p.label),
                        tuple(_limit_items(limits)), policy) for p in chain
              if rows[p.index]["status"] != "ok"] for chain in spec.chains()]
@@ -155,8 +188,10 @@ def run_sweep(
     start = time.perf_counter()
     try:
         if progress:
+            again = (f" ({changed} solved again: their problem changed since)"
+                     if changed else "")
             progress(f"sweep {spec.name}: {spec.size} points, {sum(len(c) for c in todo)} to "
-                     f"solve, on {executor.description}")
+                     f"solve{again}, on {executor.description}")
 
         def done(chain_rows: list[dict]) -> None:
             for row in chain_rows:

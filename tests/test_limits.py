@@ -33,9 +33,9 @@ def small(**changes) -> OcpProblem:
                       **with_method(**changes))
 
 
-def message(call, *args) -> str:
+def message(call, *args, **kwargs) -> str:
     with pytest.raises(InputError) as info:
-        call(*args)
+        call(*args, **kwargs)
     text = str(info.value)
     assert "\n" not in text
     return text
@@ -170,15 +170,43 @@ def test_simulation_limits():
 
 
 def test_bracket_limit_admits_degree_6_and_refuses_degree_7():
-    check_brackets(5, 6, Limits())  # as `make results` runs it
-    text = message(check_brackets, 5, 7, Limits())
+    check_brackets(5, 6, Limits(), state_dim=12)  # as `make results` runs it
+    text = message(check_brackets, 5, 7, Limits(), state_dim=12)
     assert text.startswith("--degree 7: ") and "--limit brackets=N" in text
-    check_brackets(5, 7, Limits(brackets=20_000))
+    check_brackets(5, 7, Limits(brackets=20_000, bracket_cost=20_000_000), state_dim=12)
     start = time.monotonic()
     with pytest.raises(InputError):
-        check_brackets(5, 10**9, Limits())
-    check_brackets(1, 10**9, Limits())
+        check_brackets(5, 10**9, Limits(), state_dim=12)
+    with pytest.raises(InputError):  # past the cost, however large the basis limit
+        check_brackets(5, 10**9, Limits(brackets=10**18), state_dim=12)
+    check_brackets(1, 10**9, Limits(), state_dim=12)
     assert time.monotonic() - start < 1.0
+
+
+# (generators, degree, state dimension) of every command of `make controllability`
+MAKE_CONTROLLABILITY = {"rollerblader full 6": (5, 6, 12), "snakeboard 6": (4, 6, 10),
+                        "chaplygin_sleigh 5": (1, 5, 6), "sleigh_rotor 6": (2, 6, 7),
+                        "roller_racer 8": (2, 8, 6), "roller_walker_4 kinematic 3": (11, 3, 11),
+                        "three_skate 4": (4, 4, 9), "trailer 4": (5, 4, 13),
+                        "wheeled_skater 6": (3, 6, 8)}
+
+
+def test_bracket_cost_counts_the_state_and_refuses_the_snakeboard_at_degree_7(capsys):
+    # issue 22: the snakeboard at degree 7 (3304 brackets, under the basis limit) ran for
+    # 28 s to over 60 s and 1.4 GB; the estimate counts the state size and the degree too
+    for fields_, degree, n in MAKE_CONTROLLABILITY.values():
+        check_brackets(fields_, degree, Limits(), state_dim=n)  # passes, as make runs it
+    assert hall_basis_size(4, 7) < Limits().brackets
+    text = message(check_brackets, 4, 7, Limits(), state_dim=10)
+    assert text.startswith("--degree 7: ") and "--limit bracket_cost=N" in text
+    assert "lower --degree" in text and "10 states" in text
+    check_brackets(4, 7, Limits(bracket_cost=4_000_000), state_dim=10)
+    # the command: refused in one line before any bracket is computed
+    from rollerblader_ocp.cli import main
+
+    assert main(["controllability", "--robot", "snakeboard", "--degree", "7"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--degree 7" in err and "bracket_cost=N" in err
 
 
 def test_hall_basis_size_matches_the_basis():

@@ -54,7 +54,7 @@ def controllability_report(
     with interrupts.trapped():
         check_request(model, shapes, degree)
         generators = 5  # the drift and four inputs, in both models
-        check_brackets(generators, degree, limits)
+        check_brackets(generators, degree, limits, state_dim=12)  # both models: 12 states
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
         for shape in shapes:
@@ -107,7 +107,9 @@ def _robot_controllability(robot, shapes, model: str, degree: int, velocity, out
                                  f"numbers ({names}), got {len(shape)}")
         inputs = len(robot.inputs) if model != "kinematic" else \
             len(robot.coordinates) - max(len(robot.contacts) - 3, 0)
-        check_brackets(1 + inputs, degree, limits)
+        nq = len(robot.coordinates) + 3  # pose and shape; (q, v) unless kinematic
+        state_dim = nq if model == "kinematic" else 2 * nq - len(robot.contacts)
+        check_brackets(1 + inputs, degree, limits, state_dim=state_dim)
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
         return _reports(lambda shape: robot_report(robot, shape, model, degree, velocity),

@@ -159,8 +159,25 @@ def hall_basis_size(generators: int, degree: int, stop: int | None = None) -> in
     return total
 
 
-def check_brackets(generators: int, degree: int, limits: Limits) -> None:
-    """Refuse a controllability check whose Hall basis exceeds ``limits.brackets``.
+def bracket_cost(generators: int, degree: int, state_dim: int, stop: int | None = None
+                 ) -> int:
+    """Estimated work of the brackets up to ``degree``: ``state_dim`` times the sum over the
+    Hall basis of ``2**k`` for a bracket of degree ``k`` (its expression about doubles with
+    each nesting: ``[X, Y] = DY X - DX Y``).  Counting stops once the total exceeds ``stop``.
+    """
+    if generators <= 1:
+        return 2 * max(state_dim, 1) * max(generators, 0) if degree >= 1 else 0
+    total = 0
+    for k in range(1, degree + 1):
+        total += max(state_dim, 1) * witt_dimension(generators, k) * 2 ** k
+        if stop is not None and total > stop:
+            break
+    return total
+
+
+def check_brackets(generators: int, degree: int, limits: Limits, *, state_dim: int) -> None:
+    """Refuse a controllability check whose Hall basis exceeds ``limits.brackets`` or whose
+    estimated work (:func:`bracket_cost`) exceeds ``limits.bracket_cost``.
 
     Parameters
     ----------
@@ -170,18 +187,28 @@ def check_brackets(generators: int, degree: int, limits: Limits) -> None:
         Largest bracket degree K (the ``--degree`` flag).
     limits : Limits
         The limits.
+    state_dim : int
+        Dimension of the state the fields live on (their size, the cost of each bracket).
 
     Raises
     ------
     InputError
-        When the basis up to ``degree`` has more than ``limits.brackets`` elements.
+        When the basis up to ``degree`` has more than ``limits.brackets`` elements, or its
+        estimated work is more than ``limits.bracket_cost``.
     """
     size = hall_basis_size(generators, degree, stop=limits.brackets)
     if size > limits.brackets:
         raise InputError(
             f"--degree {degree}: the Hall basis on {generators} generators has more than "
             f"{limits.brackets} brackets, the limit (raise it with {FLAG} brackets=N)")
+    cost = bracket_cost(generators, degree, state_dim, stop=limits.bracket_cost)
+    if cost > limits.bracket_cost:
+        raise InputError(
+            f"--degree {degree}: the {size} brackets of {generators} fields on {state_dim} "
+            f"states would cost more than {limits.bracket_cost} (state dimension x sum of "
+            f"2^degree over the basis), the limit; lower --degree or raise it with {FLAG} "
+            "bracket_cost=N")
 
 
-__all__ = ["Bracket", "check_brackets", "degree", "degrees", "hall_basis", "hall_basis_size",
-           "leaves", "name", "relabel", "witt_dimension", "witt_multidegree"]
+__all__ = ["Bracket", "bracket_cost", "check_brackets", "degree", "degrees", "hall_basis",
+           "hall_basis_size", "leaves", "name", "relabel", "witt_dimension", "witt_multidegree"]

@@ -67,6 +67,12 @@ class Limits:
     brackets : int
         Size of the Hall basis of the controllability check (all degrees up to K).  The
         default admits degree 6 with 5 generators (3409 brackets), not degree 7 (14569).
+    bracket_cost : int
+        Estimated work of the controllability check: the state dimension times the sum over
+        the Hall basis of ``2**degree`` (a bracket's expression about doubles with each
+        nesting).  The default admits the paper's robot at degree 6 (12 states, 2.25e6) and
+        every robot of ``make controllability``, not the snakeboard at degree 7 (10 states,
+        3.5e6; about 28 s and 1.4 GB per shape, as long as the paper's robot at degree 6).
     file_bytes : int
         Largest problem (or solution) file read, in bytes (1 MiB).
     nesting : int
@@ -88,6 +94,7 @@ class Limits:
     nlp_variables: int = 40_000
     horizon_s: float = 1000.0
     brackets: int = 4000
+    bracket_cost: int = 3_000_000
     file_bytes: int = 1 << 20
     nesting: int = 32
     geometry_grid: int = 201

@@ -379,3 +379,17 @@ def test_a_passive_link_without_mass_or_inertia_is_refused_naming_the_link():
     # what it carries counts: a point mass on its contact gives the coordinate dynamics
     build(SLEIGH + PASSIVE_ARM + CASTER + "mass = 0.1\n")
     build(SLEIGH + PASSIVE_ARM + "inertia = 0.01\n" + CASTER)
+
+
+def test_a_problem_parameter_that_leaves_a_passive_link_without_mass_is_refused():
+    from rollerblader_ocp.files.table import Table
+    from rollerblader_ocp.robot.schema import problem_robot
+
+    text = SLEIGH.replace("[parameters]", "[parameters]\nmc = 0.1") + PASSIVE_ARM \
+        + 'mass = "mc"\n' + CASTER
+    robot = build(text)
+    root = Table(Path("p.toml"), {"robot": "probe", "parameters": {"mc": 0.0}})
+    with pytest.raises(ProblemFileError, match="p.toml: \\[parameters\\]: .*passive link 'arm'"):
+        problem_robot(root, lambda name: robot)
+    root = Table(Path("p.toml"), {"robot": "probe", "parameters": {"mc": 0.2}})
+    assert problem_robot(root, lambda name: robot).value("mc") == 0.2

@@ -233,9 +233,14 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription] | N
     values = {k: table.number(k, lo=0.0) for k in list(table.data)}
     table.finish()
     try:
-        return robot.with_parameters(values)
+        changed = robot.with_parameters(values)
     except InputError as exc:
         raise ProblemFileError(f"{root.source}: [parameters]: {exc}") from None
+    try:  # a parameter set to 0 can leave a passive link without mass or inertia
+        _check_passive_links(Path(robot.source or robot.name), changed)
+    except ProblemFileError as exc:
+        raise ProblemFileError(f"{root.source}: [parameters]: {exc}") from None
+    return changed
 
 
 __all__ = ["DEFAULT_ROBOT", "problem_robot", "robot_description"]

@@ -326,3 +326,83 @@ def test_a_model_refusal_of_a_robot_file_names_the_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert f"{path}: the 2 rolling constraints are dependent" in err
+
+
+TWIN_SKATES = """
+summary = "a body on two parallel skates, no joints"
+[body]
+mass = 10.0
+inertia = 0.5
+[[contacts]]
+name = "front"
+point = [0.3, 0.0]
+[[contacts]]
+name = "back"
+point = [-0.3, 0.0]
+"""
+
+
+def test_a_robot_without_links_is_described_coasts_and_is_refused_by_solve(tmp_path, capsys):
+    # issue 22: two parallel skates on the body (no links) failed with "Sparsities of v and
+    # vdef must match" (exit 3) in robots, simulate and solve
+    (tmp_path / "twin.toml").write_text(TWIN_SKATES)
+    assert main(["robots", str(tmp_path / "twin.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "inputs u         (none)" in out and "full, minimal, reduced" in out
+    sim = tmp_path / "coast.toml"
+    sim.write_text('robot = "twin.toml"\n[simulation]\nduration = 1.0\n[initial]\np = 1.0\n')
+    assert main(["simulate", str(sim), "--out", str(tmp_path / "coast")]) == 0
+    rows = np.genfromtxt(tmp_path / "coast" / "trajectory.csv", delimiter=",", names=True)
+    # p = m |xi_Q| v: it coasts straight on at a constant speed
+    assert rows["x"][-1] == pytest.approx(rows["xdot"][0], rel=1e-9)
+    assert np.ptp(rows["y"]) == 0.0 and np.ptp(rows["theta"]) == 0.0
+    ocp = tmp_path / "go.toml"
+    ocp.write_text('robot = "twin.toml"\n[ocp]\nmodel = "full"\nhorizon = 1.0\nintervals = 10\n'
+                   '[start]\nx = 0.0\ny = 0.0\ntheta = 0.0\n[end]\ndx = 0.5\ndy = 0.0\n'
+                   'dtheta = 0.0\n')
+    capsys.readouterr()
+    assert main(["solve", str(ocp), "--out", str(tmp_path / "go")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "go.toml" in err and "has no inputs" in err
+    assert not (tmp_path / "go").exists()
+
+
+PASSIVE_ARM = """
+[[links]]
+name = "arm"
+joint = "revolute"
+coordinate = "alpha"
+anchor = [0.3, 0.0]
+"""
+CASTER = """
+[[contacts]]
+name = "caster"
+parent = "arm"
+point = [-0.1, 0.0]
+"""
+
+
+def test_a_passive_link_without_mass_or_inertia_is_refused_naming_the_link():
+    # issue 22: a massless, inertia-free passive caster was accepted and simulated
+    for text in (SLEIGH + PASSIVE_ARM + CASTER, SLEIGH + PASSIVE_ARM):
+        with pytest.raises(ProblemFileError, match="key 'links\\[0\\]': passive link 'arm' "
+                           ".*no mass and no inertia") as info:
+            build(text)
+        assert "\n" not in str(info.value) and "probe.toml" in str(info.value)
+    # what it carries counts: a point mass on its contact gives the coordinate dynamics
+    build(SLEIGH + PASSIVE_ARM + CASTER + "mass = 0.1\n")
+    build(SLEIGH + PASSIVE_ARM + "inertia = 0.01\n" + CASTER)
+
+
+def test_a_problem_parameter_that_leaves_a_passive_link_without_mass_is_refused():
+    from rollerblader_ocp.files.table import Table
+    from rollerblader_ocp.robot.schema import problem_robot
+
+    text = SLEIGH.replace("[parameters]", "[parameters]\nmc = 0.1") + PASSIVE_ARM \
+        + 'mass = "mc"\n' + CASTER
+    robot = build(text)
+    root = Table(Path("p.toml"), {"robot": "probe", "parameters": {"mc": 0.0}})
+    with pytest.raises(ProblemFileError, match="p.toml: \\[parameters\\]: .*passive link 'arm'"):
+        problem_robot(root, lambda name: robot)
+    root = Table(Path("p.toml"), {"robot": "probe", "parameters": {"mc": 0.2}})
+    assert problem_robot(root, lambda name: robot).value("mc") == 0.2

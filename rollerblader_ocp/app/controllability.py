@@ -12,6 +12,7 @@ from rollerblader_ocp.controllability.hall import check_brackets
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.ocp.size import control_sizes
 from rollerblader_ocp.results import directory as results
 from rollerblader_ocp.robot import registry
 
@@ -62,7 +63,9 @@ def controllability_report(
             check_shape(described, shape, "--shape")
         inputs = len(described.inputs) if model != "kinematic" else \
             len(described.coordinates) - max(len(described.contacts) - 3, 0)
-        check_brackets(1 + inputs, degree, limits)
+        state_dim = (3 + len(described.coordinates) if model == "kinematic"  # q alone
+                     else control_sizes(described)[0])
+        check_brackets(1 + inputs, degree, limits, state_dim=state_dim)
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
         return _reports(lambda shape: robot_report(described, shape, model, degree, velocity),

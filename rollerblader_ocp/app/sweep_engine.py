@@ -19,12 +19,8 @@ from pathlib import Path
 from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.core.errors import ComputationError, InputError, Interrupted, shown
 from rollerblader_ocp.core.limits import Limits
-from rollerblader_ocp.inputs.sweep_file import SweepPoint, scheduler_address
+from rollerblader_ocp.inputs.sweep_file import COLUMNS, SweepPoint, scheduler_address
 from rollerblader_ocp.ocp.method import MAP_THREADS_ENV
-
-COLUMNS = ("index", "label", "status", "verified", "cost", "T", "dx", "speed", "baseline",
-           "iterations", "wall_time_s", "guess", "warm_start", "path", "reason")
-"""The columns of ``sweep.csv`` after the axis columns."""
 
 
 @dataclass(frozen=True)
@@ -145,8 +141,14 @@ def _tries(overrides: Sequence[str], warm_from: str | None) -> list[list[str]]:
     own = list(overrides)
     if not warm_from:
         return [own]
-    others = [o for o in own if o.split("=", 1)[0].strip() != "guess.candidates"]
-    return [[*others, f'guess.candidates=["result:{warm_from}"]'], own]
+    return [warm_overrides(own, warm_from), own]
+
+
+def warm_overrides(overrides: Sequence[str], warm_from: str) -> list[str]:
+    """A point's overrides warm-started from the result in ``warm_from`` (its sweep's own
+    ``guess.candidates`` replaced): the problem a continuation point is first solved as."""
+    others = [o for o in overrides if o.split("=", 1)[0].strip() != "guess.candidates"]
+    return [*others, f'guess.candidates=["result:{warm_from}"]']
 
 
 def solve_chain(tasks: Sequence[PointTask]) -> list[dict]:

@@ -243,8 +243,8 @@ def test_controllability_json_and_markdown(tmp_path, capsys):
         (["--model", "lagrangian"], "--model: expected full or reduced or kinematic"),
         (["--model", "reduced"], "singular set"),
         (["--velocity", "0,0,0,1,0"], "--velocity: "),
-        (["--shape", "0,-0.1,0,0.1"], "--shape: d1 = -0.1: an extension must be > 0"),
-        (["--shape", "4,0.1,0,0.1"], "--shape: gamma1 = 4: expected |gamma1| < pi"),
+        (["--shape", "0,-0.1,0,0.1"], "d1 = -0.1: a prismatic coordinate must be in (0, 1]"),
+        (["--shape", "4,0.1,0,0.1"], "--shape: gamma1 = 4: an angle must satisfy |gamma1| < pi"),
     ],
 )
 def test_controllability_bad_input(tmp_path, capsys, argv, fragment):

@@ -21,7 +21,7 @@ def test_the_described_rollerblader_gets_the_hand_written_verdict(model):
     assert ours["rank_by_degree"] == theirs["rank_by_degree"]
     assert ours["verdict"] == theirs["verdict"]
     assert ours["state_names"] == theirs["state_names"]
-    # the momentum reading (eq. 15-16) of the one posing every command uses: the oracle's
+    # the posings differ (the oracle's by hand); their physical readings agree exactly
     assert ours["physical_reading"] == theirs["physical_reading"]
 
 

@@ -54,8 +54,8 @@ def _periodic_figures(record: MotionRecord, summary: dict, result_dir: Path,
     figures = summary.get("figures", [])
     if "periodic.png" not in figures:
         return []
-    periods = summary.get("periods", {}).get("count") if isinstance(summary.get("periods"),
-                                                                    dict) else None
+    recorded = summary.get("periods")
+    periods = recorded.get("count") if isinstance(recorded, dict) else None
     if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
         raise InputError(f"{result_dir}: key 'periods.count': expected the number of periods "
                          f"periodic.png shows, got {periods!r}")

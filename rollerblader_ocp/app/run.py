@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
-from rollerblader_ocp.core.limits import MAX_MAGNITUDE
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.results import directory as results
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import RobotDescription, check_coordinate
 
 
 def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
@@ -21,8 +20,8 @@ def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
 
 
 def check_shape(robot: RobotDescription, shape: Sequence[float], flag: str) -> None:
-    """Refuse a shape the robot cannot take: a joint angle needs ``|angle| < pi``, and a
-    prismatic joint whose bounds are positive (a leg's extension) a value > 0.
+    """Refuse a shape the robot cannot take: one number per coordinate, each within its
+    joint's physical values (:func:`~rollerblader_ocp.robot.description.check_coordinate`).
 
     Raises
     ------
@@ -38,13 +37,8 @@ def check_shape(robot: RobotDescription, shape: Sequence[float], flag: str) -> N
         raise InputError(f"{flag}: expected finite numbers ({names}), got "
                          f"{', '.join(f'{v:g}' for v in values)}")
     for link, value in zip(robot.links, values, strict=True):
-        name = link.joint.coordinate
-        if link.joint.kind == "revolute" and not abs(value) < np.pi:
-            raise InputError(f"{flag}: {name} = {value:g}: expected |{name}| < pi [rad]")
-        if link.joint.kind == "prismatic" and link.joint.bounds[0] > 0.0 \
-                and not 0.0 < value <= MAX_MAGNITUDE:
-            raise InputError(f"{flag}: {name} = {value:g}: an extension must be > 0 [m] "
-                             "(its joint bounds are positive)")
+        check_coordinate(link.joint.coordinate, link.joint.kind, link.joint.bounds[0], value,
+                         f"{flag}:")
 
 
 def provenance(source: problem_file.ProblemSource) -> dict:

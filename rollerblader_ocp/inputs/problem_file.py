@@ -184,9 +184,7 @@ def reopen(name_or_file: str, recorded: Mapping[str, object],
     pairs = dict(recorded)
     if not pairs:
         return source
-    data = set_values(source.data, pairs, source.path)
-    return ProblemSource(source.name, source.path, problem_sha256(raw, pairs), data, pairs, (),
-                         source.sha256)
+    return _applied(source, raw, set_values(source.data, pairs, source.path), pairs, (), limits)
 
 
 def _read_problem(name_or_file: str, limits: Limits) -> tuple[ProblemSource, bytes]:
@@ -208,12 +206,18 @@ def _overridden(source: ProblemSource, raw: bytes, overrides: Sequence[str],
     if guesses:
         data, candidates = append_guesses(data, guesses, source.path)
         pairs["guess.candidates"] = candidates
+    return _applied(source, raw, data, pairs, tuple(guesses), limits)
+
+
+def _applied(source: ProblemSource, raw: bytes, data: dict, pairs: dict,
+             guesses: tuple[str, ...], limits: Limits) -> ProblemSource:
+    """``source`` with its tables replaced by ``data`` (``pairs`` applied), recorded and
+    hashed."""
     if data_depth(data) > limits.nesting + 1:
         raise InputError(f"{SET_FLAG}: {source.path}: tables nested deeper than "
                          f"{limits.nesting} levels, the limit (raise it with {FLAG} nesting=N)")
-    sha = problem_sha256(raw, pairs)
-    return ProblemSource(source.name, source.path, sha, data, pairs, tuple(guesses),
-                         source.sha256)
+    return ProblemSource(source.name, source.path, problem_sha256(raw, pairs), data, pairs,
+                         guesses, source.sha256)
 
 
 def parse_override(item: str, limits: Limits | None = None) -> tuple[str, object]:

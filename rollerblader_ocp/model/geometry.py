@@ -31,10 +31,7 @@ from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.layout import XI
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.model.velocities import sample_shapes
-
-MAX_EXTENSION = 1.0
-"""Farthest a prismatic coordinate may reach in a slice [m] (the paper's legs are 0.1 to
-0.15 m)."""
+from rollerblader_ocp.robot.description import check_coordinate, coordinate_domain
 
 RANGE_MARGIN = 0.125
 """A default range is the joint bounds widened by this fraction of their width on each side."""
@@ -170,34 +167,24 @@ class ShapeSpace:
         """The unit of the coordinate ``name``."""
         return self.units[self.names.index(name)]
 
+    def kind(self, name: str) -> str:
+        """The joint kind of ``name``: ``revolute`` or ``prismatic``."""
+        return "revolute" if self.unit(name) == "rad" else "prismatic"
+
     def check(self, name: str, value: float, what: str) -> None:
-        """Refuse a value outside the physical shapes: ``|angle| < pi``; a prismatic
-        coordinate in ``(0, MAX_EXTENSION]`` when its joint bounds are positive (a leg's
-        extension), else in ``[-MAX_EXTENSION, MAX_EXTENSION]``.
+        """Refuse a value outside the physical shapes (:func:`check_coordinate`).
 
         Raises
         ------
         InputError
             Naming ``what`` (the flag or key), the coordinate and the allowed range.
         """
-        lo, hi = self.domain(name)
-        if self.unit(name) == "rad" and not lo < value < hi:
-            raise InputError(f"{what} {name} = {value:g}: an angle must satisfy "
-                             f"|{name}| < pi [rad]")
-        inside = lo < value <= hi if lo == 0.0 else lo <= value <= hi
-        if self.unit(name) == "m" and not inside:
-            where = (f"(0, {MAX_EXTENSION:g}]" if lo == 0.0
-                     else f"[-{MAX_EXTENSION:g}, {MAX_EXTENSION:g}]")
-            raise InputError(f"{what} {name} = {value:g}: a prismatic coordinate must be in "
-                             f"{where} m")
+        check_coordinate(name, self.kind(name), self.bounds[self.names.index(name)][0],
+                         value, what)
 
     def domain(self, name: str) -> tuple[float, float]:
-        """The physical shapes of ``name`` (see :meth:`check`): open below, closed above for
-        a length."""
-        if self.unit(name) == "rad":
-            return -math.pi, math.pi
-        lo = self.bounds[self.names.index(name)][0]
-        return (0.0 if lo > 0.0 else -MAX_EXTENSION), MAX_EXTENSION
+        """The physical shapes of ``name`` (:func:`coordinate_domain`)."""
+        return coordinate_domain(self.kind(name), self.bounds[self.names.index(name)][0])
 
     def default_range(self, name: str) -> tuple[float, float]:
         """The joint bounds widened by :data:`RANGE_MARGIN` of their width on each side (an
@@ -913,7 +900,7 @@ def sample(geometry: SliceGeometry, shape_slice: ShapeSlice) -> GeometryField:
 
 
 __all__ = [
-    "GROUP_NAMES", "MASK_RADIUS", "MAX_EXTENSION", "MIN_GRID", "MIN_MASK", "RANGE_MARGIN",
+    "GROUP_NAMES", "MASK_RADIUS", "MIN_GRID", "MIN_MASK", "RANGE_MARGIN",
     "GeometryField", "ShapePath", "ShapeSlice", "ShapeSpace", "SingularSet", "SliceGeometry",
     "definiteness", "find_singular_set", "sample", "se2_bracket", "se2_log", "shape_names",
     "shape_space", "show_singular_set", "singularity_scale",

@@ -228,16 +228,14 @@ def _singular_shape(model: MechanicalModel, grid: np.ndarray, rs: np.ndarray):
     fiber dimension); where it drops, the routes' linear systems are singular, and near it
     the body's motion is not determined by the shape.
     """
-    generic = 3 - min(fiber_dimensions(model))
-    if generic == 0:
+    if 3 - min(fiber_dimensions(model)) == 0:
         return None
-    Wb = body_constraints(model.W, model.q, len(model.robot.coordinates))
-    for t, r in zip(grid, rs, strict=True):
-        sv = np.linalg.svd(np.asarray(Wb(r), dtype=float)[:, :3], compute_uv=False)
-        ratio = sv[generic - 1] / sv[0] if sv[0] > 0 else 0.0
-        if ratio < SINGULAR_RATIO:
-            return float(t), r, float(ratio)
-    return None
+    ratio = _ratio(model, rs)
+    hits = np.flatnonzero(ratio < SINGULAR_RATIO)
+    if hits.size == 0:
+        return None
+    k = int(hits[0])
+    return float(grid[k]), rs[k], float(ratio[k])
 
 
 def _ratio(model: MechanicalModel, rs: np.ndarray) -> np.ndarray:

@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.controllability.report import group_reading
+from rollerblader_ocp.controllability.robot import momentum_reading
 from rollerblader_ocp.controllability.stlc import check
 from rollerblader_ocp.controllability.system import ControlAffineSystem
 from rollerblader_ocp.core.errors import InputError
@@ -65,22 +66,6 @@ def equilibrium(shape, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
     return np.concatenate([pose, shape, np.zeros(5)])
 
 
-def momentum_reading(shape, params: Parameters) -> dict | None:
-    red = ReducedModel(paper_model(params))
-    if float(red.singularity_measure(np.asarray(shape, dtype=float))) < 1e-6:
-        return None
-    s_rr, s_pr, s_pp = (np.asarray(v, dtype=float) for v in red.sigma(shape))
-    A = np.asarray(red.connection(shape), dtype=float)
-    eig = np.linalg.eigvalsh(0.5 * (s_rr + s_rr.T))
-    return {
-        "connection_minus_A": (-A).tolist(),
-        "sigma_rr": s_rr.tolist(),
-        "sigma_rr_eigenvalues": eig.tolist(),
-        "sigma_pr": s_pr.ravel().tolist(),
-        "sigma_pp": float(s_pp.item()),
-    }
-
-
 def rollerblader_report(
     shape, model: str = "full", max_degree: int = 5, velocity=None,
     params: Parameters | None = None,
@@ -128,11 +113,10 @@ def rollerblader_report(
         **result.as_dict(),
         "physical_reading": {
             **group_reading(system, x0, max_degree),
-            "momentum": momentum_reading(shape, params),
+            "momentum": momentum_reading(paper_model(params), shape),
         },
     }
     return out
 
 
-__all__ = ["equilibrium", "full_system", "momentum_reading", "reduced_system",
-           "rollerblader_report"]
+__all__ = ["equilibrium", "full_system", "reduced_system", "rollerblader_report"]

@@ -453,7 +453,43 @@ def _unit(direction: tuple[float, float], what: str) -> None:
                          f"(length {math.hypot(dx, dy):.6g})")
 
 
+
+MAX_EXTENSION = 1.0
+"""Farthest a prismatic coordinate may reach as a shape asked for [m] (the paper's legs are
+0.1 to 0.15 m)."""
+
+
+def coordinate_domain(kind: str, lower: float) -> tuple[float, float]:
+    """The physical values of a joint coordinate: ``(-pi, pi)`` for a revolute joint; for a
+    prismatic one ``(0, MAX_EXTENSION]`` when its lower bound is positive (a leg's
+    extension), else ``[-MAX_EXTENSION, MAX_EXTENSION]``."""
+    if kind == "revolute":
+        return -math.pi, math.pi
+    return (0.0 if lower > 0.0 else -MAX_EXTENSION), MAX_EXTENSION
+
+
+def check_coordinate(name: str, kind: str, lower: float, value: float, what: str) -> None:
+    """Refuse ``value`` of the coordinate ``name`` outside :func:`coordinate_domain`.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` (the flag or key), the coordinate and the allowed range.
+    """
+    lo, hi = coordinate_domain(kind, lower)
+    if kind == "revolute":
+        if not lo < value < hi:
+            raise InputError(f"{what} {name} = {value:g}: an angle must satisfy "
+                             f"|{name}| < pi [rad]")
+        return
+    if not (lo < value <= hi if lo == 0.0 else lo <= value <= hi):
+        where = (f"(0, {MAX_EXTENSION:g}]" if lo == 0.0
+                 else f"[-{MAX_EXTENSION:g}, {MAX_EXTENSION:g}]")
+        raise InputError(f"{what} {name} = {value:g}: a prismatic coordinate must be in "
+                         f"{where} m")
+
 __all__ = ["BODY_VELOCITY_NAMES", "BOUNDARY_KEYS", "C_ROLL", "DISPLACEMENT_NAMES",
-           "KEEP_OUT_GROUPS", "MOMENTUM_NAME", "POSE_NAMES", "RATE_SUFFIX", "RESERVED",
-           "TIME_NAME", "Contact", "GeometryDefaults", "Inertial", "Joint", "Link",
-           "RobotDescription", "check_name", "name_clash", "rate_name"]
+           "KEEP_OUT_GROUPS", "MAX_EXTENSION", "MOMENTUM_NAME", "POSE_NAMES", "RATE_SUFFIX",
+           "RESERVED", "TIME_NAME", "Contact", "GeometryDefaults", "Inertial", "Joint", "Link",
+           "RobotDescription", "check_coordinate", "check_name", "coordinate_domain",
+           "name_clash", "rate_name"]

@@ -33,7 +33,7 @@ from rollerblader_ocp.ocp.transcription import DEFAULT_IPOPT, MultipleShooting
 def load():
     problem, gaits = rio.load_ocp_problem(rio.resolve("forward_gait"))
     problem = resolve_boundaries(problem)
-    model = control_model(problem.model, problem.params)
+    model = control_model(problem.model, problem.robot)
     ocp = build_ocp(problem, model)
     t = np.linspace(0.0, problem.horizon, problem.intervals + 1)
     X0, U0 = gait_guess(problem, model, t, gaits["paper_forward"])

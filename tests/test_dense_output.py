@@ -55,7 +55,7 @@ def test_fine_nodes_are_the_resimulated_states(solution):
     assert fine is v.fine and fine.n == REFINE * (solution.trajectory.n - 1) + 1
     np.testing.assert_array_equal(fine.t[::REFINE], solution.t)
     # An independent CVODES run of the same controls gives the same node states.
-    model = control_model("full", tiny_problem().params)
+    model = control_model("full", tiny_problem().robot)
     Z = simulate_ode(model.ode, solution.X[0], np.repeat(solution.U, REFINE, axis=0), 1.0,
                      tol=1e-10)
     q, qdot = model.to_full(Z[::REFINE])
@@ -94,7 +94,7 @@ def test_verification_dict_is_unchanged_and_small(solution):
 
 def test_unusable_controls_have_no_fine_motion(solution):
     problem = tiny_problem()
-    model = control_model("full", problem.params)
+    model = control_model("full", problem.robot)
     U = solution.U.copy()
     U[3, 1] = np.nan
     v = verify(problem, model, solution.X, U)

@@ -141,7 +141,7 @@ def test_control_sizes_are_those_of_the_built_control_models(name):
     nx, nu = control_sizes(robot)
     for kind in ("full", "reduced"):
         try:
-            model = control_model(kind, Parameters(), robot)
+            model = control_model(kind, robot)
         except InputError:  # no reduced model (fiber dimension 0 or 2)
             assert kind == "reduced"
             continue

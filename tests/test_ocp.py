@@ -110,7 +110,7 @@ def test_solution_is_rest_to_rest_and_verified(small_full):
 
 def test_verification_catches_wrong_controls(small_full):
     problem = small_problem("full")
-    model = control_model("full", problem.params)
+    model = control_model("full", problem.robot)
     U = small_full.U * 1.01
     assert not verify(problem, model, small_full.X, U).verified
     assert verify(problem, model, small_full.X, small_full.U).verified
@@ -155,7 +155,7 @@ def test_forward_gait_named_problem():
 
 def test_gait_guess_samples_the_gait():
     problem, gaits = rio.load_ocp_problem(rio.resolve("forward_gait"))
-    model = control_model("full", problem.params)
+    model = control_model("full", problem.robot)
     from rollerblader_ocp.ocp.guess import gait_guess
 
     t = np.linspace(0, 1, 11)
@@ -209,7 +209,7 @@ def test_collocation_and_multiple_shooting_agree(small_full):
 
 def test_verification_of_unusable_controls_fails_cleanly(small_full):
     problem = small_problem("full")
-    model = control_model("full", problem.params)
+    model = control_model("full", problem.robot)
     U = small_full.U.copy()
     U[3, 1] = np.nan  # CVODES cannot integrate this: reported as unverified, not raised
     v = verify(problem, model, small_full.X, U)

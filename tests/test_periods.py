@@ -436,7 +436,7 @@ def test_committed_described_periodic_results_repeat_their_stride(name, robot, s
     # an independent re-simulation of trajectory.csv's inputs, repeated 4 times from its
     # first row: the same
     problem, _ = rio.load_ocp_problem(rio.resolve(name))
-    model = control_model("full", problem.params, problem.robot)
+    model = control_model("full", problem.robot)
     Z = simulate_ode(model.ode, model.encode_loose(tr.q[0], tr.qdot[0]), np.tile(tr.u, (4, 1)),
                      4 * period, tol=1e-10)
     g = tuple(tr.q[0, :3])

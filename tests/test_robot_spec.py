@@ -243,7 +243,7 @@ def test_a_described_robot_entering_a_disk_between_nodes_fails_verification(tmp_
 
     disk = '\n[[keep_out]]\ncenter = [0.25, 0.0]\nradius = 0.05\nbody = "all"\n'
     problem = problem_from(tmp_path, SNAKE + disk)
-    model = control_model("full", problem.params, problem.robot)
+    model = control_model("full", problem.robot)
     data = np.genfromtxt(ROOT / "results" / "snakeboard_forward" / "trajectory.csv",
                          delimiter=",", skip_header=1)
     t, q, qdot, u = data[:, 0], data[:, 1:7], data[:, 7:13], data[:-1, 13:16]
@@ -274,7 +274,7 @@ def _snakeboard_with(guess: str):
     source = io.resolve("snakeboard_forward",
                         overrides=["ocp.intervals=20", f"guess.candidates=[\"{guess}\"]"])
     problem, gaits = io.load_ocp_problem(source)
-    model = control_model(problem.model, problem.params, problem.robot)
+    model = control_model(problem.model, problem.robot)
     t = np.linspace(0.0, problem.horizon, problem.intervals + 1)
     return problem, gaits, model, t
 

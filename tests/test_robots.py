@@ -220,7 +220,7 @@ def test_the_three_skate_optimum_is_unstable_and_verified_by_the_strict_resimula
     q0 = np.array([data[n][0] for n in names[1:7]])
     qdot0 = np.array([data[n][0] for n in names[7:13]])
     U = np.column_stack([data[n][:-1] for n in names[13:16]])
-    model = control_model("full", Parameters(), registry.load_robot("three_skate"))
+    model = control_model("full", registry.load_robot("three_skate"))
     z0 = model.encode_loose(q0, qdot0)
     ends = {tol: simulate_ode(model.ode, z0, U, 4.0, tol=tol)[-1] for tol in (1e-10, 1e-12, 1e-13)}
     strict = float(np.max(np.abs(ends[1e-12] - ends[1e-13])))

@@ -60,7 +60,7 @@ def _periodic_figures(record: MotionRecord, summary: dict, result_dir: Path,
         raise InputError(f"{result_dir}: key 'periods.count': expected the number of periods "
                          f"periodic.png shows, got {periods!r}")
     problem, gaits = _recorded_problem(summary, result_dir, limits)
-    model = control_model(problem.model, problem.params, problem.robot)
+    model = control_model(problem.model, problem.robot)
     traj = record.trajectory
     z0 = model.encode_loose(np.asarray(traj.q[0]), np.asarray(traj.qdot[0]))
     motion = periodic_motion_of(problem, gaits, z0, np.asarray(traj.u), record.baseline,

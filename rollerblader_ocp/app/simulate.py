@@ -46,11 +46,12 @@ def simulation_summary(result: SimulationResult, source: problem_file.ProblemSou
         "xi_initial": [float(v) for v in result.xi[0]],
         "max_abs_p": float(np.max(np.abs(result.p))),
         "steps": len(result.t) - 1,
-        "parameters": prob.params.as_dict(),
+        "parameters": dict(prob.robot.parameters),
         "casadi_version": results.software_versions()["casadi"],
     }
     if prob.gait.symmetry() is not None:
-        ref = closed_form_pose(prob.gait, prob.duration, prob.params.b, prob.g0)
+        b = float(np.hypot(*prob.robot.pair(prob.robot.links[0].joint.anchor)))  # joint offset
+        ref = closed_form_pose(prob.gait, prob.duration, b, prob.g0)
         summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
         summary["closed_form_error"] = float(np.max(np.abs(np.asarray(ref) - result.g[-1])))
     return summary

@@ -71,16 +71,19 @@ def stiffness_hint(problem) -> str:
 
     Notes
     -----
-    A glide with parallel skates decays at ``2 c_roll / (M + 2 m)`` (docs/model.md); explicit
+    A glide with parallel skates decays at ``n_contacts c_roll / m_total`` (``2 c_roll /
+    (M + 2 m)`` for the paper's robot, docs/model.md); explicit
     RK4 is stable only while the step times that rate stays below about 2.8, and the
     skates' own motion decays faster still.
     """
-    P = problem.params
-    rate = 2.0 * P.c_roll / (P.M + 2.0 * P.m)
+    robot = problem.robot
+    mass = sum(robot.value(part.mass) for part in
+               (robot.body, *(lk.inertial for lk in robot.links), *robot.contacts))
+    rate = len(robot.contacts) * robot.c_roll / max(mass, 1e-300)
     h = problem.horizon / (problem.intervals * problem.steps_per_interval)
     if problem.transcription != "multiple_shooting" or rate * h < 0.5:
         return ""
-    return (f"; with c_roll = {P.c_roll:g} N s/m the dynamics are stiff (a glide decays at "
+    return (f"; with c_roll = {robot.c_roll:g} N s/m the dynamics are stiff (a glide decays at "
             f"{rate:.3g} 1/s, and h = {h:.3g} s RK4 steps need h x rate well below 2.8): raise "
             "ocp.steps_per_interval or use ocp.transcription = \"collocation\"")
 
@@ -264,8 +267,8 @@ def periodic_motion_of(problem, gaits: dict, z0: np.ndarray, U: np.ndarray,
     from rollerblader_ocp.ocp.periods import periodic_motion
 
     gait = gaits.get(problem.baseline) if problem.baseline else None
-    gait = replace(gait, params=problem.params) if gait is not None else None
-    model = control_model(problem.model, problem.params, problem.robot)
+    gait = replace(gait, robot=problem.robot) if gait is not None else None
+    model = control_model(problem.model, problem.robot)
     try:
         return periodic_motion(model, z0, U, problem.horizon, periods, problem.weights, gait,
                                problem.start.pose, baseline)

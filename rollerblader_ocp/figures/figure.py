@@ -5,13 +5,11 @@ registered with ``pyplot``, no window is ever opened and the figures can be draw
 headless machines whatever the configured backend.
 
 The robot is drawn from its *drawing geometry*, the points and directions computed by
-the model's :attr:`~rollerblader_ocp.paper.oracle.FullModel.drawing_geometry` Function
-(see :func:`rollerblader_ocp.motion.trajectory.robot_geometry`): the platform centre ``(x, y)``
-with the body x axis ``(cos theta, sin theta)`` (``heading``) and y axis (``lateral``),
-the leg joints at the body points ``(0, -b)`` (leg 1) and ``(0, +b)`` (leg 2), the leg
-tips ``tip1``, ``tip2`` (the skate positions) and the rolling directions
-``(cos(theta + gamma_i), sin(theta + gamma_i))`` of the in-line skates, which are
-fixed perpendicular to their legs.
+the model's :attr:`~rollerblader_ocp.model.mechanics.MechanicalModel.drawing_geometry`
+Function (see :func:`rollerblader_ocp.motion.trajectory.robot_geometry`), by a drawing
+strategy chosen from its description
+(:func:`rollerblader_ocp.figures.robot_drawing.drawing_for`); :func:`film_strip` lays out
+the panels for any strategy.
 
 A failed solve may carry NaN or inf: the axis limits are computed from finite values
 only (with a fallback when there are none), and configurations that are not finite
@@ -21,110 +19,26 @@ are not drawn.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib as mpl
 import numpy as np
-from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch, Polygon
+from matplotlib.patches import Circle, Patch
 
-from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.layout import R
 from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
 
 Geometry = Mapping[str, np.ndarray]
 """Drawing geometry: arrays keyed as the outputs of ``FullModel.drawing_geometry``."""
 
-GEOMETRY_KEYS = ("centre", "heading", "lateral", "joint1", "joint2", "tip1", "tip2", "roll1",
-                 "roll2")
-"""Keys of a :data:`Geometry`."""
-
 DPI = 130
 """Resolution of the saved PNG files."""
 
-SKATE_LENGTH = 0.06
-"""Drawn length of each in-line skate [m] (the paper gives no value)."""
-
-PLATFORM_HALF_LENGTH = 0.8
-"""Half-length of the drawn platform along the body x axis, in units of ``b``."""
-
-BODY_AXIS_LENGTH = 2.0
-"""Drawn length of the body x axis in the film strips, in units of ``b``."""
-
 GREY = "0.55"
 """Colour of the ghost robot and of the skate traces."""
-
-
-@dataclass(frozen=True)
-class RobotArtists:
-    """The artists drawn by :func:`draw_robot` for one snapshot.
-
-    Attributes
-    ----------
-    platform : matplotlib.patches.Polygon
-        Rectangle of the central platform (joints on its long sides).
-    heading : matplotlib.patches.Polygon
-        Triangle at the front of the platform, pointing along the body x axis.
-    centre : matplotlib.lines.Line2D
-        Marker at the platform centre ``(x, y)``.
-    legs : tuple of Line2D
-        Leg 1 and leg 2, each from its joint to its tip.
-    skates : tuple of Line2D
-        Skate 1 and skate 2: segments of length ``skate_length`` centred on the
-        leg tips, along the rolling directions.
-    """
-
-    platform: Polygon
-    heading: Polygon
-    centre: Line2D
-    legs: tuple[Line2D, Line2D]
-    skates: tuple[Line2D, Line2D]
-
-    def all(self) -> tuple[Artist, ...]:
-        """Every artist, in drawing order: platform, heading, centre, legs, skates."""
-        return (self.platform, self.heading, self.centre, *self.legs, *self.skates)
-
-
-class PaperDrawing:
-    """How figures draw the paper's robot: :func:`draw_robot` with the platform of size b.
-
-    A drawing strategy: :func:`film_strip` and the animations call :meth:`draw`,
-    :meth:`extent` and :meth:`drawable` and trace the points named :attr:`traces`; a
-    described robot has its own (:class:`rollerblader_ocp.figures.robot_drawing.DescribedDrawing`).
-
-    Parameters
-    ----------
-    b : float
-        Joint offset [m] (``model.params.b``).
-    """
-
-    traces = ("tip1", "tip2")
-    labels = ("robot: platform and legs", "thick bars = skates", "skate traces so far")
-
-    def __init__(self, b: float) -> None:
-        self.b = b
-        self.axis_length = BODY_AXIS_LENGTH * b
-        self.reach = 1.5 * b
-        self.contact_length = SKATE_LENGTH
-
-    def draw(self, ax: Axes, geometry: Geometry, alpha: float = 1.0, color="C0", *,
-             linewidth: float = 1.5, zorder: float = 2.0) -> tuple[Artist, ...]:
-        """Draw one configuration; the artists added (see :func:`draw_robot`)."""
-        return draw_robot(ax, geometry, self.b, alpha, color, linewidth=linewidth,
-                          zorder=zorder).all()
-
-    def extent(self, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
-        """Corners of every drawn part of the finite rows (:func:`robot_extent`)."""
-        return robot_extent(geometry, self.b)
-
-    def drawable(self, geometry: Geometry) -> bool:
-        """Whether one configuration is finite (:func:`is_drawable`)."""
-        return is_drawable(geometry)
 
 
 # --------------------------------------------------------------------------- figures
@@ -197,147 +111,6 @@ def configuration(geometry: Geometry, k: int) -> dict[str, np.ndarray]:
             for key, value in geometry.items()}
 
 
-def is_drawable(geometry: Geometry) -> bool:
-    """Whether every point and direction of ``geometry`` is finite."""
-    return all(bool(np.isfinite(np.asarray(geometry[key], dtype=float)).all())
-               for key in GEOMETRY_KEYS)
-
-
-def _body_polygon(geo: Geometry, points: Sequence[tuple[float, float]]) -> np.ndarray:
-    """Map body-frame points to the world frame."""
-    pts = np.asarray(points, dtype=float)
-    return geo["centre"] + pts[:, :1] * geo["heading"] + pts[:, 1:] * geo["lateral"]
-
-
-def _checked(geometry: Geometry, alpha: float) -> dict[str, np.ndarray]:
-    missing = [key for key in GEOMETRY_KEYS if key not in geometry]
-    if missing:
-        raise InputError(f"robot geometry lacks {', '.join(missing)}")
-    geo = {key: np.asarray(geometry[key], dtype=float).ravel() for key in GEOMETRY_KEYS}
-    if any(v.shape != (2,) for v in geo.values()):
-        raise InputError("robot geometry must hold one configuration (2-vectors)")
-    if not is_drawable(geo):
-        raise InputError("robot geometry is not finite: the configuration cannot be drawn")
-    if not 0.0 <= alpha <= 1.0:
-        raise InputError(f"alpha must be in [0, 1], got {alpha!r}")
-    return geo
-
-
-def draw_robot(
-    ax: Axes,
-    geometry: Geometry,
-    b: float,
-    alpha: float = 1.0,
-    color: str | tuple[float, ...] = "C0",
-    *,
-    linewidth: float = 1.5,
-    skate_length: float = SKATE_LENGTH,
-    zorder: float = 2.0,
-) -> RobotArtists:
-    """Draw one snapshot of the ROLLERBLADER.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-        Target axes (world coordinates in metres).
-    geometry : mapping
-        Drawing geometry of one configuration (each value a 2-vector), for example
-        ``robot_geometry(model, q)`` or :func:`configuration` of a trajectory's.
-    b : float
-        Joint offset [m] (``model.params.b``): the size of the platform.
-    alpha : float
-        Opacity of the snapshot, in [0, 1].
-    color : matplotlib colour
-        Colour of every part of the snapshot.
-    linewidth : float
-        Line width of the legs and platform outline; the skates are drawn 2.5
-        times thicker.
-    skate_length : float
-        Drawn length of each skate [m].
-    zorder : float
-        Drawing order; later snapshots should get larger values.
-
-    Returns
-    -------
-    RobotArtists
-        The artists added to ``ax``.  Their ``gid`` are ``"platform"``,
-        ``"heading"``, ``"centre"``, ``"leg1"``, ``"leg2"``, ``"skate1"`` and
-        ``"skate2"``.
-
-    Raises
-    ------
-    InputError
-        If the geometry lacks a key, holds more than one configuration or a
-        non-finite value, or if ``alpha`` is outside [0, 1].
-
-    Notes
-    -----
-    The platform is a rectangle ``2 * 0.8 b`` long (body x) and ``2 b`` wide
-    (body y), so the leg joints ``(0, -b)`` and ``(0, +b)`` lie on its long sides.
-    Each skate segment is centred exactly on the leg tip (the model's skate
-    position) along its rolling direction, perpendicular to the leg.
-    """
-    geo = _checked(geometry, alpha)
-    platform, heading, centre = _draw_platform(ax, geo, b, alpha, color, linewidth, zorder)
-    legs, skates = [], []
-    for i in (1, 2):
-        joint, tip, roll = geo[f"joint{i}"], geo[f"tip{i}"], geo[f"roll{i}"]
-        leg = Line2D(
-            [joint[0], tip[0]], [joint[1], tip[1]], color=color, alpha=alpha,
-            linewidth=linewidth, solid_capstyle="round", zorder=zorder + 0.2, gid=f"leg{i}",
-        )
-        ends = np.array([tip - 0.5 * skate_length * roll, tip + 0.5 * skate_length * roll])
-        skate = Line2D(
-            ends[:, 0], ends[:, 1], color=color, alpha=alpha, linewidth=2.5 * linewidth,
-            solid_capstyle="butt", zorder=zorder + 0.3, gid=f"skate{i}",
-        )
-        legs.append(ax.add_line(leg))
-        skates.append(ax.add_line(skate))
-    return RobotArtists(platform, heading, centre, (legs[0], legs[1]), (skates[0], skates[1]))
-
-
-def _draw_platform(ax: Axes, geo: Geometry, b: float, alpha: float, color, linewidth: float,
-                   zorder: float) -> tuple[Polygon, Polygon, Line2D]:
-    """Platform rectangle, heading triangle and centre marker of :func:`draw_robot`."""
-    a = PLATFORM_HALF_LENGTH * b
-    body = _body_polygon(geo, [(a, b), (-a, b), (-a, -b), (a, -b)])
-    platform = ax.add_patch(Polygon(
-        body, closed=True, facecolor=mpl.colors.to_rgba(color, 0.08 * alpha),
-        edgecolor=mpl.colors.to_rgba(color, alpha), linewidth=linewidth, zorder=zorder,
-        gid="platform",
-    ))
-    tri = _body_polygon(geo, [(a, 0.35 * b), (a, -0.35 * b), (a + 0.6 * b, 0.0)])
-    heading = ax.add_patch(Polygon(
-        tri, closed=True, facecolor=color, edgecolor=color, linewidth=0.5 * linewidth,
-        alpha=alpha, zorder=zorder + 0.1, gid="heading",
-    ))
-    centre = Line2D(
-        [geo["centre"][0]], [geo["centre"][1]], marker="o", markersize=2.0 + linewidth,
-        color=color, alpha=alpha, linestyle="none", zorder=zorder + 0.1, gid="centre",
-    )
-    ax.add_line(centre)
-    return platform, heading, centre
-
-
-def robot_extent(geometry: Geometry, b: float) -> tuple[np.ndarray, np.ndarray]:
-    """Lower-left and upper-right corners of every drawn robot part of the finite rows.
-
-    Covers the platform, the body x axis of :data:`BODY_AXIS_LENGTH` and the skates of
-    :data:`SKATE_LENGTH`.  Without any finite configuration the box spans ``4 b``
-    around the origin.
-    """
-    reach, body = BODY_AXIS_LENGTH * b, np.hypot(PLATFORM_HALF_LENGTH, 1.0) * b
-    centre = np.asarray(geometry["centre"], dtype=float).reshape(-1, 2)
-    heading = np.asarray(geometry["heading"], dtype=float).reshape(-1, 2)
-    tips = [np.asarray(geometry[f"tip{i}"], dtype=float).reshape(-1, 2) for i in (1, 2)]
-    pts = finite_points(np.vstack([centre - body, centre + body, centre + reach * heading,
-                                   *(tip + s * SKATE_LENGTH for tip in tips for s in (-0.5, 0.5))]))
-    if len(pts) == 0:
-        return np.full(2, -2.0 * b), np.full(2, 2.0 * b)
-    return pts.min(axis=0), pts.max(axis=0)
-
-
-# --------------------------------------------------------------------------- film strip
 def draw_obstacles(ax: Axes, obstacles: Sequence[tuple[Sequence[float], float]]) -> None:
     """Draw keep-out disks ``(center, radius)`` as hatched red circles (gid ``"keep_out"``)."""
     for center, radius in obstacles:
@@ -355,7 +128,7 @@ def film_strip(
     trace_times: Sequence[float] | np.ndarray | None = None,
     title_color: str | None = None,
     obstacles: Sequence[tuple[Sequence[float], float]] = (),
-    drawing=None,
+    drawing,
 ) -> Figure:
     """Film strip of a motion, one panel per instant (at most 5 panels per row).
 
@@ -375,15 +148,16 @@ def film_strip(
         Colour of the suptitle (default: the text colour).
     obstacles : sequence of (center, radius)
         Keep-out disks to draw.
-    drawing : drawing strategy, optional
-        How to draw the robot (default: :class:`PaperDrawing` of the model's ``b``).
+    drawing : drawing strategy
+        How to draw the robot
+        (:func:`rollerblader_ocp.figures.robot_drawing.drawing_for`).
 
     Returns
     -------
     matplotlib.figure.Figure
         Panels with the same x/y limits [m] (every finite robot part over the whole
         motion fits) and equal aspect, titled ``"t = 0.31 s"``.  Each shows the robot
-        at its instant (gids of :func:`draw_robot`) with its body x axis (gid
+        at its instant with its body x axis (gid
         ``"body_x"``), a grey ghost of the robot at the start (gid ``"ghost"``), and
         up to that instant the platform-centre path (gid ``"centre_path"``, black)
         and the skate traces (gids ``"trace1"``, ``"trace2"``, grey); ``theta`` in the
@@ -396,7 +170,6 @@ def film_strip(
     else:
         t = np.asarray(trace_times, dtype=float)
         q = trajectory.sample(t)
-    drawing = drawing if drawing is not None else PaperDrawing(trajectory.model.params.b)
     geo = robot_geometry(trajectory.model, q)
     qs = trajectory.sample(times)
     now_all = robot_geometry(trajectory.model, qs)
@@ -414,8 +187,7 @@ def film_strip(
         ax.tick_params(labelsize="small", labelleft=left, labelbottom=bottom)
         ax.grid(True, linewidth=0.4, alpha=0.5)
     fig.suptitle(title, color=title_color, wrap=True)  # a long title wraps, never clipped
-    fig.legend(handles=_strip_legend(float(t[0]), obstacles=bool(obstacles),
-                                     labels=drawing.labels),
+    fig.legend(handles=_strip_legend(float(t[0]), drawing.labels, obstacles=bool(obstacles)),
                loc="outside lower center", ncols=3,
                frameon=False, fontsize="small")
     return save(fig, path)
@@ -456,13 +228,12 @@ def _strip_panel(ax: Axes, drawing, geo: Geometry, upto: np.ndarray, ghost: Geom
             transform=ax.transAxes, fontsize="x-small")
 
 
-def _strip_legend(t0: float, colour: str = "C0", obstacles: bool = False,
-                  labels: Sequence[str] = PaperDrawing.labels) -> list:
+def _strip_legend(t0: float, labels: Sequence[str], colour: str = "C0",
+                  obstacles: bool = False) -> list:
     extra = [Patch(facecolor=(0.85, 0.1, 0.1, 0.12), edgecolor="C3", hatch="///",
                    label="keep-out disk")] if obstacles else []
     robot, bars, traces = labels
-    centre = "platform-centre path so far" if robot == PaperDrawing.labels[0] else \
-        "body-centre path so far"
+    centre = "body-centre path so far"
     return extra + [
         Line2D([], [], color=colour, linewidth=1.3, label=robot),
         Line2D([], [], color=colour, linewidth=0.9, marker=">", markersize=7,
@@ -522,8 +293,6 @@ def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool,
 
 
 __all__ = [
-    "BODY_AXIS_LENGTH", "DPI", "GEOMETRY_KEYS", "GREY", "PLATFORM_HALF_LENGTH", "SKATE_LENGTH",
-    "Geometry", "PaperDrawing", "RobotArtists", "configuration", "draw_robot", "film_strip",
-    "finite", "finite_points", "finite_range", "is_drawable", "new_figure", "robot_extent", "save",
-    "shape_figure", "time_axis",
+    "DPI", "GREY", "Geometry", "configuration", "draw_obstacles", "film_strip", "finite",
+    "finite_points", "finite_range", "new_figure", "save", "shape_figure", "time_axis",
 ]

@@ -23,7 +23,6 @@ from matplotlib.patches import Polygon
 
 from rollerblader_ocp.figures.figure import (
     Geometry,
-    PaperDrawing,
     film_strip,
     finite,
     finite_points,
@@ -42,7 +41,7 @@ UNITS = {"revolute": ("rad", "N m"), "prismatic": ("m", "N")}
 
 
 class DescribedDrawing:
-    """How figures draw a described robot (a drawing strategy, see :class:`PaperDrawing`).
+    """How figures draw a described robot (the drawing strategy of every robot).
 
     Parameters
     ----------
@@ -151,19 +150,9 @@ class DescribedDrawing:
         return pts.min(axis=0), pts.max(axis=0)
 
 
-def described(model) -> bool:
-    """Whether figures draw ``model`` from its description: every robot but the paper's,
-    which carries its :class:`~rollerblader_ocp.paper.parameters.Parameters` and is drawn as in the
-    paper (platform, legs, skates)."""
-    return isinstance(model, MechanicalModel) and not hasattr(model, "params")
-
-
-def drawing_for(model):
-    """The drawing strategy of ``model``: :class:`DescribedDrawing` for a described robot,
-    :class:`~rollerblader_ocp.figures.figure.PaperDrawing` for the paper's."""
-    if described(model):
-        return DescribedDrawing(model)
-    return PaperDrawing(model.params.b)
+def drawing_for(model: MechanicalModel) -> DescribedDrawing:
+    """The drawing strategy of ``model``, from its description (every robot's)."""
+    return DescribedDrawing(model)
 
 
 def _groups(model: MechanicalModel, which: str) -> list[tuple[str, list[int], list[str]]]:
@@ -277,5 +266,5 @@ def write_robot_simulation_figures(result, directory) -> list:
     return paths
 
 
-__all__ = ["DescribedDrawing", "described", "described_inputs_figure", "described_shape_figure",
+__all__ = ["DescribedDrawing", "described_inputs_figure", "described_shape_figure",
            "drawing_for", "write_robot_simulation_figures"]

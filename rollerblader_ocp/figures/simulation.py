@@ -24,9 +24,6 @@ from matplotlib.figure import Figure
 from rollerblader_ocp.core.layout import XI, Q
 from rollerblader_ocp.figures.figure import (
     DPI,
-    SKATE_LENGTH,
-    RobotArtists,
-    draw_robot,
     film_strip,
     finite,
     finite_range,
@@ -35,6 +32,7 @@ from rollerblader_ocp.figures.figure import (
     shape_figure,
     time_axis,
 )
+from rollerblader_ocp.figures.robot_drawing import drawing_for
 from rollerblader_ocp.motion.simulation import SimulationResult
 from rollerblader_ocp.motion.trajectory import TIME_TOL
 
@@ -159,7 +157,7 @@ def plot_snapshots(
     matplotlib.figure.Figure
         The panels of :func:`rollerblader_ocp.figures.figure.film_strip`: one per instant
         (at most 5 per row) with the same x/y limits [m] and equal aspect, each
-        titled ``"t = 0.31 s"`` and showing the robot (gids of :func:`draw_robot`),
+        titled ``"t = 0.31 s"`` and showing the robot (its description's drawing),
         its body x axis (gid ``"body_x"``), a grey ghost of the robot at the start
         (gid ``"ghost"``), and up to that instant the platform-centre path (gid
         ``"centre_path"``) and the skate traces (gids ``"trace1"``, ``"trace2"``).
@@ -175,7 +173,8 @@ def plot_snapshots(
     title = f"{result.problem.name}: snapshots " + (
         f"at the paper's instants (cf. Fig. {2 if kind == 'symmetric' else 4})" if paper
         else "of the gait")
-    return film_strip(result.trajectory, times, title, path)
+    return film_strip(result.trajectory, times, title, path,
+                      drawing=drawing_for(result.trajectory.model))
 
 
 def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figure:
@@ -205,7 +204,7 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     ax.set_aspect("equal", adjustable="datalim")
     (x0, x1), (y0, y1) = finite_range(x, (0.0, 0.0)), finite_range(y, (0.0, 0.0))
     if max(x1 - x0, y1 - y0) < 1e-3:
-        half = 2.0 * result.problem.params.b
+        half = max(result.problem.robot.box)  # the body's size
         cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlim(cx - half, cx + half)
@@ -350,7 +349,7 @@ def write_simulation_figures(result: SimulationResult, outdir: str | Path) -> li
 
 
 __all__ = [
-    "DPI", "FIGURE_NAMES", "PAPER_FORWARD_TIMES", "PAPER_ROTARY_TIMES", "SKATE_LENGTH",
-    "RobotArtists", "draw_robot", "interpolate_state", "plot_body_velocity", "plot_path",
+    "DPI", "FIGURE_NAMES", "PAPER_FORWARD_TIMES", "PAPER_ROTARY_TIMES", "interpolate_state",
+    "plot_body_velocity", "plot_path",
     "plot_shape", "plot_snapshots", "plot_theta", "snapshot_times", "write_simulation_figures",
 ]

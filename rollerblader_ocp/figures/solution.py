@@ -28,7 +28,6 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from rollerblader_ocp.core.errors import InputError
-from rollerblader_ocp.core.layout import U
 from rollerblader_ocp.figures.figure import (
     GREY,
     configuration,
@@ -36,14 +35,11 @@ from rollerblader_ocp.figures.figure import (
     film_strip,
     finite,
     finite_points,
-    finite_range,
     new_figure,
     save,
-    shape_figure,
     time_axis,
 )
 from rollerblader_ocp.figures.robot_drawing import (
-    described,
     described_inputs_figure,
     described_shape_figure,
     drawing_for,
@@ -190,20 +186,11 @@ def plot_shape_history(record: MotionRecord, path: str | Path | None = None) -> 
     """
     traj = record.trajectory
     fine = fine_motion(record)
-    if described(traj.model):  # a described robot: its own coordinates
-        motion = fine if fine is not None else traj
-        fig, axes = described_shape_figure(traj.model, motion.t, motion.shape,
-                                           nodes=(traj.t, traj.shape))
-        time_axis(axes[-1], traj.t)
-        _title(axes[0], record, "joint coordinates")
-        return save(fig, path)
-    if fine is None:
-        fig, ax_g, ax_d = shape_figure(traj.t, traj.shape, markers=True)
-    else:
-        fig, ax_g, ax_d = shape_figure(fine.t, fine.shape, markers=True,
+    motion = fine if fine is not None else traj
+    fig, axes = described_shape_figure(traj.model, motion.t, motion.shape,
                                        nodes=(traj.t, traj.shape))
-    time_axis(ax_d, traj.t)
-    _title(ax_g, record, "shape variables")
+    time_axis(axes[-1], traj.t)
+    _title(axes[0], record, "joint coordinates")
     return save(fig, path)
 
 
@@ -226,31 +213,10 @@ def plot_inputs(record: MotionRecord, path: str | Path | None = None) -> Figure:
     """
     t, u = record.trajectory.t, record.trajectory.u
     model = record.trajectory.model
-    if described(model):  # a described robot: its own inputs
-        u = np.full((len(t) - 1, model.u.numel()), np.nan) if u is None else u
-        fig, axes = described_inputs_figure(model, t, u)
-        time_axis(axes[-1], t)
-        _title(axes[0], record, "inputs (constant on each interval)")
-        return save(fig, path)
-    u = finite(np.full((len(t) - 1, len(U)), np.nan) if u is None else u)
-    fig, (ax_t, ax_f) = new_figure((6.4, 5.0), nrows=2)
-    rows = ((ax_t, "tau", (r"$\tau_{\gamma_1}$", r"$\tau_{\gamma_2}$"),
-             r"$\tau_{\gamma_1}, \tau_{\gamma_2}$ [N m]"),
-            (ax_f, "f", (r"$f_{d_1}$", r"$f_{d_2}$"), r"$f_{d_1}, f_{d_2}$ [N]"))
-    for ax, group, labels, ylabel in rows:
-        channels = zip(U.index(group), U.group_names(group), labels, ("C0", "C1"), ("-", "--"),
-                       strict=True)
-        for j, gid, label, colour, style in channels:
-            ax.stairs(u[:, j], t, color=colour, linestyle=style, linewidth=1.3, baseline=None,
-                      gid=gid, label=label)
-        lo, hi = finite_range(U.take(u, group), fallback=(0.0, 0.0))
-        if lo < 0.0 < hi:  # a zero line only where the sign changes
-            ax.axhline(0.0, color="0.3", linewidth=0.6)
-        ax.set_ylabel(ylabel)
-        ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(fontsize="small", loc="best")
-    time_axis(ax_f, t)
-    _title(ax_t, record, "inputs (constant on each interval)")
+    u = np.full((len(t) - 1, model.u.numel()), np.nan) if u is None else u
+    fig, axes = described_inputs_figure(model, t, u)
+    time_axis(axes[-1], t)
+    _title(axes[0], record, "inputs (constant on each interval)")
     return save(fig, path)
 
 

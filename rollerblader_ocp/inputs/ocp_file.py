@@ -16,7 +16,7 @@ from rollerblader_ocp.core.limits import MIN_DURATION_S
 from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
-from rollerblader_ocp.inputs.schema import read_parameters
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem
 from rollerblader_ocp.motion.simulation import GaitProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
@@ -36,13 +36,12 @@ from rollerblader_ocp.ocp.problem import (
     bound_error,
     is_guess,
 )
-from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot import registry
 from rollerblader_ocp.robot.description import (
     DISPLACEMENT_NAMES,
     POSE_NAMES,
     RobotDescription,
 )
-from rollerblader_ocp.robot.registry import DEFAULT_ROBOT
 from rollerblader_ocp.robot.schema import problem_robot
 
 GaitLoader = Callable[[str], GaitProblem | RobotSimulationProblem]
@@ -53,28 +52,27 @@ DEFAULT_SHAPE_BOUNDS = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
 FREE = (-math.inf, math.inf)
 
 
-def _gait_boundary(table: Table, load_gait: GaitLoader) -> GaitBoundary:
+def _gait_boundary(table: Table, load_gait: GaitLoader, robot: RobotDescription
+                   ) -> GaitBoundary:
     """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
     name = table.string("gait")
     time = table.number("time", lo=0.0)
-    return GaitBoundary(_gait(table, "gait", name, load_gait), time,
+    return GaitBoundary(_gait(table, "gait", name, load_gait, robot), time,
                         f"gait {name} at t = {time:g} s")
 
 
 def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
           robot: RobotDescription | None = None) -> GaitProblem | RobotSimulationProblem:
     """The gait ``name`` that ``key`` refers to, a gait file of the problem's own robot
-    (``robot``; None for the paper's); a failure names the file and the key."""
+    (``robot``; not checked when None); a failure names the file and the key."""
     try:
         gait = load_gait(name)
     except InputError as exc:
         raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
             from None
-    owner = gait.robot.name if isinstance(gait, RobotSimulationProblem) else DEFAULT_ROBOT
-    wanted = robot.name if robot is not None else DEFAULT_ROBOT
-    if owner != wanted:
-        raise table.fail(key, f"a gait file of robot {wanted!r}; gait {shown(name)} drives "
-                         f"robot {owner!r}", name)
+    if robot is not None and gait.robot.name != robot.name:
+        raise table.fail(key, f"a gait file of robot {robot.name!r}; gait {shown(name)} drives "
+                         f"robot {gait.robot.name!r}", name)
     return gait
 
 
@@ -99,11 +97,12 @@ def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[flo
     return tuple(out)
 
 
-def _start(root: Table, load_gait: GaitLoader) -> Boundary | PeriodicStart:
+def _start(root: Table, load_gait: GaitLoader, robot: RobotDescription
+           ) -> Boundary | PeriodicStart:
     table = root.table("start")
     kind = table.string("kind", "rest", choices=("rest", "gait", "periodic"))
     if kind == "gait":
-        state: Boundary | PeriodicStart = _gait_boundary(table, load_gait)
+        state: Boundary | PeriodicStart = _gait_boundary(table, load_gait, robot)
     elif kind == "periodic":  # only the pose is given: shape and velocities are free
         state = PeriodicStart(tuple(table.number(k, 0.0) for k in POSE_NAMES))
     else:
@@ -125,14 +124,14 @@ def _periodic_end(table: Table) -> PeriodicEnd:
     return PeriodicEnd(dg)
 
 
-def _end(root: Table, start: Boundary | PeriodicStart, load_gait: GaitLoader
-         ) -> Boundary | PeriodicEnd:
+def _end(root: Table, start: Boundary | PeriodicStart, load_gait: GaitLoader,
+         robot: RobotDescription) -> Boundary | PeriodicEnd:
     table = root.table("end")
     if isinstance(start, PeriodicStart):
         return _periodic_end(table)
     kind = table.string("kind", "rest", choices=("rest", "gait"))
     if kind == "gait":
-        state = _gait_boundary(table, load_gait)
+        state = _gait_boundary(table, load_gait, robot)
         table.finish()
         return state
     absolute = any(table.has(k) for k in POSE_NAMES)
@@ -251,14 +250,9 @@ def _cost(root: Table, nu: int = 4) -> tuple[tuple[float, ...], tuple[Term, ...]
     return weights, (tuple(terms) if extra else None)
 
 
-def _keep_out_bodies(robot: RobotDescription | None, load_robot: RobotLoader | None
-                     ) -> tuple[str, ...]:
-    """The names a ``keep_out`` body may take on the problem's robot, the default first
-    (``"platform"`` for the paper's robot, whose contacts its description names)."""
-    if robot is not None:
-        return body_names(tuple(c.name for c in robot.contacts))
-    paper = load_robot(DEFAULT_ROBOT) if load_robot is not None else None
-    return body_names(tuple(c.name for c in paper.contacts) if paper else (), paper=True)
+def _keep_out_bodies(robot: RobotDescription) -> tuple[str, ...]:
+    """The names a ``keep_out`` body may take on the problem's robot, the default first."""
+    return body_names(tuple(c.name for c in robot.contacts), paper=robot.coordinates == R_NAMES)
 
 
 def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
@@ -308,10 +302,14 @@ def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...
     for g in guesses:
         if g.startswith(("gait:", "shape:")):
             gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait, robot)
-            if periodic and g.startswith("gait:") and robot is None:  # from its steady cycle
+            if periodic and isinstance(gait, GaitProblem):  # from its steady cycle
                 _check_period(guess_table, "candidates", gait, settings["horizon"])
     if settings["baseline"] is not None:
-        gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait)
+        gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait, robot)
+        if not isinstance(gait, GaitProblem):
+            raise ocp_table.fail("baseline", f"a gait of eq. (23)'s family (a baseline is the "
+                                 f"steady cycle of a driven gait and its inverse-dynamics "
+                                 f"effort); robot {robot.name!r} has none", settings["baseline"])
         if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
             _check_period(ocp_table, "baseline", gait, settings["horizon"])
 
@@ -326,7 +324,7 @@ def _robot_tables(root: Table, robot: RobotDescription) -> dict:
         raise
     except InputError as exc:
         raise ProblemFileError(f"{root.source}: {exc}") from None
-    return {"start": start, "end": end, "bounds": bounds, "params": Parameters()}
+    return {"start": start, "end": end, "bounds": bounds}
 
 
 def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
@@ -357,31 +355,25 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
         raise ProblemFileError(f"{path}: not an optimal-control problem (no [ocp] table)")
     description = root.string("description", "")
     settings = _ocp_settings(root)
-    robot = problem_robot(root, load_robot)
-    if robot is not None and settings["baseline"] is not None:
-        raise ProblemFileError(
-            f"{path}: key 'ocp.baseline': robot {robot.name!r} has no baselines (the steady "
-            "cycle of a driven gait and its inverse-dynamics effort are computed for the "
-            "paper's gait files only); remove the key")
-    if robot is not None and not robot.inputs:
+    robot = problem_robot(root, load_robot or registry.load_robot)
+    if not robot.inputs:
         raise ProblemFileError(
             f"{path}: key 'robot': robot {robot.name!r} has no inputs (no actuated joint), so "
             "there is nothing to optimize; simulate its motion instead")
-    if robot is not None:
+    if robot.coordinates != R_NAMES:
         tables = _robot_tables(root, robot)
-        start, end, bounds, params = (tables[k] for k in ("start", "end", "bounds", "params"))
-    else:
-        params = read_parameters(root)
+        start, end, bounds = (tables[k] for k in ("start", "end", "bounds"))
+    else:  # eq. (23)'s coordinates: the paper's tables (gait boundaries, bounds by family)
         try:
-            start = _start(root, load_gait)
-            end = _end(root, start, load_gait)
+            start = _start(root, load_gait, robot)
+            end = _end(root, start, load_gait, robot)
         except ProblemFileError:
             raise
         except InputError as exc:  # from BoundaryState's own checks
             raise ProblemFileError(f"{path}: {exc}") from None
         bounds = _bounds(root)
     weights, terms = _cost(root, len(bounds.input_names))
-    keep_out = _keep_out(root, _keep_out_bodies(robot, load_robot)) if "keep_out" in data else ()
+    keep_out = _keep_out(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
     guesses = _guesses(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
@@ -396,7 +388,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
             terms=terms, keep_out=keep_out, robot=robot,
-            ipopt=ipopt, params=params, description=description, **settings,
+            ipopt=ipopt, description=description, **settings,
         )
     except InputError as exc:  # from the dataclasses' own checks
         raise ProblemFileError(f"{path}: {exc}") from None

@@ -12,11 +12,11 @@ from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.motion.robot_simulation import RobotGait, RobotSimulationProblem
 from rollerblader_ocp.motion.simulation import GaitProblem
-from rollerblader_ocp.paper.parameters import MIN_PARAMETER, Parameters
 from rollerblader_ocp.robot.description import (
     BODY_VELOCITY_NAMES,
     MOMENTUM_NAME,
     POSE_NAMES,
+    RobotDescription,
     rate_name,
 )
 from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
@@ -24,22 +24,6 @@ from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
 DEFAULT_STEPS_PER_SECOND = 1000
 """Steps per second of ``simulate`` by default; a gait period must span 20 of them."""
 MIN_PERIOD = MIN_STEPS_PER_PERIOD / DEFAULT_STEPS_PER_SECOND
-
-
-def read_parameters(root: Table) -> Parameters:
-    """The optional ``[parameters]`` table (defaults: the paper's values)."""
-    table = root.table("parameters", required=False)
-    if table is None:
-        return Parameters()
-    defaults = Parameters()
-    values = {k: table.number(k, getattr(defaults, k), lo=MIN_PARAMETER)
-              for k in ("m", "M", "Ic", "Ip", "b")}
-    values["c_roll"] = table.number("c_roll", defaults.c_roll, lo=0.0)  # N s/m
-    if 0.0 < values["c_roll"] < MIN_PARAMETER:
-        raise table.fail("c_roll", f"0 (frictionless) or a number >= {MIN_PARAMETER:g}",
-                         values["c_roll"])
-    table.finish()
-    return Parameters(**values)
 
 
 def read_gait(root: Table, key: str = "gait") -> Gait:
@@ -73,8 +57,8 @@ def _envelope_error(name: str, offset: float, amplitude: float) -> str | None:
     return None
 
 
-def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
-    """Build a :class:`GaitProblem` from a parsed simulation file.
+def gait_problem(name: str, path: Path, data: dict, robot: RobotDescription) -> GaitProblem:
+    """Build a :class:`GaitProblem` from a parsed simulation file of eq. (23)'s gait family.
 
     Parameters
     ----------
@@ -84,6 +68,9 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
         The file it came from (for error messages only).
     data : dict
         Parsed TOML.
+    robot : RobotDescription
+        The file's robot (``robot = "..."``, by default the default robot), its
+        ``[parameters]`` applied; its coordinates are the gait family's channels.
 
     Raises
     ------
@@ -94,7 +81,7 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     if "simulation" not in data:
         raise ProblemFileError(f"{path}: not a simulation problem (no [simulation] table)")
     root.string("description", "")
-    root.string("robot", DEFAULT_ROBOT, choices=(DEFAULT_ROBOT,))
+    root.string("robot", DEFAULT_ROBOT)
     sim = root.table("simulation")
     duration = sim.number("duration", positive=True)
     if duration < MIN_DURATION_S:
@@ -106,10 +93,10 @@ def gait_problem(name: str, path: Path, data: dict) -> GaitProblem:
     p0 = init.number("p")
     init.finish()
     gait = read_gait(root)
-    params = read_parameters(root)
+    root.table("parameters", required=False)  # applied to the robot by the I/O layer
     root.finish()
     try:
-        return GaitProblem(name, gait, duration, g0, p0, params)
+        return GaitProblem(name, gait, duration, g0, p0, robot)
     except InputError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None
 

@@ -12,7 +12,7 @@ paper's robot.  For ``robots/rollerblader.toml`` it agrees with the hand-written
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -394,4 +394,14 @@ def _unit(direction) -> tuple[float, float]:
     return dx / n, dy / n
 
 
-__all__ = ["Frame", "MechanicalModel", "anchor_key", "origin_key", "point_key", "roll_key"]
+
+
+@lru_cache(maxsize=32)
+def model_of(robot: RobotDescription) -> MechanicalModel:
+    """The :class:`MechanicalModel` of ``robot`` (a description with its parameters applied),
+    one per description: the models of equal descriptions share their CasADi Functions."""
+    return MechanicalModel(robot)
+
+
+__all__ = ["Frame", "MechanicalModel", "anchor_key", "model_of", "origin_key", "point_key",
+           "roll_key"]

@@ -13,11 +13,12 @@ from rollerblader_ocp.core.integrators import collocation_derivative, cvodes, ga
 from rollerblader_ocp.core.layout import Q
 from rollerblader_ocp.core.se2 import body_velocity, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.motion.gait import Gait
 from rollerblader_ocp.motion.trajectory import Trajectory
-from rollerblader_ocp.paper.model import paper_model
-from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.registry import default_robot
 
 
 class SimulationError(ComputationError):
@@ -40,8 +41,9 @@ class GaitProblem:
         Initial pose ``(x, y, theta)``.
     p0 : float
         Initial generalized momentum (eq. 13); 0 means "starting from rest".
-    params : Parameters
-        Physical parameters.
+    robot : RobotDescription
+        The robot, its parameters applied (by default the default robot's description,
+        ``robots/rollerblader.toml``, whose coordinates the four channels drive).
     """
 
     name: str
@@ -49,9 +51,11 @@ class GaitProblem:
     duration: float = 1.0
     g0: tuple[float, float, float] = (0.0, 0.0, 0.0)
     p0: float = 0.0
-    params: Parameters = field(default_factory=Parameters)
+    robot: RobotDescription = field(default_factory=default_robot)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.robot, RobotDescription):
+            raise InputError(f"robot must be a RobotDescription, got {type(self.robot).__name__}")
         if not (math.isfinite(self.duration) and self.duration > 0.0):
             raise InputError(f"duration must be finite and > 0, got {self.duration!r}")
         if len(self.g0) != 3 or not all(math.isfinite(v) for v in self.g0):
@@ -145,7 +149,7 @@ def simulate_gait(
     nodes lie strictly inside each step: eq. (15) is never evaluated at the
     singular instant and the method keeps its full order.
     """
-    reduced = ReducedModel(paper_model(problem.params))
+    reduced = ReducedModel(model_of(problem.robot))
     t = ca.SX.sym("t")
     z = ca.SX.sym("z", 4)
     r, rdot, _ = problem.gait.evaluate(t)
@@ -323,7 +327,7 @@ def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
         raise InputError(f"gait time must be finite and >= 0, got {t!r}")
     duration = t if t > 0 else 1.0 / steps_per_second
     res = simulate_gait(
-        GaitProblem(problem.name, problem.gait, duration, problem.g0, problem.p0, problem.params),
+        GaitProblem(problem.name, problem.gait, duration, problem.g0, problem.p0, problem.robot),
         steps_per_second=steps_per_second,
     )
     k = -1 if t > 0 else 0

@@ -11,9 +11,9 @@ from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import STEADY_CYCLE_STEPS_PER_SECOND
 from rollerblader_ocp.core.quadrature import gauss_panels
 from rollerblader_ocp.core.se2 import relative_pose
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
-from rollerblader_ocp.paper.model import paper_model
 
 
 def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.ndarray:
@@ -27,7 +27,7 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
         Times, none on the singular set.
     route : {"full", "reduced"}
         ``"full"``: inverse dynamics of the full model with the shape prescribed
-        (:attr:`FullModel.prescribed_shape_dynamics`).  ``"reduced"``: eq. (17),
+        (:attr:`ConstrainedLagrangian.prescribed_shape_dynamics`).  ``"reduced"``: eq. (17),
         ``u = M~ rddot + rdot^T C~ rdot + N~ + N_roll`` (``N_roll`` the rolling
         resistance, :attr:`ReducedModel.shape_dissipation`).  The two are independent
         routes.
@@ -44,7 +44,7 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     depend on the pose, so the robot is placed at the identity.
     """
     t = np.asarray(t, dtype=float)
-    full = paper_model(problem.params)
+    full = model_of(problem.robot)
     red = ReducedModel(full)
     r, rdot, rddot = problem.gait.evaluate(t)
     if problem.gait.symmetry() is not None and problem.p0 == 0.0:
@@ -58,7 +58,7 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
         Mt = np.asarray(red.shape_inertia.map(n)(r.T)[0], dtype=float).reshape(4, 4, n, order="F")
         rCr, Nt = (np.asarray(v, dtype=float) for v in red.shape_forces.map(n)(r.T, rdot.T, p))
         u = np.einsum("ijk,kj->ki", Mt, rddot) + rCr.T + Nt.T
-        if not problem.params.frictionless:  # rolling resistance: + N_roll = -H^T Q_roll
+        if problem.robot.c_roll != 0.0:  # rolling resistance: + N_roll = -H^T Q_roll
             u = u + np.asarray(red.shape_dissipation.map(n)(r.T, rdot.T, p), dtype=float).T
         return u
     if route != "full":

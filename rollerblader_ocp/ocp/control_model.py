@@ -17,12 +17,10 @@ from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.layout import Layout
 from rollerblader_ocp.core.se2 import body_to_world, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
-from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.ocp.problem import BoundaryState
 from rollerblader_ocp.ocp.transcription import BoundaryLink
-from rollerblader_ocp.paper.model import paper_model
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.description import RobotDescription
 
 CONSTRAINT_TOL = 1e-8
@@ -265,24 +263,20 @@ class ReducedControlModel(ControlModel):
 MODELS = {"full": FullControlModel, "reduced": ReducedControlModel}
 
 
-def full_model(params: Parameters, robot: RobotDescription | None = None
-               ) -> ConstrainedLagrangian:
-    """The paper's robot for ``params`` (built from its description), or ``robot``'s."""
-    return paper_model(params) if robot is None else MechanicalModel(robot)
+def full_model(robot: RobotDescription) -> ConstrainedLagrangian:
+    """The mechanical model of ``robot`` (a description with its parameters applied)."""
+    return model_of(robot)
 
 
-def control_model(name: str, params: Parameters, robot: RobotDescription | None = None
-                  ) -> ControlModel:
-    """Build the ``"full"`` or ``"reduced"`` control model.
+def control_model(name: str, robot: RobotDescription) -> ControlModel:
+    """Build the ``"full"`` or ``"reduced"`` control model of ``robot``.
 
     Parameters
     ----------
     name : str
         ``"full"`` or ``"reduced"``.
-    params : Parameters
-        The paper's robot's parameters (ignored with ``robot``).
-    robot : RobotDescription, optional
-        A described robot; None for the paper's robot (:class:`FullModel`).
+    robot : RobotDescription
+        The robot, its parameters applied.
 
     Raises
     ------
@@ -291,7 +285,7 @@ def control_model(name: str, params: Parameters, robot: RobotDescription | None 
     """
     if name not in MODELS:
         raise InputError(f"unknown model {name!r} (expected full or reduced)")
-    model = MODELS[name](full_model(params, robot))
+    model = MODELS[name](full_model(robot))
     if name == "reduced":
         model.reduced  # noqa: B018 - refuse a robot without a reduced model now
     return model

@@ -6,15 +6,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from rollerblader_ocp.core.layout import QDOT, Q
+from rollerblader_ocp.core.layout import Q
 from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
 from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel, FullControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
-
-SLAVED = QDOT.index("slaved")
 
 
 def guess_endpoints(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -100,21 +98,33 @@ def wave_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray):
 
 
 def _slaved(model: ControlModel, q: np.ndarray, qdot_free: np.ndarray) -> np.ndarray:
-    """Model states of ``q`` with ``qdot_free``'s free velocities and the others slaved."""
+    """Model states of ``q`` with ``qdot_free``'s free velocities and the others slaved.
+
+    Notes
+    -----
+    The slaved velocities (the description's choice) solve ``W(q) qdot = 0`` with the free
+    ones held.  Where the choice is of world-frame rates and ``W``'s slaved columns form a
+    diagonal block (the paper's robot: ``d1dot, d2dot`` each in one skate's row, entries
+    +-1), each row is solved for its own slaved rate by one division, exactly; otherwise
+    ``qdot = B(q) v`` with ``v`` the free velocities.
+    """
     X = np.empty((len(q), model.nx))
-    if not hasattr(model.full, "params"):  # a described robot: qdot = B(q) v
-        minimal = FullControlModel(model.full)
-        for k in range(len(q)):
-            v = minimal.encode_loose(q[k], qdot_free[k])[len(q[k]):]  # the free velocities
-            B = np.asarray(model.full.distribution_basis(q[k]), dtype=float)
-            X[k] = model.encode_loose(q[k], B @ v)
-        return X
-    for k in range(len(q)):  # the paper's robot: W's d-columns are +-1 (bit for bit as before)
-        qdot = np.array(qdot_free[k], dtype=float)
-        W = np.asarray(model.full.constraint_forms(q[k]), dtype=float)
-        qdot[SLAVED] = 0.0  # slave d1dot, d2dot to the constraints (W's d-columns are +-1)
-        qdot[SLAVED] = -np.array([W[i] @ qdot / W[i, j] for i, j in enumerate(SLAVED)])
-        X[k] = model.encode_loose(q[k], qdot)
+    choice = model.full.choice
+    slaved = list(choice.slaved)
+    minimal = FullControlModel(model.full)
+    for k in range(len(q)):
+        W = np.asarray(model.full.constraint_forms(q[k]), dtype=float).reshape(len(slaved), -1) \
+            if choice.frame == "world" and len(slaved) == model.full.nk else None
+        block = W[:, slaved] if W is not None else None
+        if block is not None and np.all((block != 0.0) == np.eye(len(slaved), dtype=bool)):
+            qdot = np.array(qdot_free[k], dtype=float)
+            qdot[slaved] = 0.0
+            qdot[slaved] = -np.array([W[i] @ qdot / W[i, j] for i, j in enumerate(slaved)])
+            X[k] = model.encode_loose(q[k], qdot)
+            continue
+        v = minimal.encode_loose(q[k], qdot_free[k])[len(q[k]):]  # the free velocities
+        B = np.asarray(model.full.distribution_basis(q[k]), dtype=float)
+        X[k] = model.encode_loose(q[k], B @ v)
     return X
 
 
@@ -133,11 +143,11 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
     p0 = gait.p0
     if problem.periodic:  # start on the gait's steady cycle under the same friction
         start = problem.start.pose
-        p0 = float(steady_period(replace(gait, params=problem.params), problem.horizon)[0].p[0])
+        p0 = float(steady_period(replace(gait, robot=problem.robot), problem.horizon)[0].p[0])
     else:
         start = Q.take(problem.start.q, "pose")
     sim_problem = GaitProblem(gait.name, gait.gait, problem.horizon, tuple(start), p0,
-                              problem.params)
+                              problem.robot)
     sim = simulate_gait(sim_problem, steps_per_second=max(400, 4 * len(t)))
     X = np.empty((len(t), model.nx))
     q, qdot = sim.trajectory.q, sim.trajectory.qdot

@@ -13,8 +13,8 @@ from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, Term, Time
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.registry import default_robot
 
 MODELS = ("full", "reduced")
 SHAPE_NAMES = Q.names[3:]
@@ -277,7 +277,7 @@ def is_guess(spec: object) -> bool:
 
 @dataclass(frozen=True)
 class OcpProblem:
-    """A minimum-effort optimal-control problem for the ROLLERBLADER.
+    """A minimum-effort optimal-control problem for a robot (by default the ROLLERBLADER).
 
     Parameters
     ----------
@@ -288,7 +288,7 @@ class OcpProblem:
         :func:`rollerblader_ocp.ocp.boundary.resolve_boundaries` before solving; the shape
         bounds are checked on construction for fixed states only); or, for a steady
         periodic gait, a free start and the start carried by a displacement (needs
-        ``params.c_roll > 0``).
+        ``robot.c_roll > 0``).
     horizon : float
         Duration T [s] (with ``horizon_bounds``, the initial guess of a free T).
     model : str
@@ -303,8 +303,6 @@ class OcpProblem:
     ipopt : tuple of (str, value)
         Ipopt options passed through; only those of
         :data:`rollerblader_ocp.ocp.ipopt_options.ALLOWED` are accepted.
-    params : Parameters
-        Physical parameters.
     description : str
         One line for listings.
     baseline : str, optional
@@ -317,6 +315,9 @@ class OcpProblem:
         ``(lo, hi)`` of a free final time.
     keep_out : tuple of KeepOut
         Disks to stay out of at every node.
+    robot : RobotDescription
+        The robot, its parameters applied (by default the default robot's description,
+        ``robots/rollerblader.toml``): its coordinates and inputs name the bounds.
     """
 
     name: str
@@ -328,14 +329,13 @@ class OcpProblem:
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     guesses: tuple[str, ...] = ("straight",)
     ipopt: tuple[tuple[str, object], ...] = ()
-    params: Parameters = field(default_factory=Parameters)
     description: str = ""
     baseline: str | None = None
     method: MethodSpec = field(default_factory=MethodSpec)
     terms: tuple[Term, ...] | None = None
     horizon_bounds: tuple[float, float] | None = None
     keep_out: tuple[KeepOut, ...] = ()
-    robot: RobotDescription | None = None
+    robot: RobotDescription = field(default_factory=default_robot)
 
     @property
     def intervals(self) -> int:
@@ -416,10 +416,8 @@ class OcpProblem:
                                      f"{'; '.join(bad)}")
 
     def _check_robot(self) -> None:
-        """A described robot: its names in the bounds, its sizes in the states; no gaits."""
+        """The robot's names in the bounds, its sizes in the states, its own gaits."""
         robot = self.robot
-        if robot is None:
-            return
         if not isinstance(robot, RobotDescription):
             raise InputError(f"robot must be a RobotDescription, got {shown(robot)}")
         if (self.bounds.shape_names, self.bounds.input_names) != (robot.coordinates,
@@ -431,20 +429,18 @@ class OcpProblem:
                              "optimise (simulate it instead)")
         for which in ("start", "end"):
             state = getattr(self, which)
-            if isinstance(state, GaitBoundary) or (
-                    isinstance(state, RobotState) and len(state.q) != 3 + len(robot.links)):
+            if isinstance(state, GaitBoundary) and state.gait.robot.name != robot.name:
+                raise InputError(f"{which}: gait {state.gait.name!r} drives robot "
+                                 f"{state.gait.robot.name!r}, not {robot.name!r}")
+            if isinstance(state, RobotState) and len(state.q) != 3 + len(robot.links):
                 raise InputError(f"{which}: robot {robot.name!r} needs a state of "
                                  f"{3 + len(robot.links)} coordinates "
                                  f"({', '.join(('x', 'y', 'theta') + robot.coordinates)})")
-        if self.baseline is not None:
-            raise InputError(f"baselines are the steady cycles of the paper's gait files; "
-                             f"robot {robot.name!r} has none")
 
     @property
     def frictionless(self) -> bool:
         """Whether the robot rolls without resistance (its ``c_roll`` is 0)."""
-        return (self.params.frictionless if self.robot is None
-                else self.robot.c_roll == 0.0)
+        return self.robot.c_roll == 0.0
 
     def _check_guesses(self) -> None:
         if not self.guesses:

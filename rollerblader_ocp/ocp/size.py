@@ -7,7 +7,6 @@ import math
 import os
 
 from rollerblader_ocp.core.errors import InputError, shown
-from rollerblader_ocp.core.layout import FULL_STATE, U
 from rollerblader_ocp.core.limits import (
     GAIT_GUESS_MIN_STEPS_PER_SECOND,
     GAIT_STATE_STEPS_PER_SECOND,
@@ -21,7 +20,7 @@ from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.robot.description import RobotDescription
 
 
-def control_sizes(robot: RobotDescription | None) -> tuple[int, int]:
+def control_sizes(robot: RobotDescription) -> tuple[int, int]:
     """``(nx, nu)``: the state and input sizes of the control models of a problem's robot.
 
     Notes
@@ -29,13 +28,10 @@ def control_sizes(robot: RobotDescription | None) -> tuple[int, int]:
     From the description, before any model is built: with ``n_q = 3 + n_joints``
     coordinates and one no-slip row per contact, the full model's state ``(q, v)`` has
     ``n_q + (n_q - n_contacts)`` entries, and the reduced model's ``(q, rdot, p)``
-    (fiber of dimension 1: two contacts) ``n_q + (n_q - 3) + 1``, the same number.  The
-    paper's robot (no description in the problem) has the layouts of :mod:`core.layout`
-    (``FULL_STATE``, 12; ``U``, 4).  tests/test_limits.py checks both against the built
-    control models of every robot in ``robots/``.
+    (fiber of dimension 1: two contacts) ``n_q + (n_q - 3) + 1``, the same number (12 and 4
+    for the paper's robot).  tests/test_limits.py checks both against the built control
+    models of every robot in ``robots/``.
     """
-    if robot is None:
-        return len(FULL_STATE), len(U)
     nq = 3 + len(robot.coordinates)
     return 2 * nq - len(robot.contacts), len(robot.inputs)
 

@@ -123,7 +123,7 @@ def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: Cont
         raise InputError(f"{problem.name}: baseline gait {problem.baseline!r} was not loaded")
     gait = gaits[problem.baseline]
     if problem.periodic:  # like for like: the gait's steady cycle under the same friction
-        return _steady_baseline(problem, replace(gait, params=problem.params), model, method,
+        return _steady_baseline(problem, replace(gait, robot=problem.robot), model, method,
                                 progress, solved)
     effort = gait_effort(gait, problem.weights, problem.horizon)
     return {"gait": problem.baseline, "effort": effort, "duration_s": problem.horizon,
@@ -285,7 +285,7 @@ def solve(
     gaits = dict(gaits or {})
     report = progress or (lambda _line: None)
     problem = resolve_boundaries(problem)
-    model = control_model(problem.model, problem.params, problem.robot)
+    model = control_model(problem.model, problem.robot)
     ocp = build_ocp(problem, model)
     jobs = resolve_jobs(jobs, len(problem.guesses), map_threads())
     if method is None:

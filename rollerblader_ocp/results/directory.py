@@ -41,13 +41,11 @@ from rollerblader_ocp.files.writer import (
     write_text_atomic,
 )
 from rollerblader_ocp.model.geometry import ShapePath
-from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.motion.simulation import SimulationResult
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
-from rollerblader_ocp.paper.model import paper_model
-from rollerblader_ocp.paper.parameters import DISSIPATIVE, Parameters
 from rollerblader_ocp.robot.description import (
     BODY_VELOCITY_NAMES,
     MOMENTUM_NAME,
@@ -637,38 +635,26 @@ def _valid_baseline(baseline: dict) -> bool:
 
 
 def _model(summary: dict, path: Path):
-    """The model a result was solved with: the paper's robot, or the described robot its
-    summary names (``robot``, ``robot_file``) with its recorded ``parameters``."""
-    if "robot" not in summary:
-        return paper_model(_parameters(summary, path))
-    name = _field(summary, path, "robot", (str,), "a robot name")
+    """The model a result was solved with: the robot its summary names (``robot``,
+    ``robot_file``; a result that names none is the default robot's) with its recorded
+    ``parameters``."""
+    name = _field(summary, path, "robot", (str,), "a robot name") if "robot" in summary \
+        else DEFAULT_ROBOT
     source = summary.get("robot_file")
     where = source if isinstance(source, str) and Path(source).is_file() else name
     if where == name and name not in named_robots():
         raise InputError(f"{path}: key 'robot': robot {shown(name)} is neither a named robot "
                          f"nor at its recorded file {shown(source)}")
     values = summary.get("parameters")
-    if not isinstance(values, dict) or not all(isinstance(v, int | float) and
-                                               not isinstance(v, bool) for v in values.values()):
-        raise InputError(f"{path}: key 'parameters': expected a table of numbers, got "
-                         f"{shown(values)}")
+    if not isinstance(values, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            and v >= 0 for v in values.values()):
+        raise InputError(f"{path}: key 'parameters': expected a table of finite numbers "
+                         f">= 0, got {shown(values)}")
     try:
-        return MechanicalModel(load_robot(where).with_parameters(values))
+        return model_of(load_robot(where).with_parameters(values))
     except InputError as exc:
         raise InputError(f"{path}: key 'robot': {exc}") from None
-
-
-def _parameters(summary: dict, path: Path) -> Parameters:
-    values = summary.get("parameters")
-    known = set(Parameters().as_dict())
-    # results written before rolling resistance existed have no c_roll: frictionless
-    if not isinstance(values, dict) or not known - set(DISSIPATIVE) <= set(values) <= known:
-        raise InputError(f"{path}: key 'parameters': expected the table "
-                         f"{sorted(Parameters().as_dict())}, got {shown(values)}")
-    try:
-        return Parameters(**values)
-    except ValueError as exc:
-        raise InputError(f"{path}: key 'parameters': {exc}") from None
 
 
 __all__ = [

@@ -66,4 +66,21 @@ def load_robot(name_or_file: str = DEFAULT_ROBOT, limits: Limits | None = None,
     return robot_description(path.stem, path, data)
 
 
-__all__ = ["DEFAULT_ROBOT", "load_robot", "named_robots", "robot_path"]
+_DEFAULT: list[RobotDescription] = []
+
+
+def default_robot() -> RobotDescription:
+    """The default robot's description (:data:`DEFAULT_ROBOT`, ``robots/rollerblader.toml``),
+    read once: what a problem, a simulation or a result names when it names no robot.
+
+    Raises
+    ------
+    ProblemFileError
+        The description cannot be found or is invalid.
+    """
+    if not _DEFAULT:
+        _DEFAULT.append(load_robot(DEFAULT_ROBOT))
+    return _DEFAULT[0]
+
+
+__all__ = ["DEFAULT_ROBOT", "default_robot", "load_robot", "named_robots", "robot_path"]

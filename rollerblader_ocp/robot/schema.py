@@ -12,10 +12,12 @@ from pathlib import Path
 from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.files.table import Table, bounded, is_number
 from rollerblader_ocp.robot.description import (
+    C_ROLL,
     CONTACTS,
     JOINTS,
     MAX_CONTACTS,
     MAX_LINKS,
+    MIN_PARAMETER,
     Contact,
     GeometryDefaults,
     Inertial,
@@ -214,15 +216,18 @@ def _geometry(root: Table) -> GeometryDefaults:
     return GeometryDefaults(axes, shape, gaits)
 
 
-def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription] | None
-                  ) -> RobotDescription | None:
-    """``robot = "<name or file>"``: None for the paper's robot (the default), else the
-    description with the file's ``[parameters]`` applied."""
+def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
+                  ) -> RobotDescription:
+    """``robot = "<name or file>"`` (by default :data:`DEFAULT_ROBOT`): the description with
+    the file's ``[parameters]`` applied.
+
+    Notes
+    -----
+    A parameter the description gives a positive value (a mass, an inertia, a length) must
+    stay at least :data:`~rollerblader_ocp.robot.description.MIN_PARAMETER`; only ``c_roll``
+    and parameters the description itself sets to 0 may be 0.
+    """
     name = root.string("robot", DEFAULT_ROBOT)
-    if name == DEFAULT_ROBOT:
-        return None
-    if load_robot is None:
-        raise root.fail("robot", "the paper's robot here (no robot files can be read)", name)
     try:
         robot = load_robot(name)
     except InputError as exc:
@@ -230,7 +235,15 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription] | N
     table = root.table("parameters", required=False)
     if table is None:
         return robot
-    values = {k: table.number(k, lo=0.0) for k in list(table.data)}
+    own = dict(robot.parameters)
+    values = {}
+    for k in list(table.data):
+        value = table.number(k, lo=0.0)
+        if (k != C_ROLL and own.get(k, 1.0) > 0.0 or value > 0.0) and value < MIN_PARAMETER:
+            raise table.fail(k, f"a number >= {MIN_PARAMETER:g} (SI units; robot {robot.name!r}"
+                             f" gives {k} = {own.get(k, 1.0):g})" if k != C_ROLL else
+                             f"0 (frictionless) or a number >= {MIN_PARAMETER:g}", value)
+        values[k] = value
     table.finish()
     try:
         changed = robot.with_parameters(values)

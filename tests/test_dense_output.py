@@ -77,8 +77,8 @@ def test_fine_motion_satisfies_the_skate_constraints(solution):
     # So each skate's trace is tangent to its rolling direction (what the figures show).
     geo = fine.geometry()
     for i in (1, 2):
-        step = np.diff(geo[f"tip{i}"], axis=0)
-        roll = 0.5 * (geo[f"roll{i}"][1:] + geo[f"roll{i}"][:-1])
+        step = np.diff(geo[f"skate{i}:point"], axis=0)
+        roll = 0.5 * (geo[f"skate{i}:roll"][1:] + geo[f"skate{i}:roll"][:-1])
         cross = step[:, 0] * roll[:, 1] - step[:, 1] * roll[:, 0]
         assert np.max(np.abs(cross)) < 1e-3 * np.max(np.linalg.norm(step, axis=1))
 
@@ -179,7 +179,7 @@ def test_figures_follow_the_fine_motion(solution, tmp_path):
     assert record.fine is solution.fine and record.history is solution.history
     fig = plot_motion(record)
     fine = solution.fine
-    tips = fine.geometry()["tip1"]
+    tips = fine.geometry()["skate1:point"]
     last = fig.axes[-1]  # t = T: the trace is every fine point of skate 1
     (trace,) = [line for line in last.lines if line.get_gid() == "trace1"]
     np.testing.assert_allclose(trace.get_xydata(), tips, rtol=0.0, atol=1e-12)

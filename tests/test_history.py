@@ -16,7 +16,8 @@ from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
-from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.model.mechanics import model_of
+from rollerblader_ocp.robot.registry import default_robot
 from rollerblader_ocp.results import directory as results
 from tests.test_cli import write_small
 
@@ -45,7 +46,7 @@ def history(n: int = 4) -> IterationHistory:
 def record(hist: IterationHistory | None, ok: bool = True) -> MotionRecord:
     t = np.linspace(0.0, 1.0, 5)
     q = np.tile([0.0, 0.0, 0.0, 0.4, 0.12, -0.4, 0.12], (5, 1))
-    traj = Trajectory(t, q, np.zeros_like(q), np.zeros((4, 4)), FullModel())
+    traj = Trajectory(t, q, np.zeros_like(q), np.zeros((4, 4)), model_of(default_robot()))
     return MotionRecord("h", traj, 1.0, None, ok, history=hist)
 
 

@@ -11,6 +11,7 @@ import pytest
 import rollerblader_ocp as ro
 from rollerblader_ocp.controllability.hall import check_brackets, hall_basis, hall_basis_size
 from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.core.layout import FULL_STATE, U
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.motion.duration import check_simulation
@@ -146,8 +147,8 @@ def test_control_sizes_are_those_of_the_built_control_models(name):
             assert kind == "reduced"
             continue
         assert (model.nx, model.full.u.numel()) == (nx, nu), kind
-    if name == "rollerblader":  # a problem without a description has the paper's layouts
-        assert control_sizes(None) == (nx, nu)
+    if name == "rollerblader":  # the paper's layouts (core.layout), an independent count
+        assert (nx, nu) == (len(FULL_STATE), len(U)) == (12, 4)
 
 
 def test_the_snakeboard_nlp_is_counted_with_its_own_sizes():

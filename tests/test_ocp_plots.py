@@ -13,7 +13,9 @@ from matplotlib.patches import StepPatch
 from PIL import Image
 
 from rollerblader_ocp.core.errors import InputError
-from rollerblader_ocp.figures.figure import robot_extent
+from rollerblader_ocp.figures.robot_drawing import drawing_for
+from rollerblader_ocp.model.mechanics import model_of
+from rollerblader_ocp.robot.registry import default_robot
 from rollerblader_ocp.figures.solution import (
     MAX_FRAMES,
     N_SNAPSHOTS,
@@ -47,7 +49,7 @@ def _synthetic(t: np.ndarray, duration: float, U: np.ndarray) -> Trajectory:
     q = np.column_stack([0.3 * t / duration, 0.0 * t, 0.1 * np.sin(w * t), -g, d, g, d])
     qdot = np.column_stack([np.full_like(t, 0.3 / duration), 0.0 * t, 0.1 * w * np.cos(w * t),
                             -gd, dd, gd, dd])
-    return Trajectory(t, q, qdot, U, FullModel(Parameters()))
+    return Trajectory(t, q, qdot, U, model_of(default_robot()))
 
 
 def make_record(n: int = 20, duration: float = 1.0, cost: float = 1234.5, ok: bool = True,
@@ -128,20 +130,20 @@ def test_motion_film_strip_matches_model(n):
     np.testing.assert_allclose(instants, np.linspace(0.0, 1.0, N_SNAPSHOTS), rtol=0.0, atol=0.0)
     assert 6 <= N_SNAPSHOTS <= 8 and len(fig.axes) == len(instants)
     traj = rec.trajectory
-    f = FullModel(traj.model.params).skate_positions
+    f = FullModel(Parameters()).skate_positions  # the hand-written oracle
     nodes = [[np.asarray(s, dtype=float).ravel() for s in f(qk)] for qk in traj.q]
     xlim, ylim = fig.axes[0].get_xlim(), fig.axes[0].get_ylim()
     for ax, tk in zip(fig.axes, instants, strict=True):
         q = np.array([np.interp(tk, traj.t, traj.q[:, j]) for j in range(7)])  # linear between
         assert ax.get_title() == f"t = {tk:.3g} s"
         assert ax.get_xlim() == xlim and ax.get_ylim() == ylim and ax.get_aspect() == 1.0
-        assert [len(_by_gid(ax.patches, gid)) for gid in ("platform", "heading")] == [1, 1]
+        assert [len(_by_gid(ax.patches, gid)) for gid in ("body", "heading")] == [1, 1]
         (centre,) = _by_gid(ax.lines, "centre")
         np.testing.assert_allclose(centre.get_xydata()[0], q[:2], rtol=0.0, atol=1e-12)
         passed = traj.t <= tk + 1e-12
         for i, s_model in enumerate(f(q), start=1):
             s_model = np.asarray(s_model, dtype=float).ravel()
-            (skate,) = _by_gid(ax.lines, f"skate{i}")
+            skate = _by_gid(ax.lines, "contact")[i - 1]
             np.testing.assert_allclose(skate.get_xydata().mean(axis=0), s_model, rtol=0.0,
                                        atol=1e-12)
             # The trace ends at the skate and passes through the skate at every node so far.
@@ -188,7 +190,9 @@ def test_shape_history_data(record):
             col = ("x", "y", "theta", "gamma1", "d1", "gamma2", "d2").index(name)
             np.testing.assert_array_equal(line.get_xdata(), record.trajectory.t)
             np.testing.assert_array_equal(line.get_ydata(), record.trajectory.q[:, col])
-            assert line.get_marker() not in (None, "None", "")
+            (marks,) = _by_gid(ax.lines, f"{name}_nodes")  # the nodes, marked
+            np.testing.assert_array_equal(marks.get_ydata(), record.trajectory.q[:, col])
+            assert marks.get_marker() not in (None, "None", "")
 
 
 def test_effort_bars(record):
@@ -266,14 +270,14 @@ def test_figures_of_solve_with_nan_configurations(start, tmp_path):
         # The robot is drawn while the configuration at the instant is finite.
         drawn = np.isfinite(rec.trajectory.sample([tk])).all()
         assert drawn == (start > 0 and tk <= t[start - 1] + 1e-12)
-        assert len(_by_gid(ax.lines, "skate1")) == int(drawn)
-        assert len(_by_gid(ax.lines, "ghost")) == (5 if start > 0 else 0)
+        assert len(_by_gid(ax.lines, "contact")) == 2 * int(drawn)
+        assert len(_by_gid(ax.lines, "ghost")) == (7 if start > 0 else 0)  # centre, links, skates
         assert "NOT VERIFIED / FAILED" in fig.get_suptitle()
     if start > 1:  # the finite part of the motion still sets the shared limits
         traj = rec.trajectory
         dense = np.linspace(0.0, 1.0, 8 * 20 + 1)  # the traces: 8 samples per interval
         q = traj.sample(dense)
-        lo, hi = robot_extent(traj.geometry(q[np.isfinite(q).all(axis=1)]), traj.model.params.b)
+        lo, hi = drawing_for(traj.model).extent(traj.geometry(q[np.isfinite(q).all(axis=1)]))
         (xlim, ylim), pad = (fig.axes[0].get_xlim(), fig.axes[0].get_ylim()), 0.04 * max(hi - lo)
         np.testing.assert_allclose([xlim, ylim], [[lo[0] - pad, hi[0] + pad],
                                                   [lo[1] - pad, hi[1] + pad]], rtol=1e-12)
@@ -322,7 +326,7 @@ def test_film_strip_and_shape_follow_the_fine_motion(n):
         upto = fine.t < tk
         for i in (1, 2):  # the trace: every fine point so far, then the skate now
             (trace,) = _by_gid(ax.lines, f"trace{i}")
-            expected = np.vstack([geo[f"tip{i}"][upto], now[f"tip{i}"]])
+            expected = np.vstack([geo[f"skate{i}:point"][upto], now[f"skate{i}:point"]])
             np.testing.assert_allclose(trace.get_xydata(), expected, rtol=0.0, atol=1e-12)
     ax_g, ax_d = plot_shape_history(rec).axes
     for ax, name, col in ((ax_g, "gamma2", 5), (ax_d, "d1", 4)):

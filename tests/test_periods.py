@@ -31,9 +31,10 @@ from rollerblader_ocp.ocp.problem import (
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.verify import carried
 from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import default_robot
 
 ROOT = Path(__file__).resolve().parent.parent
-ROLL = Parameters(c_roll=C_ROLL)
+ROLL = default_robot().with_parameters({"c_roll": C_ROLL})
 STRIDE = (0.05, 0.0, 0.0)
 OFF_SINGULAR = Bounds(((-0.8, 0.8), (0.1, 0.15), (-0.8, -0.2), (0.1, 0.15)))  # gamma2 < 0
 
@@ -41,7 +42,7 @@ OFF_SINGULAR = Bounds(((-0.8, 0.8), (0.1, 0.15), (-0.8, -0.2), (0.1, 0.15)))  # 
 def small_periodic(model: str = "full", **kw) -> OcpProblem:
     """A short steady stride both models can pose: gamma2 <= -0.2 keeps off the singular set."""
     defaults = dict(horizon=1.0, intervals=20, steps_per_interval=2, model=model,
-                    params=ROLL, bounds=OFF_SINGULAR, ipopt=(("mu_strategy", "adaptive"),))
+                    robot=ROLL, bounds=OFF_SINGULAR, ipopt=(("mu_strategy", "adaptive"),))
     defaults.update(kw)
     return OcpProblem("small_periodic", PeriodicStart((0.1, -0.2, 0.3)), PeriodicEnd(STRIDE),
                       **with_method(**defaults))
@@ -57,7 +58,7 @@ def test_named_periodic_problems_read():
     for name, dg in (("periodic_forward", (0.207443, 0.0, 0.0)),
                      ("periodic_rotary", (0.0, 0.0, -4.14886))):
         problem, gaits = rio.load_ocp_problem(rio.resolve(name))
-        assert problem.periodic and problem.params.c_roll == 10.0
+        assert problem.periodic and problem.robot.c_roll == 10.0
         assert problem.start.pose == (0.0, 0.0, 0.0) and problem.end.displacement == dg
         assert problem.intervals == 50 and problem.steps_per_interval == 2
         assert problem.baseline in gaits and any(g.startswith("gait:") for g in problem.guesses)
@@ -105,11 +106,11 @@ def test_frictionless_periodic_refusal_says_why_and_how_as_a_subprocess(tmp_path
 def test_periodic_problem_needs_both_ends_and_friction():
     rest = BoundaryState((0, 0, 0, 0.3, 0.1, -0.3, 0.1))
     with pytest.raises(InputError, match="periodic start needs a periodic end"):
-        OcpProblem("x", PeriodicStart(), rest, params=ROLL)
+        OcpProblem("x", PeriodicStart(), rest, robot=ROLL)
     with pytest.raises(InputError, match="periodic start needs a periodic end"):
-        OcpProblem("x", rest, PeriodicEnd(STRIDE), params=ROLL)
+        OcpProblem("x", rest, PeriodicEnd(STRIDE), robot=ROLL)
     with pytest.raises(InputError, match="coasts"):
-        small_periodic(params=Parameters())
+        small_periodic(robot=default_robot())
     with pytest.raises(InputError, match="needs a fixed period"):
         small_periodic(horizon_bounds=(0.5, 2.0))
 
@@ -193,7 +194,7 @@ def test_repeated_periods_are_the_first_carried(periodic_full):
 def test_paper_gaits_are_steady_from_their_first_period():
     for kind, stride in (("forward", (0.20744293, 0, 0)), ("rotary", (0, 0, -4.14885869))):
         frictionless = simulate_gait(GaitProblem(kind, paper_gait(kind), 1.0))
-        cycle = steady_cycle(GaitProblem(kind, paper_gait(kind), 1.0, params=ROLL), 1.0)
+        cycle = steady_cycle(GaitProblem(kind, paper_gait(kind), 1.0, robot=ROLL), 1.0)
         # p = 0 by symmetry: the motion is kinematic, the stride independent of friction
         assert cycle.periods == 1 and cycle.p0 == 0.0 and cycle.periodicity < 1e-10
         np.testing.assert_allclose(cycle.stride, stride, atol=1e-8)
@@ -204,14 +205,14 @@ def test_paper_gaits_are_steady_from_their_first_period():
 def test_a_non_symmetric_gait_settles_into_a_steady_cycle():
     gait = Gait(Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
                 Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0))
-    problem = GaitProblem("asym", gait, 1.0, params=ROLL)
+    problem = GaitProblem("asym", gait, 1.0, robot=ROLL)
     cycle = steady_cycle(problem, 1.0)
     assert cycle.periodicity < 1e-10 and cycle.periods > 1 and abs(cycle.p0) > 1.0
     assert cycle.bounded and cycle.effort == pytest.approx(cycle.effort_reduced, rel=1e-9)
     # the fixed point is attracting: plain repetition from p = 0 approaches it
     p, gaps = 0.0, []
     for _ in range(3):
-        p = float(simulate_gait(GaitProblem("asym", gait, 1.0, p0=p, params=ROLL)).p[-1])
+        p = float(simulate_gait(GaitProblem("asym", gait, 1.0, p0=p, robot=ROLL)).p[-1])
         gaps.append(abs(p - cycle.p0))
     assert gaps[2] < gaps[1] < gaps[0]
     with pytest.raises(InputError, match="does not divide"):
@@ -221,7 +222,7 @@ def test_a_non_symmetric_gait_settles_into_a_steady_cycle():
 def test_driving_the_paper_gait_exactly_under_friction_needs_unbounded_forces():
     # near a singular instant t* the extension force grows like 1 / |t - t*|, so the
     # effort of the exact drive diverges; without friction it is bounded
-    rough = GaitProblem("forward", paper_gait("forward"), 1.0, params=ROLL)
+    rough = GaitProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
     smooth = GaitProblem("forward", paper_gait("forward"), 1.0)
     t = np.array([1e-3, 1e-4, 1e-5])
     f = gait_inputs(rough, t)[:, 1]
@@ -235,7 +236,7 @@ def test_divergence_coefficient_closed_form():
     # lambda_i have x components lambda_i sin(gamma_i) ~ lambda_i gammadot t, which alone can
     # balance the rolling resistance c |v_s| of each skate (v_s = xi_x + d gammadot, the skate's
     # speed), and the leg force carries lambda: |f_d| t -> k = c |v_s| / |gammadot|
-    rough = GaitProblem("forward", paper_gait("forward"), 1.0, params=ROLL)
+    rough = GaitProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
     gammadot, d, xi_x = -0.8 * 2 * np.pi, 0.1, np.pi / 16  # paper forward gait at t = 0
     k = C_ROLL * abs(xi_x + d * gammadot) / abs(gammadot)
     t = np.array([1e-4, 1e-5])  # |f| t = k + O(t): Richardson-extrapolated to t = 0
@@ -326,7 +327,7 @@ def test_a_steady_cycle_stays_within_its_step_budget(monkeypatch):
                 Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0))
     monkeypatch.setattr(baseline, "STEADY_STEP_BUDGET", 2 * 2000)  # two periods of 2000 steps
     with pytest.raises(ComputationError, match="within 2 periods of 1 s"):
-        steady_cycle(GaitProblem("asym", gait, 1.0, params=ROLL), 1.0)
+        steady_cycle(GaitProblem("asym", gait, 1.0, robot=ROLL), 1.0)
 
 
 def test_strong_rolling_resistance_failure_says_why(tmp_path, capsys):
@@ -373,7 +374,7 @@ def snakeboard_edited(tmp_path: Path, old: str, new: str) -> Path:
     ('kind = "periodic"', 'kind = "periodic"\nphi_f = 0.2', "unknown key 'start.phi_f'"),
     ("horizon = 2.0", "horizon = [1.0, 3.0]", "key 'ocp.horizon': expected a fixed period T"),
     ('model = "full"', 'model = "full"\nbaseline = "paper_forward"',
-     "key 'ocp.baseline': robot 'snakeboard' has no baselines"),
+     "key 'ocp.baseline': expected a gait file of robot 'snakeboard'"),
 ])
 def test_bad_described_periodic_files_exit_2(tmp_path, capsys, old, new, fragment):
     # one line naming the file and the key; nothing written

@@ -12,7 +12,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from rollerblader_ocp.core.errors import InputError
-from rollerblader_ocp.figures.figure import GEOMETRY_KEYS, configuration, draw_robot, robot_extent
+from rollerblader_ocp.figures.figure import configuration
+from rollerblader_ocp.figures.robot_drawing import drawing_for
 from rollerblader_ocp.figures.simulation import (
     FIGURE_NAMES,
     PAPER_FORWARD_TIMES,
@@ -26,9 +27,13 @@ from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.motion.simulation import GaitProblem, SimulationResult, simulate_gait
 from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
 from rollerblader_ocp.paper.oracle import FullModel
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import default_robot
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+GHOST_ARTISTS = 9
+"""Artists of one drawn rollerblader: body, heading, centre, four link segments, two skates."""
 D = Channel(0.125, 0.025, 1.0, 3.0 * math.pi / 2.0)
 FORWARD = Gait(Channel(0.0, -0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
 ROTARY = Gait(Channel(0.0, 0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
@@ -65,77 +70,48 @@ CONFIGS = [
 
 
 @pytest.mark.parametrize("q", CONFIGS)
-def test_draw_robot_matches_model_geometry(q):
-    params = Parameters()
-    model = FullModel(params)
+def test_paper_robot_drawn_from_its_description_matches_the_oracle(q):
+    # the description's drawing of the rollerblader, checked against the hand-written model
+    model, oracle = model_of(default_robot()), FullModel(Parameters())
+    drawing = drawing_for(model)
     ax = _axes()
-    geo = robot_geometry(model, q)
-    assert set(geo) == set(GEOMETRY_KEYS) and all(v.shape == (1, 2) for v in geo.values())
-    artists = draw_robot(ax, geo, params.b, alpha=0.5, color="C3")
-    assert artists.all() == (artists.platform, artists.heading, artists.centre, *artists.legs,
-                             *artists.skates)
-    s1, s2 = (np.asarray(s, dtype=float).ravel() for s in model.skate_positions(q))
-    drawn = {line.get_gid(): line for line in ax.lines}
+    artists = drawing.draw(ax, configuration(robot_geometry(model, q), 0), alpha=0.5,
+                           color="C3")
+    assert len(_by_gid(ax, "body")) == 1 and len(_by_gid(ax, "heading")) == 1
+    bars = _by_gid(ax, "contact")
+    assert len(bars) == 2 and set(bars) <= set(artists)
     x, y, th = q[:3]
-    for i, s_model in ((1, s1), (2, s2)):
-        skate = drawn[f"skate{i}"]
-        assert skate is artists.skates[i - 1]
-        ends = skate.get_xydata()
+    b = Parameters().b
+    for i, s_model in enumerate(oracle.skate_positions(q), start=1):
+        s_model = np.asarray(s_model, dtype=float).ravel()
+        ends = bars[i - 1].get_xydata()
         np.testing.assert_allclose(ends.mean(axis=0), s_model, rtol=0.0, atol=1e-12)
-        # Skate along the rolling direction (cos(th+g), sin(th+g)), perpendicular to the leg.
-        phi = th + q[1 + 2 * i]
+        phi = th + q[1 + 2 * i]  # the skate rolls along (cos(th+g), sin(th+g))
         along = ends[1] - ends[0]
         assert abs(along[0] * math.sin(phi) - along[1] * math.cos(phi)) < 1e-12
-        leg = drawn[f"leg{i}"].get_xydata()
-        np.testing.assert_allclose(leg[1], s_model, rtol=0.0, atol=1e-12)
-        assert abs(np.dot(leg[1] - leg[0], along)) < 1e-12
-        assert np.linalg.norm(leg[1] - leg[0]) == pytest.approx(q[2 + 2 * i], abs=1e-12)
-        # Joint i at body point (0, -b) for leg 1 and (0, +b) for leg 2.
-        sign = -1.0 if i == 1 else 1.0
-        body_y = (-math.sin(th), math.cos(th))
-        joint = (x + sign * params.b * body_y[0], y + sign * params.b * body_y[1])
-        np.testing.assert_allclose(leg[0], joint, rtol=0.0, atol=1e-12)
-    # The heading triangle lies ahead of the centre along the body x axis.
-    tip = artists.heading.get_xy()[2]
+        sign = -1.0 if i == 1 else 1.0  # joint i at the body point (0, -b) or (0, +b)
+        joint = (x - sign * b * math.sin(th), y + sign * b * math.cos(th))
+        links = [line.get_xydata() for line in _by_gid(ax, "link")]
+        assert min(np.linalg.norm(xy[0] - joint) for xy in links) < 1e-12
+        assert min(np.linalg.norm(xy[-1] - s_model) for xy in links) < 1e-12
+    tip = _by_gid(ax, "heading")[0].get_xy()[2]  # the heading triangle ahead of the centre
     ahead = (tip[0] - x) * math.cos(th) + (tip[1] - y) * math.sin(th)
     lateral = -(tip[0] - x) * math.sin(th) + (tip[1] - y) * math.cos(th)
-    assert ahead > params.b and abs(lateral) < 1e-12
+    assert ahead > 0.5 * default_robot().box[0] and abs(lateral) < 1e-12
 
 
-def test_draw_robot_rejects_bad_input():
-    ax, model = _axes(), FullModel()
-    b = model.params.b
-    good = robot_geometry(model, CONFIGS[0])
-    with pytest.raises(InputError, match="lacks tip2"):
-        draw_robot(ax, {k: v for k, v in good.items() if k != "tip2"}, b)
-    with pytest.raises(InputError, match="one configuration"):
-        draw_robot(ax, robot_geometry(model, CONFIGS[:2]), b)
-    with pytest.raises(InputError, match="not finite"):
-        draw_robot(ax, robot_geometry(model, [0.0, 0.0, 0.0, 0.0, math.nan, 0.0, 0.1]), b)
-    with pytest.raises(InputError, match="alpha"):
-        draw_robot(ax, good, b, alpha=1.5)
-    assert len(ax.lines) == 0 and len(ax.patches) == 0  # nothing drawn by a rejected call
-
-
-def test_robot_extent_uses_finite_rows_only():
-    model = FullModel()
-    b = model.params.b
+def test_drawing_extent_uses_finite_rows_only():
+    model = model_of(default_robot())
+    drawing = drawing_for(model)
     q = np.array(CONFIGS[:2], dtype=float)
-    lo, hi = robot_extent(robot_geometry(model, q), b)
+    lo, hi = drawing.extent(robot_geometry(model, q))
     bad = np.vstack([q, np.full(7, np.nan), [np.inf, 0.0, 0.0, 0.0, 0.1, 0.0, 0.1]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        lo_bad, hi_bad = robot_extent(robot_geometry(model, bad), b)
-        none = robot_extent(robot_geometry(model, np.full((2, 7), np.nan)), b)
+        lo_bad, hi_bad = drawing.extent(robot_geometry(model, bad))
     np.testing.assert_array_equal(lo_bad, lo)
     np.testing.assert_array_equal(hi_bad, hi)
-    np.testing.assert_array_equal(none[0], [-2.0 * b, -2.0 * b])
-    np.testing.assert_array_equal(none[1], [2.0 * b, 2.0 * b])
-    # The box holds both platforms (half-diagonal hypot(0.8, 1) b) and the body x axes (2 b).
-    reach = np.hypot(0.8, 1.0) * b
-    assert np.all(lo <= q[:, :2].min(axis=0) - reach) and np.all(hi >= q[:, :2].max(axis=0) + reach)
-    tip = configuration(robot_geometry(model, q), 1)["centre"]
-    np.testing.assert_array_equal(tip, q[1, :2])
+    assert np.all(lo <= q[:, :2].min(axis=0)) and np.all(hi >= q[:, :2].max(axis=0))
 
 
 def test_interpolate_state(forward):
@@ -168,17 +144,18 @@ def test_plot_snapshots_one_panel_per_instant(forward):
     times = (0.0, 0.31, 0.76, 1.0)
     fig = plot_snapshots(forward, times)
     assert len(fig.axes) == len(times)
-    skate_positions = FullModel(forward.problem.params).skate_positions
+    skate_positions = FullModel(Parameters()).skate_positions
     q0 = interpolate_state(forward, [0.0])[0]
     ghost_skates = np.array([np.asarray(s, dtype=float).ravel() for s in skate_positions(q0)])
     xlim, ylim = fig.axes[0].get_xlim(), fig.axes[0].get_ylim()
     for ax, t, q in zip(fig.axes, times, interpolate_state(forward, times), strict=True):
         assert ax.get_title() == f"t = {t:.3g} s"
         assert ax.get_xlim() == xlim and ax.get_ylim() == ylim and ax.get_aspect() == 1.0
-        assert len(_by_gid(ax, "platform")) == 1 and len(_by_gid(ax, "heading")) == 1
+        assert len(_by_gid(ax, "body")) == 1 and len(_by_gid(ax, "heading")) == 1
+        skates = _by_gid(ax, "contact")
         for i, s_model in enumerate(skate_positions(q), start=1):
             s_model = np.asarray(s_model, dtype=float).ravel()
-            (skate,) = _by_gid(ax, f"skate{i}")
+            skate = skates[i - 1]
             np.testing.assert_allclose(skate.get_xydata().mean(axis=0), s_model, atol=1e-12)
             (trace,) = _by_gid(ax, f"trace{i}")
             np.testing.assert_allclose(trace.get_xydata()[-1], s_model, atol=1e-12)
@@ -193,7 +170,7 @@ def test_plot_snapshots_one_panel_per_instant(forward):
         ghost_lines = [a.get_xydata().mean(axis=0) for a in ghost if a in ax.lines]
         for s0 in ghost_skates:
             assert min(np.linalg.norm(g - s0) for g in ghost_lines) < 1e-12
-        assert len(ghost) == 7 and len(ghost_lines) == 5  # 2 polygons, centre, legs, skates
+        assert len(ghost) == GHOST_ARTISTS and len(ghost_lines) == GHOST_ARTISTS - 2  # 2 polygons
     # Shared limits hold every skate over the whole run; only outer panels are labelled.
     model = np.hstack([forward.g, forward.r])
     tips = np.array([np.asarray(s, dtype=float).ravel() for q in model[::10]
@@ -277,10 +254,10 @@ def test_figures_of_non_finite_simulation(forward, start, tmp_path):
     for ax, t in zip(fig.axes, (0.0, 0.1, 0.5), strict=True):
         assert np.isfinite([*ax.get_xlim(), *ax.get_ylim()]).all()
         drawn = forward.t[start] > t + 1e-12 and np.isfinite(interpolate_state(bad, [t])).all()
-        assert len(_by_gid(ax, "skate1")) == int(drawn)
-        assert len(_by_gid(ax, "ghost")) == (7 if start > 0 else 0)
+        assert len(_by_gid(ax, "contact")) == 2 * int(drawn)
+        assert len(_by_gid(ax, "ghost")) == (GHOST_ARTISTS if start > 0 else 0)
     if start > 0:  # the finite start of the run still sets the limits
-        lo, hi = robot_extent(robot_geometry(forward.trajectory.model, forward.trajectory.q[:2]),
-                              forward.problem.params.b)
+        model = forward.trajectory.model
+        lo, hi = drawing_for(model).extent(robot_geometry(model, forward.trajectory.q[:2]))
         xlim = fig.axes[0].get_xlim()
         assert xlim[0] < lo[0] and hi[0] < xlim[1]

@@ -41,8 +41,9 @@ def test_named_paper_problems_have_the_paper_values():
     r0, _, _ = fwd.gait.evaluate(0.0)
     assert r0 == pytest.approx([0.0, 0.1, 0.0, 0.1], abs=1e-15)  # paper's initial shape
     assert (fwd.g0, fwd.p0, fwd.duration) == ((0.0, 0.0, 0.0), 0.0, 1.0)
-    assert fwd.params.as_dict() == {"m": 2.0, "M": 25.0, "Ic": 20.0, "Ip": 10.0, "b": 0.05,
-                                    "c_roll": 0.0}  # the paper: frictionless
+    assert dict(fwd.robot.parameters) == {"m": 2.0, "M": 25.0, "Ic": 20.0, "Ip": 10.0,
+                                          "b": 0.05, "c_roll": 0.0}  # the paper: frictionless
+    assert fwd.robot.name == "rollerblader"
 
 
 @pytest.mark.parametrize(
@@ -51,10 +52,10 @@ def test_named_paper_problems_have_the_paper_values():
         ("p = 0.0 ", "# p removed ", "key 'initial.p': expected a number (missing)"),
         ("period = 1.0\nphase = 4.71", 'period = "one"\nphase = 4.71', "key 'gait.d1.period'"),
         ("duration = 1.0", "duration = -1.0", "key 'simulation.duration': expected a number > 0"),
-        ("b = 0.05", "b = 0.05\nc = 1.0", "unknown key 'parameters.c'"),
+        ("b = 0.05", "b = 0.05\nc = 1.0", "[parameters]: robot 'rollerblader' has no parameter 'c'"),
         ("[gait.d2]", "[gait.d3]", "key 'gait.d2': expected a table"),
         ("theta = 0.0", "theta = true", "key 'initial.theta': expected a number, got True"),
-        ("M = 25.0", "M = 0", "key 'parameters.M': expected a number >= 1e-12"),
+        ("M = 25.0", "M = 0", "[parameters]: robot 'rollerblader': the body mass must be > 0"),
         ("x = 0.0", "x = [0.0]", "key 'initial.x': expected a number"),
     ],
 )

@@ -45,7 +45,7 @@ def test_a_file_without_robot_is_the_papers_robot(tmp_path):
     text = (ROOT / "problems" / "point_to_point.toml").read_text()
     default = problem_from(tmp_path, text, "a")
     named = problem_from(tmp_path, 'robot = "rollerblader"\n' + text, "b")
-    assert default.robot is None and named.robot is None
+    assert default.robot == named.robot and default.robot.name == "rollerblader"
     assert default.start == named.start and default.bounds == named.bounds
 
 
@@ -136,8 +136,8 @@ def test_solve_and_plot_a_described_robot_from_the_cli(tmp_path, capsys):
 
 
 def test_the_rollerblader_solves_the_same_through_its_description(tmp_path):
-    # one rest-to-rest problem as the paper's (no robot key) and through the description's
-    # file: the same iterations and the same optimum, bit for bit
+    # one rest-to-rest problem without a robot key (the default robot) and naming the
+    # description's file: the same robot, iterations and optimum, bit for bit
     text = """
 [ocp]
 model = "full"
@@ -159,7 +159,7 @@ mu_strategy = "adaptive"
     hand = problem_from(tmp_path, text, "hand")
     described = problem_from(tmp_path, f'robot = "{ROOT / "robots" / "rollerblader.toml"}"\n'
                              + text, "described")
-    assert hand.robot is None and described.robot.name == "rollerblader"
+    assert hand.robot == described.robot and hand.robot.name == "rollerblader"
     a, b = solve(hand, jobs=1), solve(described, jobs=1)
     assert a.verification.verified and b.verification.verified
     assert a.iterations == b.iterations

@@ -54,7 +54,7 @@ GAIT_CASES = [
     ("x = 0.0", "x = 1e7", "key 'initial.x': expected a finite number of magnitude <= 1e+06"),
     ("x = 0.0", "x = 1" + "0" * 30, "key 'initial.x': expected a finite number"),
     ("m = 2.0", "m = 2e7", "key 'parameters.m'"),
-    ("b = 0.05", "b = -0.05", "key 'parameters.b': expected a number >= 1e-12"),
+    ("b = 0.05", "b = -0.05", "key 'parameters.b': expected a number >= 0"),
 ]
 
 

@@ -17,6 +17,7 @@ from rollerblader_ocp.motion.simulation import (
     simulate_ode,
 )
 from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import default_robot
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +124,7 @@ def test_power_balance_along_trajectory(full):
 
 
 # ---------------------------------------------------------------- rolling resistance
-ROLL = Parameters(c_roll=C_ROLL)
+ROLL = default_robot().with_parameters({"c_roll": C_ROLL})
 
 
 def fixed_shape(r) -> Gait:
@@ -138,7 +139,7 @@ def test_glide_decays_at_the_closed_form_rate(reduced_roll, full_roll, r):
 
     q0 = np.array([0.0, 0.0, 0.0, *r])
     rate = icr_decay_rate(full_roll, q0)
-    res = simulate_gait(GaitProblem("glide", fixed_shape(r), 2.0, p0=1.5, params=ROLL))
+    res = simulate_gait(GaitProblem("glide", fixed_shape(r), 2.0, p0=1.5, robot=ROLL))
     np.testing.assert_allclose(res.p, 1.5 * np.exp(rate * res.t), rtol=1e-10)
     gdot0 = consistent_group_velocity(full_roll, q0, np.zeros(4), 1.5)
     xf = simulate_full_prescribed_shape(full_roll, fixed_shape(r), q0[:3], gdot0, 2.0)

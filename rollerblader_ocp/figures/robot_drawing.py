@@ -31,6 +31,7 @@ from rollerblader_ocp.figures.figure import (
     save,
     time_axis,
 )
+from rollerblader_ocp.figures.geometry import tex
 from rollerblader_ocp.model.mechanics import MechanicalModel, point_key, roll_key
 
 CONTACT_FRACTION = 0.3
@@ -186,7 +187,7 @@ def described_shape_figure(model: MechanicalModel, t: np.ndarray, r: np.ndarray,
     for ax, (kind, cols, names) in zip(axes, groups, strict=False):
         for j, (col, name) in enumerate(zip(cols, names, strict=True)):
             style = ("-", "--", ":", "-.")[j % 4]
-            ax.plot(t, r[:, col], style, color=f"C{j}", gid=name, label=name)
+            ax.plot(t, r[:, col], style, color=f"C{j}", gid=name, label=f"${tex(name)}$")
             if nodes is not None:
                 ax.plot(nodes[0], finite(nodes[1])[:, col], linestyle="none", marker="o",
                         markersize=2.5, color=f"C{j}", gid=f"{name}_nodes")

@@ -7,7 +7,10 @@ from dataclasses import asdict, dataclass, fields
 
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.limits import MAX_MAGNITUDE
-from rollerblader_ocp.robot.description import MIN_PARAMETER
+
+MIN_PARAMETER = 1e-12
+"""Smallest physical parameter accepted [kg, kg m^2, m] (1e-300 is refused: the mass
+matrix would be singular to working precision)."""
 
 DISSIPATIVE = ("c_roll",)
 """Parameters that may be 0 (the frictionless model)."""

@@ -87,9 +87,6 @@ MAX_CONTACTS = 16
 
 C_ROLL = "c_roll"
 """The reserved parameter of viscous rolling resistance at every contact [N s/m]."""
-MIN_PARAMETER = 1e-12
-"""Smallest positive physical parameter a problem may set [kg, kg m^2, m] (1e-300 would make
-the mass matrix singular to working precision)."""
 
 
 def check_name(name: object, what: str) -> str:
@@ -491,7 +488,7 @@ def check_coordinate(name: str, kind: str, lower: float, value: float, what: str
         raise InputError(f"{what} {name} = {value:g}: a prismatic coordinate must be in "
                          f"{where} m")
 
-__all__ = ["BODY_VELOCITY_NAMES", "BOUNDARY_KEYS", "C_ROLL", "DISPLACEMENT_NAMES", "MIN_PARAMETER",
+__all__ = ["BODY_VELOCITY_NAMES", "BOUNDARY_KEYS", "C_ROLL", "DISPLACEMENT_NAMES",
            "KEEP_OUT_GROUPS", "MAX_EXTENSION", "MOMENTUM_NAME", "POSE_NAMES", "RATE_SUFFIX",
            "RESERVED", "TIME_NAME", "Contact", "GeometryDefaults", "Inertial", "Joint", "Link",
            "RobotDescription", "check_coordinate", "check_name", "coordinate_domain",

@@ -12,12 +12,10 @@ from pathlib import Path
 from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.files.table import Table, bounded, is_number
 from rollerblader_ocp.robot.description import (
-    C_ROLL,
     CONTACTS,
     JOINTS,
     MAX_CONTACTS,
     MAX_LINKS,
-    MIN_PARAMETER,
     Contact,
     GeometryDefaults,
     Inertial,
@@ -223,9 +221,9 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
 
     Notes
     -----
-    A parameter the description gives a positive value (a mass, an inertia, a length) must
-    stay at least :data:`~rollerblader_ocp.robot.description.MIN_PARAMETER`; only ``c_roll``
-    and parameters the description itself sets to 0 may be 0.
+    Values are numbers >= 0; one that leaves a passive link without mass or inertia is
+    refused here, and one that makes the mass matrix singular when the model is built
+    (:class:`~rollerblader_ocp.model.mechanics.MechanicalModel`).
     """
     name = root.string("robot", DEFAULT_ROBOT)
     try:
@@ -235,15 +233,7 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
     table = root.table("parameters", required=False)
     if table is None:
         return robot
-    own = dict(robot.parameters)
-    values = {}
-    for k in list(table.data):
-        value = table.number(k, lo=0.0)
-        if (k != C_ROLL and own.get(k, 1.0) > 0.0 or value > 0.0) and value < MIN_PARAMETER:
-            raise table.fail(k, f"a number >= {MIN_PARAMETER:g} (SI units; robot {robot.name!r}"
-                             f" gives {k} = {own.get(k, 1.0):g})" if k != C_ROLL else
-                             f"0 (frictionless) or a number >= {MIN_PARAMETER:g}", value)
-        values[k] = value
+    values = {k: table.number(k, lo=0.0) for k in list(table.data)}
     table.finish()
     try:
         changed = robot.with_parameters(values)

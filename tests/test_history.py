@@ -12,13 +12,13 @@ import pytest
 from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.figures.solution import plot_convergence, write_solution_figures
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp.transcription import MultipleShooting, Ocp
-from rollerblader_ocp.model.mechanics import model_of
-from rollerblader_ocp.robot.registry import default_robot
 from rollerblader_ocp.results import directory as results
+from rollerblader_ocp.robot.registry import default_robot
 from tests.test_cli import write_small
 
 FIELDS = ("objective", "inf_pr", "inf_du", "alpha_pr", "mu")

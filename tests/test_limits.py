@@ -18,7 +18,6 @@ from rollerblader_ocp.motion.duration import check_simulation
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem
 from rollerblader_ocp.ocp.size import check_ocp, control_sizes, nlp_variables
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.registry import load_robot, named_robots
 from tests.conftest import with_method
 

@@ -14,8 +14,6 @@ from PIL import Image
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.figures.robot_drawing import drawing_for
-from rollerblader_ocp.model.mechanics import model_of
-from rollerblader_ocp.robot.registry import default_robot
 from rollerblader_ocp.figures.solution import (
     MAX_FRAMES,
     N_SNAPSHOTS,
@@ -28,11 +26,13 @@ from rollerblader_ocp.figures.solution import (
     write_animation,
     write_solution_figures,
 )
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.solution import MotionRecord
 from rollerblader_ocp.ocp.verify import REFINE, refined_grid
 from rollerblader_ocp.paper.oracle import FullModel
 from rollerblader_ocp.paper.parameters import Parameters
+from rollerblader_ocp.robot.registry import default_robot
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 FIGURES = ["motion.png", "shape.png", "inputs.png", "effort.png", "convergence.png",

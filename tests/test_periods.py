@@ -30,7 +30,6 @@ from rollerblader_ocp.ocp.problem import (
 )
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.verify import carried
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.registry import default_robot
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -23,11 +23,11 @@ from rollerblader_ocp.figures.simulation import (
     snapshot_times,
     write_simulation_figures,
 )
+from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.motion.simulation import GaitProblem, SimulationResult, simulate_gait
 from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
 from rollerblader_ocp.paper.oracle import FullModel
-from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.registry import default_robot
 

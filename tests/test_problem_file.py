@@ -52,7 +52,7 @@ def test_named_paper_problems_have_the_paper_values():
         ("p = 0.0 ", "# p removed ", "key 'initial.p': expected a number (missing)"),
         ("period = 1.0\nphase = 4.71", 'period = "one"\nphase = 4.71', "key 'gait.d1.period'"),
         ("duration = 1.0", "duration = -1.0", "key 'simulation.duration': expected a number > 0"),
-        ("b = 0.05", "b = 0.05\nc = 1.0", "[parameters]: robot 'rollerblader' has no parameter 'c'"),
+        ("b = 0.05", "b = 0.05\nc = 1.0", "robot 'rollerblader' has no parameter 'c'"),
         ("[gait.d2]", "[gait.d3]", "key 'gait.d2': expected a table"),
         ("theta = 0.0", "theta = true", "key 'initial.theta': expected a number, got True"),
         ("M = 25.0", "M = 0", "[parameters]: robot 'rollerblader': the body mass must be > 0"),

@@ -210,7 +210,6 @@ def test_the_three_skate_optimum_is_unstable_and_verified_by_the_strict_resimula
 
     from rollerblader_ocp.motion.simulation import simulate_ode
     from rollerblader_ocp.ocp.control_model import control_model
-    from rollerblader_ocp.paper.parameters import Parameters
 
     directory = ROOT / "results" / "three_skate_forward"
     summary = json.loads((directory / "solution.json").read_text())

@@ -16,7 +16,6 @@ from rollerblader_ocp.motion.simulation import (
     simulate_gait,
     simulate_ode,
 )
-from rollerblader_ocp.paper.parameters import Parameters
 from rollerblader_ocp.robot.registry import default_robot
 
 

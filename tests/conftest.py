@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from rollerblader_ocp.model import ReducedModel
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
 from rollerblader_ocp.paper.oracle import FullModel
 
@@ -19,7 +20,7 @@ def paper_gait(kind: str) -> Gait:
     """The paper's forward ("forward") or rotary ("rotary") gait, Section V."""
     d = Channel(0.125, 0.025, 1.0, PHASE_D)
     g1 = Channel(0.0, -0.8 if kind == "forward" else 0.8, 1.0, 0.0)
-    return Gait(g1, d, Channel(0.0, 0.8, 1.0, 0.0), d)
+    return Gait(R_NAMES, (g1, d, Channel(0.0, 0.8, 1.0, 0.0), d))
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -20,12 +20,8 @@ from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.velocities import body_constraints
-from rollerblader_ocp.motion.gait import Channel
-from rollerblader_ocp.motion.robot_simulation import (
-    RobotGait,
-    RobotSimulationProblem,
-    simulate_robot,
-)
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 from rollerblader_ocp.robot import registry
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,7 +101,7 @@ def test_the_symmetric_skating_gait_goes_straight_by_the_closed_form():
     # mirror symmetry: xi = (v, 0, 0) and leg 2's skate gives v = -d2dot / u2_x (the hand
     # row with xi_y = xi_theta = 0), a quadrature independent of the model
     problem = symmetric_skate()
-    sim = simulate_robot(problem)
+    sim = simulate(problem)
     q = sim.trajectory.q
     assert np.max(np.abs(q[:, 1])) < 1e-10 and np.max(np.abs(q[:, 2])) < 1e-10
     assert np.max(np.abs(q[:, 4] - q[:, 6])) < 1e-8  # d1 follows d2 exactly
@@ -127,10 +123,10 @@ def test_the_multiplier_equations_with_d1_free_follow_the_kinematic_route():
     # with d1 undriven (no input) the Lagrange-d'Alembert equations have a unique solution,
     # and the four skates leave it no freedom: the same motion, from a second derivation
     problem = symmetric_skate()
-    kin = simulate_robot(problem)
-    full = simulate_robot(RobotSimulationProblem(
-        "f", problem.robot, problem.gait, problem.duration, route="full",
-        xi0=(None, None, None), undriven=(("d1", 0.11, None),)))
+    kin = simulate(problem)
+    full = simulate(SimulationProblem(
+        "f", problem.gait, problem.duration, route="full",
+        xi0=(None, None, None), undriven=(("d1", 0.11, None),), robot=problem.robot))
     assert np.max(np.abs(kin.trajectory.q - full.trajectory.q)) < 1e-6
 
 
@@ -140,9 +136,9 @@ def test_an_asymmetric_gait_turns_the_platform_and_every_skate_still_rolls():
                 Channel(0.15, 0.03, 1.0, 0.5), Channel(0.0, 0.25, 0.8, 2.0),
                 Channel(0.15, 0.04, 1.0, 2.5), Channel(-0.1, 0.2, 1.0, 0.3),
                 Channel(0.15, 0.02, 0.5, 0.0))
-    gait = RobotGait(("gamma1", "gamma2", "d2", "gamma3", "d3", "gamma4", "d4"), channels)
-    sim = simulate_robot(RobotSimulationProblem("a", robot, gait, 2.0, route="kinematic",
-                                                undriven=(("d1", 0.15, None),)))
+    gait = Gait(("gamma1", "gamma2", "d2", "gamma3", "d3", "gamma4", "d4"), channels)
+    sim = simulate(SimulationProblem("a", gait, 2.0, route="kinematic",
+                                                undriven=(("d1", 0.15, None),), robot=robot))
     traj = sim.trajectory
     assert abs(traj.q[-1, 2]) > 1e-3  # it turns
     worst = 0.0
@@ -159,12 +155,12 @@ def test_driving_every_joint_of_four_skates_is_refused_with_the_reason():
     problem = symmetric_skate()
     channels = (*problem.gait.channels[:1], Channel(0.15, 0.0, 1.0, 0.0),
                 *problem.gait.channels[1:])
-    gait = RobotGait(problem.robot.coordinates, channels)
+    gait = Gait(problem.robot.coordinates, channels)
     with pytest.raises(InputError, match="shape-velocity constraints .* fix d1"):
-        simulate_robot(RobotSimulationProblem("k", problem.robot, gait, 1.0,
-                                              route="kinematic"))
+        simulate(SimulationProblem("k", gait, 1.0,
+                                              route="kinematic", robot=problem.robot))
     with pytest.raises(InputError, match="statically indeterminate"):
-        simulate_robot(RobotSimulationProblem("f", problem.robot, gait, 1.0, route="full"))
+        simulate(SimulationProblem("f", gait, 1.0, route="full", robot=problem.robot))
 
 
 def test_the_committed_optimum_rolls_on_all_four_skates_by_the_hand_rows():
@@ -199,7 +195,7 @@ def test_legs_whose_lines_meet_in_one_point_are_refused_with_the_shape():
                 Channel(0.15, 0.04, 1.0, -math.pi / 2), Channel(-g, 0.0, 1.0, 0.0),
                 Channel(0.15, -0.04, 1.0, -math.pi / 2), Channel(g, 0.0, 1.0, 0.0),
                 Channel(0.15, -0.04, 1.0, -math.pi / 2))
-    gait = RobotGait(("gamma1", "gamma2", "d2", "gamma3", "d3", "gamma4", "d4"), channels)
+    gait = Gait(("gamma1", "gamma2", "d2", "gamma3", "d3", "gamma4", "d4"), channels)
     with pytest.raises(ComputationError, match="singular set"):
-        simulate_robot(RobotSimulationProblem("s", robot, gait, 1.0, route="kinematic",
-                                              undriven=(("d1", 0.11, None),)))
+        simulate(SimulationProblem("s", gait, 1.0, route="kinematic",
+                                              undriven=(("d1", 0.11, None),), robot=robot))

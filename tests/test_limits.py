@@ -63,7 +63,7 @@ def test_shipped_problems_pass_the_default_limits():
             check_simulation(gait, 1000, limits, source.path)
     for name in ("paper_forward", "paper_rotary"):
         source = rio.resolve(name)
-        check_simulation(rio.load_gait_problem(source), 1000, limits, source.path)
+        check_simulation(rio.load_simulation(source), 1000, limits, source.path)
 
 
 def test_too_many_intervals_names_file_key_value_limit_and_flag():
@@ -121,7 +121,7 @@ def test_each_ocp_size_is_limited(changes, key, limit):
 
 
 def test_gait_boundary_time_is_limited():
-    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gait = rio.load_simulation(rio.resolve("paper_forward"))
     shape = (0.0, 0.1, 0.0, 0.1)
     problem = OcpProblem("x", GaitBoundary(gait, 101.0), BoundaryState((0.1, 0, 0, *shape)))
     text = message(check_ocp, problem, Limits(), SRC)
@@ -157,7 +157,7 @@ def test_the_snakeboard_nlp_is_counted_with_its_own_sizes():
 
 
 def test_simulation_limits():
-    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gait = rio.load_simulation(rio.resolve("paper_forward"))
     long = dataclasses.replace(gait, duration=300.0)
     text = message(check_simulation, long, 1000, Limits(), SRC)
     assert "key 'simulation.duration': 300.0" in text and "integration_steps=N" in text
@@ -215,7 +215,7 @@ def test_hall_basis_size_matches_the_basis():
 
 
 def test_too_short_durations_are_refused():
-    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gait = rio.load_simulation(rio.resolve("paper_forward"))
     text = message(check_simulation, dataclasses.replace(gait, duration=1e-300), 1000, Limits(),
                    SRC)
     assert "key 'simulation.duration': 1e-300 s is shorter than one integration step" in text

@@ -10,7 +10,7 @@ import pytest
 
 from rollerblader_ocp.core.integrators import rk4
 from rollerblader_ocp.inputs import problem_file as rio
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import gait_effort, gait_inputs
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.problem import BoundaryState, OcpProblem
@@ -55,14 +55,14 @@ def test_double_integrator_minimum_energy_closed_form():
 
 
 def test_gait_inputs_two_routes_agree():
-    gp = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gp = rio.load_simulation(rio.resolve("paper_forward"))
     t = np.array([0.013, 0.2, 0.31, 0.61, 0.9])  # off the singular instants 0, 0.5, 1
     np.testing.assert_allclose(gait_inputs(gp, t, "full"), gait_inputs(gp, t, "reduced"),
                                atol=1e-8)
 
 
 def test_paper_forward_effort_converges():
-    gp = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gp = rio.load_simulation(rio.resolve("paper_forward"))
     e1 = gait_effort(gp, np.ones(4), 1.0, panels=40)
     e2 = gait_effort(gp, np.ones(4), 1.0, panels=160)
     assert e1 == pytest.approx(e2, rel=1e-9)
@@ -167,8 +167,8 @@ def test_gait_guess_samples_the_gait():
 
 
 def test_gait_problem_dataclass_is_frozen():
-    gp = rio.load_gait_problem(rio.resolve("paper_forward"))
-    assert isinstance(gp, GaitProblem)
+    gp = rio.load_simulation(rio.resolve("paper_forward"))
+    assert isinstance(gp, SimulationProblem)
     with pytest.raises(AttributeError):
         gp.duration = 2.0
 

@@ -16,8 +16,9 @@ from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import compose, relative_pose
 from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
-from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_cycle
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.periods import check_periods, repeated_optimum
@@ -192,8 +193,8 @@ def test_repeated_periods_are_the_first_carried(periodic_full):
 # ---------------------------------------------------------------- steady cycles
 def test_paper_gaits_are_steady_from_their_first_period():
     for kind, stride in (("forward", (0.20744293, 0, 0)), ("rotary", (0, 0, -4.14885869))):
-        frictionless = simulate_gait(GaitProblem(kind, paper_gait(kind), 1.0))
-        cycle = steady_cycle(GaitProblem(kind, paper_gait(kind), 1.0, robot=ROLL), 1.0)
+        frictionless = simulate(SimulationProblem(kind, paper_gait(kind), 1.0))
+        cycle = steady_cycle(SimulationProblem(kind, paper_gait(kind), 1.0, robot=ROLL), 1.0)
         # p = 0 by symmetry: the motion is kinematic, the stride independent of friction
         assert cycle.periods == 1 and cycle.p0 == 0.0 and cycle.periodicity < 1e-10
         np.testing.assert_allclose(cycle.stride, stride, atol=1e-8)
@@ -202,16 +203,16 @@ def test_paper_gaits_are_steady_from_their_first_period():
 
 
 def test_a_non_symmetric_gait_settles_into_a_steady_cycle():
-    gait = Gait(Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
-                Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0))
-    problem = GaitProblem("asym", gait, 1.0, robot=ROLL)
+    gait = Gait(R_NAMES, (Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
+                Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0)))
+    problem = SimulationProblem("asym", gait, 1.0, robot=ROLL)
     cycle = steady_cycle(problem, 1.0)
     assert cycle.periodicity < 1e-10 and cycle.periods > 1 and abs(cycle.p0) > 1.0
     assert cycle.bounded and cycle.effort == pytest.approx(cycle.effort_reduced, rel=1e-9)
     # the fixed point is attracting: plain repetition from p = 0 approaches it
     p, gaps = 0.0, []
     for _ in range(3):
-        p = float(simulate_gait(GaitProblem("asym", gait, 1.0, p0=p, robot=ROLL)).p[-1])
+        p = float(simulate(SimulationProblem("asym", gait, 1.0, p0=p, robot=ROLL)).p[-1])
         gaps.append(abs(p - cycle.p0))
     assert gaps[2] < gaps[1] < gaps[0]
     with pytest.raises(InputError, match="does not divide"):
@@ -221,8 +222,8 @@ def test_a_non_symmetric_gait_settles_into_a_steady_cycle():
 def test_driving_the_paper_gait_exactly_under_friction_needs_unbounded_forces():
     # near a singular instant t* the extension force grows like 1 / |t - t*|, so the
     # effort of the exact drive diverges; without friction it is bounded
-    rough = GaitProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
-    smooth = GaitProblem("forward", paper_gait("forward"), 1.0)
+    rough = SimulationProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
+    smooth = SimulationProblem("forward", paper_gait("forward"), 1.0)
     t = np.array([1e-3, 1e-4, 1e-5])
     f = gait_inputs(rough, t)[:, 1]
     np.testing.assert_allclose(f[1:] / f[:-1], 10.0, rtol=0.02)
@@ -235,7 +236,7 @@ def test_divergence_coefficient_closed_form():
     # lambda_i have x components lambda_i sin(gamma_i) ~ lambda_i gammadot t, which alone can
     # balance the rolling resistance c |v_s| of each skate (v_s = xi_x + d gammadot, the skate's
     # speed), and the leg force carries lambda: |f_d| t -> k = c |v_s| / |gammadot|
-    rough = GaitProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
+    rough = SimulationProblem("forward", paper_gait("forward"), 1.0, robot=ROLL)
     gammadot, d, xi_x = -0.8 * 2 * np.pi, 0.1, np.pi / 16  # paper forward gait at t = 0
     k = C_ROLL * abs(xi_x + d * gammadot) / abs(gammadot)
     t = np.array([1e-4, 1e-5])  # |f| t = k + O(t): Richardson-extrapolated to t = 0
@@ -322,11 +323,11 @@ def test_a_steady_cycle_stays_within_its_step_budget(monkeypatch):
     from rollerblader_ocp.core.errors import ComputationError
     from rollerblader_ocp.ocp import baseline
 
-    gait = Gait(Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
-                Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0))
+    gait = Gait(R_NAMES, (Channel(0.4, 0.2, 1.0, 0.3), Channel(0.125, 0.02, 1.0, 1.0),
+                Channel(-0.45, 0.15, 1.0, 2.0), Channel(0.125, 0.02, 0.5, 0.0)))
     monkeypatch.setattr(baseline, "STEADY_STEP_BUDGET", 2 * 2000)  # two periods of 2000 steps
     with pytest.raises(ComputationError, match="within 2 periods of 1 s"):
-        steady_cycle(GaitProblem("asym", gait, 1.0, robot=ROLL), 1.0)
+        steady_cycle(SimulationProblem("asym", gait, 1.0, robot=ROLL), 1.0)
 
 
 def test_strong_rolling_resistance_failure_says_why(tmp_path, capsys):

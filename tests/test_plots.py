@@ -24,8 +24,9 @@ from rollerblader_ocp.figures.simulation import (
     write_simulation_figures,
 )
 from rollerblader_ocp.model.mechanics import model_of
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
-from rollerblader_ocp.motion.simulation import GaitProblem, SimulationResult, simulate_gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, SimulationResult, simulate
 from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
 from rollerblader_ocp.paper.oracle import FullModel
 from rollerblader_ocp.paper.parameters import Parameters
@@ -35,18 +36,18 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 GHOST_ARTISTS = 9
 """Artists of one drawn rollerblader: body, heading, centre, four link segments, two skates."""
 D = Channel(0.125, 0.025, 1.0, 3.0 * math.pi / 2.0)
-FORWARD = Gait(Channel(0.0, -0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
-ROTARY = Gait(Channel(0.0, 0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D)
+FORWARD = Gait(R_NAMES, (Channel(0.0, -0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D))
+ROTARY = Gait(R_NAMES, (Channel(0.0, 0.8, 1.0, 0.0), D, Channel(0.0, 0.8, 1.0, 0.0), D))
 
 
 @pytest.fixture(scope="module")
 def forward():
-    return simulate_gait(GaitProblem("paper_forward", FORWARD), steps_per_second=200)
+    return simulate(SimulationProblem("paper_forward", FORWARD), steps_per_second=200)
 
 
 @pytest.fixture(scope="module")
 def rotary():
-    return simulate_gait(GaitProblem("paper_rotary", ROTARY), steps_per_second=200)
+    return simulate(SimulationProblem("paper_rotary", ROTARY), steps_per_second=200)
 
 
 def _axes():
@@ -129,10 +130,10 @@ def test_snapshot_times(forward, rotary):
     np.testing.assert_array_equal(snapshot_times(forward), PAPER_FORWARD_TIMES)
     # 0.99 s is within 2 % of the 1 s end, so no extra instant is added.
     np.testing.assert_array_equal(snapshot_times(rotary), PAPER_ROTARY_TIMES)
-    short = simulate_gait(GaitProblem("short", FORWARD, duration=0.5), steps_per_second=50)
+    short = simulate(SimulationProblem("short", FORWARD, duration=0.5), steps_per_second=50)
     np.testing.assert_array_equal(snapshot_times(short), (0.0, 0.05, 0.31, 0.46, 0.5))
-    other = Gait(Channel(0.0, 0.5, 1.0, 0.0), D, Channel(0.1, 0.3, 1.0, 0.0), D)
-    res = simulate_gait(GaitProblem("generic", other, duration=0.6), steps_per_second=50)
+    other = Gait(R_NAMES, (Channel(0.0, 0.5, 1.0, 0.0), D, Channel(0.1, 0.3, 1.0, 0.0), D))
+    res = simulate(SimulationProblem("generic", other, duration=0.6), steps_per_second=50)
     np.testing.assert_allclose(snapshot_times(res), np.linspace(0.0, 0.6, 8))
 
 
@@ -235,7 +236,8 @@ def _broken(result: SimulationResult, start: int) -> SimulationResult:
     for arr in (q, qdot, xi, p):
         arr[start:] = np.nan
     q[start // 2, 0] = np.inf
-    return SimulationResult(result.problem, Trajectory(traj.t, q, qdot, None, traj.model), p, xi)
+    return SimulationResult(result.problem, Trajectory(traj.t, q, qdot, None, traj.model),
+                            xi=xi, p=p)
 
 
 @pytest.mark.parametrize("start", [0, 37])

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def load(path: Path):
-    return rio.load_gait_problem(rio.resolve(str(path)))
+    return rio.load_simulation(rio.resolve(str(path)))
 
 
 def edited(tmp_path: Path, old: str, new: str, name: str = "edited.toml") -> Path:
@@ -35,9 +35,10 @@ def test_named_paper_problems_have_the_paper_values():
     fwd = load(ROOT / "problems" / "paper_forward.toml")
     rot = load(ROOT / "problems" / "paper_rotary.toml")
     assert fwd.gait.symmetry() == "symmetric" and rot.gait.symmetry() == "antisymmetric"
-    assert fwd.gait.gamma1.amplitude == -0.8 and fwd.gait.gamma2.amplitude == 0.8
-    assert rot.gait.gamma1.amplitude == 0.8
-    assert fwd.gait.d1.phase == pytest.approx(1.5 * math.pi, abs=1e-14)
+    assert fwd.gait.channel("gamma1").amplitude == -0.8
+    assert fwd.gait.channel("gamma2").amplitude == 0.8
+    assert rot.gait.channel("gamma1").amplitude == 0.8
+    assert fwd.gait.channel("d1").phase == pytest.approx(1.5 * math.pi, abs=1e-14)
     r0, _, _ = fwd.gait.evaluate(0.0)
     assert r0 == pytest.approx([0.0, 0.1, 0.0, 0.1], abs=1e-15)  # paper's initial shape
     assert (fwd.g0, fwd.p0, fwd.duration) == ((0.0, 0.0, 0.0), 0.0, 1.0)
@@ -49,7 +50,7 @@ def test_named_paper_problems_have_the_paper_values():
 @pytest.mark.parametrize(
     ("old", "new", "message"),
     [
-        ("p = 0.0 ", "# p removed ", "key 'initial.p': expected a number (missing)"),
+        ("p = 0.0 ", "p = false ", "key 'initial.p': expected a number"),
         ("period = 1.0\nphase = 4.71", 'period = "one"\nphase = 4.71', "key 'gait.d1.period'"),
         ("duration = 1.0", "duration = -1.0", "key 'simulation.duration': expected a number > 0"),
         ("b = 0.05", "b = 0.05\nc = 1.0", "robot 'rollerblader' has no parameter 'c'"),

@@ -14,30 +14,27 @@ from conftest import three_skate_text
 from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.quadrature import gauss_panels
-from rollerblader_ocp.motion.gait import Channel
-from rollerblader_ocp.motion.robot_simulation import (
-    RobotGait,
-    RobotSimulationProblem,
-    simulate_robot,
-)
+from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 from rollerblader_ocp.robot.registry import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 A_PSI, A_PHI = 1.0, 0.5
 
 
-def snake_gait(phase: float) -> RobotGait:
+def snake_gait(phase: float) -> Gait:
     """Rotor ``sin(2 pi t)``, steering ``+-0.5 sin(2 pi t + phase)`` (phi_b = -phi_f)."""
     robot = load_robot("snakeboard")
-    return RobotGait(robot.coordinates, (Channel(0.0, A_PSI, 1.0, 0.0),
-                                         Channel(0.0, A_PHI, 1.0, phase),
-                                         Channel(0.0, -A_PHI, 1.0, phase)))
+    return Gait(robot.coordinates, (Channel(0.0, A_PSI, 1.0, 0.0),
+                                    Channel(0.0, A_PHI, 1.0, phase),
+                                    Channel(0.0, -A_PHI, 1.0, phase)))
 
 
 def run(route: str, phase: float, duration: float = 3.0, **kw):
     robot = load_robot("snakeboard")
-    return simulate_robot(RobotSimulationProblem("s", robot, snake_gait(phase), duration,
-                                                 route=route, **kw))
+    return simulate(SimulationProblem("s", snake_gait(phase), duration, route=route,
+                                      robot=robot, **kw))
 
 
 def test_reduced_and_full_routes_agree_on_the_drive_gait():
@@ -73,14 +70,14 @@ def test_quadrature_gait_returns_its_momentum_and_drives_straight():
 def test_the_reduced_route_is_refused_for_the_sleigh():
     robot = load_robot("chaplygin_sleigh")
     with pytest.raises(InputError, match="fiber dimension 2"):
-        simulate_robot(RobotSimulationProblem("s", robot, RobotGait((), ()), 1.0))
+        simulate(SimulationProblem("s", Gait((), ()), 1.0, robot=robot))
 
 
 def test_an_initial_velocity_that_slips_is_refused():
     robot = load_robot("chaplygin_sleigh")
     with pytest.raises(InputError, match="violates the rolling constraints"):
-        simulate_robot(RobotSimulationProblem("s", robot, RobotGait((), ()), 1.0, route="full",
-                                              xi0=(0.0, 1.0, 0.0)))
+        simulate(SimulationProblem("s", Gait((), ()), 1.0, route="full",
+                                              xi0=(0.0, 1.0, 0.0), robot=robot))
 
 
 def test_simulate_the_shipped_robot_gaits_from_the_cli(tmp_path, capsys):
@@ -102,7 +99,8 @@ def test_simulate_the_shipped_robot_gaits_from_the_cli(tmp_path, capsys):
     s = json.loads(capsys.readouterr().out)
     assert s["robot"] == "snakeboard" and s["route"] == "reduced" and s["x"] > 5.0
     assert s["max_constraint_residual"] < 1e-9
-    assert sorted(s["figures"]) == ["shape.png", "snapshots.png", "velocity.png"]
+    assert sorted(s["figures"]) == ["path.png", "shape.png", "snapshots.png", "theta.png",
+                                    "velocity.png"]
 
 
 def test_three_skates_move_kinematically_and_the_full_route_agrees():
@@ -115,15 +113,15 @@ def test_three_skates_move_kinematically_and_the_full_route_agrees():
     from rollerblader_ocp.robot.schema import robot_description
 
     robot = robot_description("tri", Path("tri.toml"), tomllib.loads(three_skate_text()))
-    gait = RobotGait(robot.coordinates, (Channel(0.0, 0.4, 1.0, 0.0),
+    gait = Gait(robot.coordinates, (Channel(0.0, 0.4, 1.0, 0.0),
                                          Channel(0.0, 0.3, 1.0, 1.0),
                                          Channel(0.1, 0.2, 0.5, 2.0)))
-    kin = simulate_robot(RobotSimulationProblem("k", robot, gait, 2.0, route="kinematic"))
+    kin = simulate(SimulationProblem("k", gait, 2.0, route="kinematic", robot=robot))
     r0, rdot0, _ = gait.evaluate(np.zeros(1))
     xi0 = np.asarray(KinematicModel(MechanicalModel(robot)).body_velocity(r0[0], rdot0[0]),
                      dtype=float).ravel()
-    full = simulate_robot(RobotSimulationProblem("f", robot, gait, 2.0, route="full",
-                                                 xi0=tuple(xi0)))
+    full = simulate(SimulationProblem("f", gait, 2.0, route="full",
+                                                 xi0=tuple(xi0), robot=robot))
     assert np.max(np.abs(kin.trajectory.q - full.trajectory.q)) < 1e-6
     assert float(np.max(kin.trajectory.constraint_residual())) < 1e-10
     assert np.max(np.abs(kin.trajectory.q[-1, :3])) > 1e-3  # the shape loop moved the body
@@ -136,9 +134,9 @@ def test_an_undriven_joint_moves_freely_and_energy_is_conserved():
     from rollerblader_ocp.model.mechanics import MechanicalModel
 
     robot = load_robot("roller_racer")
-    sim = simulate_robot(RobotSimulationProblem(
-        "coast", robot, RobotGait((), ()), 3.0, route="full", xi0=(0.5, None, None),
-        undriven=(("phi", 0.3, 0.4),)))
+    sim = simulate(SimulationProblem(
+        "coast", Gait((), ()), 3.0, route="full", xi0=(0.5, None, None),
+        undriven=(("phi", 0.3, 0.4),), robot=robot))
     traj = sim.trajectory
     model = MechanicalModel(robot)
     energy = np.array([float(model.lagrangian(q, qd)) for q, qd in zip(traj.q, traj.qdot,
@@ -165,7 +163,8 @@ def test_a_simulation_file_leaves_a_coordinate_without_a_channel_to_the_route(tm
     ("[initial]\nphi = 5.0\n", "initial.phi': expected a number in \\[-1.2, 1.2\\]"),
     ("[initial]\nphi = 0.1\n[gait.phi]\noffset = 0.0\namplitude = 0.1\nperiod = 1.0\n",
      "phi is driven by its \\[gait.phi\\] channel"),
-    ("[gait.phi]\noffset = 0.0\namplitude = 0.1\nperiod = 1e-9\n", "key 'gait.phi': period"),
+    ("[gait.phi]\noffset = 0.0\namplitude = 0.1\nperiod = 1e-9\n",
+     "key 'gait.phi.period': expected a period >= 0.02 s"),
 ])
 def test_a_racer_gait_file_with_a_bad_start_is_refused_in_one_line(tmp_path, capsys, extra,
                                                                     message):
@@ -223,20 +222,44 @@ phase = 0.0
     return str(path)
 
 
-@pytest.mark.parametrize(("phi_f", "t_hit"), [
-    ("offset = 1.5707963267948966\namplitude = 0.0", 0.0),  # held on the set
-    # swept through it between two samples: 1.3 + 0.4 sin(2 pi t) = pi/2
-    ("offset = 1.3\namplitude = 0.4", math.asin((math.pi / 2 - 1.3) / 0.4) / (2 * math.pi)),
-])
-def test_a_reduced_route_through_the_singular_set_is_refused_with_shape_and_time(
-        tmp_path, capsys, phi_f, t_hit):
+def test_a_reduced_route_held_on_the_singular_set_is_refused_with_shape_and_time(
+        tmp_path, capsys):
     # issue 28: both axles across the board (phi_f = -phi_b = pi/2) make the wheels'
-    # constraints parallel; the reduced route used to run through it and exit 0
-    assert main(["simulate", _snakeboard_gait_file(tmp_path, phi_f), "--out",
-                 str(tmp_path / "out")]) == 2
+    # constraints parallel; a path that stays there leaves the body's motion undetermined
+    assert main(["simulate", _snakeboard_gait_file(
+        tmp_path, "offset = 1.5707963267948966\namplitude = 0.0"), "--out",
+        str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "held.toml: the driven shape meets the singular set" in err
+    assert err.count("\n") == 1 and "held.toml: the driven shape stays on the singular set" in err
     t = float(re.search(r"at t = ([0-9.e+-]+) s", err).group(1))
-    assert t == pytest.approx(t_hit, abs=2e-3)
+    assert t == pytest.approx(0.0, abs=2e-3)
     assert "phi_f = 1.571, phi_b = -1.571" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_removable_crossing_of_the_singular_set_is_integrated_through(tmp_path, capsys):
+    # issue 24: phi_f sweeps through pi/2 (1.3 + 0.4 sin(2 pi t)) with phi_b = -pi/2 held;
+    # eq. (16) drives p to 0 there and xi has a finite limit, so the Gauss-Legendre steps
+    # carry the motion through; CVODES on the same reduced equations (which never lands
+    # on the singular instant) agrees to its tolerance
+    import casadi as ca
+
+    from rollerblader_ocp.model.mechanics import model_of
+    from rollerblader_ocp.model.reduced import ReducedModel
+    from rollerblader_ocp.motion import routes
+
+    path = _snakeboard_gait_file(tmp_path, "offset = 1.3\namplitude = 0.4")
+    assert main(["simulate", path, "--out", str(tmp_path / "out"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    problem = rio.load_simulation(rio.resolve(path))
+    sim = simulate(problem)
+    assert summary["x"] == sim.final()["x"]
+    t_hit = math.asin((math.pi / 2 - 1.3) / 0.4) / (2 * math.pi)
+    assert abs(np.interp(t_hit, sim.t, sim.p)) < 1e-2 * np.max(np.abs(sim.p)) + 1e-12
+    reduced = ReducedModel(model_of(problem.robot))
+    t, z = ca.SX.sym("t"), ca.SX.sym("z", 4)
+    r, rdot, _ = problem.gait.evaluate(t)
+    Z = routes.integrate("check", z, t, reduced.driven_ode(z, r, rdot), [0, 0, 0, 0],
+                         sim.t[::10])
+    assert np.max(np.abs(Z[:, :3] - sim.g[::10])) < 1e-7
+    assert np.max(np.abs(sim.xi)) < 1.0  # bounded through the crossing

@@ -13,7 +13,7 @@ from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import ProblemFileError
 from rollerblader_ocp.inputs import problem_file as io
-from rollerblader_ocp.motion.robot_simulation import simulate_robot
+from rollerblader_ocp.motion.simulation import simulate
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.guess import gait_guess, shape_guess
 from rollerblader_ocp.ocp.method import MethodSpec
@@ -297,7 +297,7 @@ def test_a_shape_guess_follows_the_robots_own_gait_file_with_consistent_velociti
 def test_a_gait_guess_is_the_robots_simulation_from_the_problems_start():
     problem, gaits, model, t = _snakeboard_with("gait:snakeboard_drive")
     X, U = gait_guess(problem, model, t, gaits["snakeboard_drive"])
-    sim = simulate_robot(gaits["snakeboard_drive"], steps_per_second=400)  # same start, rest
+    sim = simulate(gaits["snakeboard_drive"], steps_per_second=400)  # same start, rest
     assert not U.any()
     Q, QD = model.to_full(X)
     for k, tk in enumerate(t):

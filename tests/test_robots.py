@@ -18,12 +18,8 @@ import numpy as np
 from rollerblader_ocp.inputs import problem_file as rio
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.velocities import body_constraints
-from rollerblader_ocp.motion.gait import Channel
-from rollerblader_ocp.motion.robot_simulation import (
-    RobotGait,
-    RobotSimulationProblem,
-    simulate_robot,
-)
+from rollerblader_ocp.motion.gait import Channel, Gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 from rollerblader_ocp.robot import registry
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,13 +32,13 @@ def shipped(name: str):
 def test_the_wheeled_skaters_rear_wheel_rolls_and_two_routes_agree():
     # rear wheel pair at (-xw, 0) rolling along the body: xi_y - xw xi_theta = 0 at the axle
     problem = shipped("wheeled_skater_stroke")
-    reduced = simulate_robot(problem)
+    reduced = simulate(problem)
     xw = dict(problem.robot.parameters)["xw"]
     xi = reduced.xi
     assert np.max(np.abs(xi[:, 1] - xw * xi[:, 2])) < 1e-10
     xi0 = tuple(float(v) for v in xi[0])
-    full = simulate_robot(RobotSimulationProblem("f", problem.robot, problem.gait,
-                                                 problem.duration, route="full", xi0=xi0))
+    full = simulate(SimulationProblem("f", problem.gait, problem.duration, route="full",
+                                      xi0=xi0, robot=problem.robot))
     assert np.max(np.abs(reduced.trajectory.q - full.trajectory.q)) < 1e-6
     assert np.hypot(*reduced.trajectory.q[-1, :2]) > 0.5  # the stroke moves it about a metre
 
@@ -66,7 +62,7 @@ def _power_balance(sim) -> tuple[float, float]:
 def test_the_trailers_free_hinge_keeps_the_power_balance():
     # no input at the hinge, no friction: the kinetic energy changes only by the work of the
     # driven joints' forces (the constraint forces do none); trapezoidal work on 800 steps
-    sim = simulate_robot(shipped("trailer_stroke"))
+    sim = simulate(shipped("trailer_stroke"))
     beta = sim.trajectory.q[:, sim.trajectory.model.robot.coordinates.index("beta") + 3]
     assert np.ptp(beta) > 0.5  # the cart swings out in the turn
     gained, work = _power_balance(sim)
@@ -81,13 +77,12 @@ def test_a_mirror_symmetric_stroke_keeps_the_free_cart_straight():
     ch = problem.gait.channels
     mirrored = (ch[0], ch[1], Channel(-ch[0].offset, -ch[0].amplitude, ch[0].period,
                                       ch[0].phase), ch[3])
-    gait = RobotGait(problem.gait.names, mirrored)
-    free = simulate_robot(RobotSimulationProblem("s", problem.robot, gait, 2.0, route="full",
-                                                 xi0=(None, None, None),
-                                                 undriven=(("beta", 0.0, None),)))
-    held = simulate_robot(RobotSimulationProblem(
-        "h", problem.robot, RobotGait((*gait.names, "beta"), (*mirrored, Channel(0, 0, 1, 0))),
-        2.0, route="full", xi0=(None, None, None)))
+    gait = Gait(problem.gait.names, mirrored)
+    free = simulate(SimulationProblem("s", gait, 2.0, route="full", xi0=(None, None, None),
+                                      undriven=(("beta", 0.0, None),), robot=problem.robot))
+    held = simulate(SimulationProblem(
+        "h", Gait((*gait.names, "beta"), (*mirrored, Channel(0, 0, 1, 0))),
+        2.0, route="full", xi0=(None, None, None), robot=problem.robot))
     assert np.max(np.abs(free.trajectory.q[:, 7])) < 1e-7
     assert np.max(np.abs(free.trajectory.q - held.trajectory.q)) < 1e-6
     assert free.trajectory.q[-1, 0] > 0.5
@@ -119,10 +114,10 @@ def test_the_three_skates_constraints_are_the_hand_derived_ones():
 
 def test_the_three_skates_wave_moves_kinematically_and_by_the_multiplier_equations():
     problem = shipped("three_skate_wave")
-    kin = simulate_robot(problem)
+    kin = simulate(problem)
     xi0 = tuple(float(v) for v in kin.xi[0])
-    full = simulate_robot(RobotSimulationProblem("f", problem.robot, problem.gait,
-                                                 problem.duration, route="full", xi0=xi0))
+    full = simulate(SimulationProblem("f", problem.gait, problem.duration, route="full",
+                                      xi0=xi0, robot=problem.robot))
     assert np.max(np.abs(kin.trajectory.q - full.trajectory.q)) < 1e-6
     assert abs(kin.trajectory.q[-1, 2]) > 0.5  # the travelling wave spins the platform
 
@@ -232,7 +227,7 @@ def test_the_sleigh_with_a_rotor_only_ever_speeds_up():
     # problems/sleigh_rotor_spin: xi_x' = a xi_theta^2 whatever the rotor does, so xi_x never
     # decreases and its gain is a int xi_theta^2 dt (trapezoid on the 200 Hz output)
     problem = shipped("sleigh_rotor_spin")
-    sim = simulate_robot(problem)
+    sim = simulate(problem)
     a = dict(problem.robot.parameters)["a"]
     xi, t = sim.xi, sim.trajectory.t
     assert np.min(np.diff(xi[:, 0])) > -1e-12

@@ -10,8 +10,9 @@ import pytest
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
-from rollerblader_ocp.motion.simulation import gait_state
+from rollerblader_ocp.motion.simulation import SimulationProblem, gait_state
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.problem import BoundaryState, Bounds, GaitBoundary, OcpProblem
 from rollerblader_ocp.paper.parameters import Parameters
@@ -34,7 +35,7 @@ def refusal(path: Path) -> str:
         if rio.problem_kind(source) == "ocp":
             rio.load_ocp_problem(source)
         else:
-            rio.load_gait_problem(source)
+            rio.load_simulation(source)
     assert isinstance(info.value, rio.ProblemFileError)
     text = str(info.value)
     assert text.startswith(f"{path}: ") and "\n" not in text and len(text) < 400
@@ -134,7 +135,7 @@ def test_reading_runs_no_numerics_and_resolving_matches_gait_state():
 
 
 def test_resolved_gait_boundary_is_checked_against_the_bounds():
-    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gait = rio.load_simulation(rio.resolve("paper_forward"))
     bounds = Bounds(((-0.5, 0.5), (0.1, 0.15), (-0.5, 0.5), (0.1, 0.15)))
     problem = OcpProblem("x", GaitBoundary(gait, 0.0), GaitBoundary(gait, 0.25), bounds=bounds)
     with pytest.raises(InputError) as info:
@@ -152,13 +153,15 @@ def test_resolved_gait_boundary_is_checked_against_the_bounds():
     lambda: Bounds(((-4.0, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))),
     lambda: Channel(0.0, 1.0, 1e-300, 0.0),
     lambda: Channel(0.0, 1e7, 1.0, 0.0),
-    lambda: Gait(Channel(0, 0.8, 1, 0), Channel(0.1, 0.2, 1, 0), Channel(0, 0.8, 1, 0),
-                 Channel(0.125, 0.025, 1, 0)),
-    lambda: Gait(Channel(3.0, 0.2, 1, 0), Channel(0.125, 0.025, 1, 0), Channel(0, 0.8, 1, 0),
-                 Channel(0.125, 0.025, 1, 0)),
+    lambda: SimulationProblem("d", Gait(R_NAMES, (
+        Channel(0, 0.8, 1, 0), Channel(0.1, 0.2, 1, 0), Channel(0, 0.8, 1, 0),
+        Channel(0.125, 0.025, 1, 0)))),
+    lambda: SimulationProblem("g", Gait(R_NAMES, (
+        Channel(3.0, 0.2, 1, 0), Channel(0.125, 0.025, 1, 0), Channel(0, 0.8, 1, 0),
+        Channel(0.125, 0.025, 1, 0)))),
     lambda: Parameters(m=1e7),
     lambda: Parameters(b=math.inf),
-    lambda: GaitBoundary(rio.load_gait_problem(rio.resolve("paper_forward")), math.nan),
+    lambda: GaitBoundary(rio.load_simulation(rio.resolve("paper_forward")), math.nan),
     lambda: OcpProblem("x", BoundaryState((0,) * 3 + (0, 0.1, 0, 0.1)),
                        BoundaryState((0,) * 3 + (0, 0.1, 0, 0.1)), horizon=math.inf),
 ])
@@ -168,7 +171,7 @@ def test_python_users_get_input_errors(build):
 
 
 def test_gait_boundary_skips_the_shape_check_until_resolved():
-    gait = rio.load_gait_problem(rio.resolve("paper_forward"))
+    gait = rio.load_simulation(rio.resolve("paper_forward"))
     tight = Bounds(((-0.1, 0.1), (0.1, 0.15), (-0.1, 0.1), (0.1, 0.15)))
     problem = OcpProblem("x", GaitBoundary(gait, 0.0), GaitBoundary(gait, 0.25), bounds=tight)
     assert problem.start.origin == "gait paper_forward at t = 0 s"

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 from conftest import C_ROLL, paper_gait
 
+from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait, closed_form_pose
 from rollerblader_ocp.motion.simulation import (
-    GaitProblem,
+    SimulationProblem,
     consistent_group_velocity,
+    simulate,
     simulate_full_prescribed_shape,
-    simulate_gait,
     simulate_ode,
 )
 from rollerblader_ocp.robot.registry import default_robot
@@ -21,12 +22,12 @@ from rollerblader_ocp.robot.registry import default_robot
 
 @pytest.fixture(scope="module")
 def forward():
-    return simulate_gait(GaitProblem("paper_forward", paper_gait("forward")))
+    return simulate(SimulationProblem("paper_forward", paper_gait("forward")))
 
 
 @pytest.fixture(scope="module")
 def rotary():
-    return simulate_gait(GaitProblem("paper_rotary", paper_gait("rotary")))
+    return simulate(SimulationProblem("paper_rotary", paper_gait("rotary")))
 
 
 def test_forward_gait_matches_quadrature(forward):
@@ -62,7 +63,7 @@ def test_initial_body_velocity_is_the_finite_limit(forward, rotary):
 
 
 def test_multiple_periods_scale(forward):
-    res = simulate_gait(GaitProblem("f3", paper_gait("forward"), duration=3.0))
+    res = simulate(SimulationProblem("f3", paper_gait("forward"), duration=3.0))
     assert res.g[-1, 0] == pytest.approx(3 * forward.g[-1, 0], abs=1e-8)
 
 
@@ -70,12 +71,12 @@ def random_gait(rng) -> Gait:
     """A smooth non-symmetric shape path that stays off the singular set."""
     def ch(offset, amp):
         return Channel(offset, amp, rng.uniform(0.6, 1.4), rng.uniform(0, 2 * math.pi))
-    return Gait(
+    return Gait(R_NAMES, (
         ch(rng.uniform(0.35, 0.5), rng.uniform(0.05, 0.25)),
         ch(0.125, rng.uniform(0.005, 0.025)),
         ch(-rng.uniform(0.35, 0.5), rng.uniform(0.05, 0.25)),
         ch(0.125, rng.uniform(0.005, 0.025)),
-    )
+    ))
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -83,7 +84,7 @@ def test_reduced_equals_full_prescribed_shape(full, reduced, seed):
     rng = np.random.default_rng(seed)
     gait = random_gait(rng)
     g0 = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-np.pi, np.pi))
-    res = simulate_gait(GaitProblem("random", gait, duration=1.0, g0=g0), steps_per_second=400)
+    res = simulate(SimulationProblem("random", gait, duration=1.0, g0=g0), steps_per_second=400)
     r0, rdot0, _ = gait.evaluate(0.0)
     gdot0 = consistent_group_velocity(full, np.concatenate([g0, r0]), rdot0, 0.0)
     xf = simulate_full_prescribed_shape(full, gait, g0, gdot0, 1.0)
@@ -127,7 +128,7 @@ ROLL = default_robot().with_parameters({"c_roll": C_ROLL})
 
 
 def fixed_shape(r) -> Gait:
-    return Gait(*(Channel(v, 0.0, 1.0, 0.0) for v in r))
+    return Gait(R_NAMES, tuple(Channel(v, 0.0, 1.0, 0.0) for v in r))
 
 
 @pytest.mark.parametrize("r", [(0.3, 0.12, -0.5, 0.13), (0.6, 0.1, 0.2, 0.15)])
@@ -138,7 +139,7 @@ def test_glide_decays_at_the_closed_form_rate(reduced_roll, full_roll, r):
 
     q0 = np.array([0.0, 0.0, 0.0, *r])
     rate = icr_decay_rate(full_roll, q0)
-    res = simulate_gait(GaitProblem("glide", fixed_shape(r), 2.0, p0=1.5, robot=ROLL))
+    res = simulate(SimulationProblem("glide", fixed_shape(r), 2.0, p0=1.5, robot=ROLL))
     np.testing.assert_allclose(res.p, 1.5 * np.exp(rate * res.t), rtol=1e-10)
     gdot0 = consistent_group_velocity(full_roll, q0, np.zeros(4), 1.5)
     xf = simulate_full_prescribed_shape(full_roll, fixed_shape(r), q0[:3], gdot0, 2.0)
@@ -148,7 +149,7 @@ def test_glide_decays_at_the_closed_form_rate(reduced_roll, full_roll, r):
 
 
 def test_frictionless_glide_keeps_its_momentum():
-    res = simulate_gait(GaitProblem("glide", fixed_shape((0.3, 0.12, -0.5, 0.13)), 2.0, p0=1.5))
+    res = simulate(SimulationProblem("glide", fixed_shape((0.3, 0.12, -0.5, 0.13)), 2.0, p0=1.5))
     np.testing.assert_allclose(res.p, 1.5, rtol=1e-12)
 
 
@@ -159,8 +160,8 @@ def test_reduced_equals_full_prescribed_shape_with_rolling_resistance(full_roll,
     gait = random_gait(rng)
     g0 = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-np.pi, np.pi))
     p0 = rng.uniform(-1, 1)
-    res = simulate_gait(GaitProblem("random", gait, 1.0, g0, p0, ROLL), steps_per_second=400)
-    free = simulate_gait(GaitProblem("random", gait, 1.0, g0, p0), steps_per_second=400)
+    res = simulate(SimulationProblem("random", gait, 1.0, g0, p0, ROLL), steps_per_second=400)
+    free = simulate(SimulationProblem("random", gait, 1.0, g0, p0), steps_per_second=400)
     r0, rdot0, _ = gait.evaluate(0.0)
     gdot0 = consistent_group_velocity(full_roll, np.concatenate([g0, r0]), rdot0, p0)
     xf = simulate_full_prescribed_shape(full_roll, gait, g0, gdot0, 1.0)

@@ -8,7 +8,7 @@ import pytest
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.layout import FULL_STATE, Q
-from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait, simulate_ode
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate, simulate_ode
 from rollerblader_ocp.motion.trajectory import Trajectory
 from tests.conftest import paper_gait, random_q
 
@@ -28,7 +28,7 @@ def torque_driven(full, rng, n=40, duration=0.4):
 def test_momentum_of_the_paper_gait_matches_the_integrated_one():
     # p from (q, qdot) by eq. (13) against p integrated by eq. (16): two routes.
     gait = paper_gait("forward")
-    sim = simulate_gait(GaitProblem("fwd", gait, 1.0, (0.0, 0.0, 0.0), 0.0))
+    sim = simulate(SimulationProblem("fwd", gait, 1.0, (0.0, 0.0, 0.0), 0.0))
     p = sim.trajectory.p()
     assert np.max(np.abs(p - sim.p)) < 1e-12
     # the body velocity from qdot equals eq. (15)'s (with its limits on the singular set)
@@ -38,9 +38,10 @@ def test_momentum_of_the_paper_gait_matches_the_integrated_one():
 
 def test_momentum_with_nonzero_p_matches(full):
     gait = paper_gait("forward")
-    g = gait.gamma1.__class__
-    shifted = gait.__class__(g(0.3, -0.3, 1.0, 0.0), gait.d1, g(-0.4, 0.2, 1.0, 0.5), gait.d2)
-    sim = simulate_gait(GaitProblem("p", shifted, 0.5, (0.1, -0.2, 0.3), 0.7))
+    g = type(gait.channel("gamma1"))
+    shifted = type(gait)(gait.names, (g(0.3, -0.3, 1.0, 0.0), gait.channel("d1"),
+                                      g(-0.4, 0.2, 1.0, 0.5), gait.channel("d2")))
+    sim = simulate(SimulationProblem("p", shifted, 0.5, (0.1, -0.2, 0.3), 0.7))
     assert np.max(np.abs(sim.trajectory.p() - sim.p)) < 1e-10
     assert abs(sim.p[-1] - 0.7) > 1e-3  # p really evolves, so the check is not vacuous
 

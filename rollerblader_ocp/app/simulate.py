@@ -16,12 +16,12 @@ from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.motion.duration import check_simulation
 from rollerblader_ocp.motion.gait import closed_form_pose
-from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
-from rollerblader_ocp.motion.simulation import SimulationResult, simulate_gait
+from rollerblader_ocp.motion.simulation import SimulationResult, simulate
 from rollerblader_ocp.results import directory as results
 
 STEPS_PER_SECOND = 1000
-"""Fixed Gauss-Legendre steps per simulated second of :func:`simulate_problem`."""
+"""Gauss-Legendre steps per simulated second of :func:`simulate_problem` on the reduced
+route, output samples per second on the others."""
 
 
 @dataclass(frozen=True)
@@ -34,22 +34,24 @@ class SimulationReport:
 
 
 def simulation_summary(result: SimulationResult, source: problem_file.ProblemSource) -> dict:
-    """JSON-ready summary of a simulation, with the closed-form check when one exists."""
+    """JSON-ready summary of a simulation, with the closed-form check when one exists (a
+    symmetric or antisymmetric gait of eq. 23 from rest, Section V)."""
     prob = result.problem
+    traj = result.trajectory
     summary = {
-        "name": prob.name,
-        "kind": "simulation",
-        "problem_file": problem_file.display_path(source.path),
-        **provenance(source),
-        **result.final(),
+        "name": prob.name, "kind": "simulation", "robot": prob.robot.name,
+        "robot_file": prob.robot.source, "problem_file": problem_file.display_path(source.path),
+        **provenance(source), **result.final(), "route": prob.route,
         "gait_symmetry": prob.gait.symmetry(),
         "xi_initial": [float(v) for v in result.xi[0]],
-        "max_abs_p": float(np.max(np.abs(result.p))),
-        "steps": len(result.t) - 1,
-        "parameters": dict(prob.robot.parameters),
+        "max_constraint_residual": float(np.max(traj.constraint_residual())),
+        "kinetic_energy": [float(traj.kinetic_energy()[0]), float(traj.kinetic_energy()[-1])],
+        "steps": traj.n - 1, "parameters": dict(prob.robot.parameters),
         "casadi_version": results.software_versions()["casadi"],
     }
-    if prob.gait.symmetry() is not None:
+    if result.p is not None:
+        summary["max_abs_p"] = float(np.max(np.abs(result.p)))
+    if prob.gait.symmetry() is not None and prob.p0 == 0.0:
         b = float(np.hypot(*prob.robot.pair(prob.robot.links[0].joint.anchor)))  # joint offset
         ref = closed_form_pose(prob.gait, prob.duration, b, prob.g0)
         summary["closed_form"] = {"x": ref[0], "y": ref[1], "theta": ref[2]}
@@ -105,12 +107,9 @@ def simulate_problem(
         with problem_file.attributed(source):
             check_simulation(gait_problem, steps_per_second, limits, source.path)
         target = output_dir(out, gait_problem.name, force, "simulation.json")
-        if isinstance(gait_problem, RobotSimulationProblem):
-            with problem_file.attributed(source):  # a refusal by the model names the file
-                return _simulate_robot(gait_problem, source, target, steps_per_second)
         try:
             with console.captured() as messages, problem_file.attributed(source):
-                result = simulate_gait(gait_problem, steps_per_second=steps_per_second)
+                result = simulate(gait_problem, steps_per_second=steps_per_second)
         except ComputationError as exc:
             raise ComputationError(f"{source.path}: {exc}") from None
         summary = simulation_summary(result, source)
@@ -119,35 +118,6 @@ def simulate_problem(
         with console.captured():
             results.write_simulation(target, result, summary, simulation_figures(result))
         return SimulationReport(result, summary, target)
-
-
-def _simulate_robot(problem: RobotSimulationProblem, source: problem_file.ProblemSource,
-                    target: Path, steps_per_second: int) -> SimulationReport:
-    """:func:`simulate_problem` for a described robot
-    (:mod:`rollerblader_ocp.motion.robot_simulation`)."""
-    from rollerblader_ocp.figures.robot_drawing import write_robot_simulation_figures
-
-    try:
-        with console.captured() as messages:
-            result = simulate_robot(problem, steps_per_second=min(steps_per_second, 200))
-    except ComputationError as exc:
-        raise ComputationError(f"{source.path}: {exc}") from None
-    traj = result.trajectory
-    summary = {
-        "name": problem.name, "kind": "simulation", "robot": problem.robot.name,
-        "robot_file": problem.robot.source, "problem_file": problem_file.display_path(source.path),
-        **provenance(source), **result.final(), "route": problem.route,
-        "xi_initial": [float(v) for v in result.xi[0]],
-        "max_constraint_residual": float(np.max(traj.constraint_residual())),
-        "kinetic_energy": [float(traj.kinetic_energy()[0]), float(traj.kinetic_energy()[-1])],
-        "steps": traj.n - 1, "parameters": dict(problem.robot.parameters),
-        "casadi_version": results.software_versions()["casadi"],
-        "result_dir": str(target), "solver_messages": list(messages),
-    }
-    with console.captured():
-        results.write_robot_simulation(target, result, summary,
-                                       lambda d: write_robot_simulation_figures(result, d))
-    return SimulationReport(result, summary, target)
 
 
 def _with_duration(problem, duration: float):

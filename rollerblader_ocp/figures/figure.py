@@ -28,7 +28,6 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 
-from rollerblader_ocp.core.layout import R
 from rollerblader_ocp.motion.trajectory import Trajectory, robot_geometry
 
 Geometry = Mapping[str, np.ndarray]
@@ -246,53 +245,7 @@ def _strip_legend(t0: float, labels: Sequence[str], colour: str = "C0",
 
 
 # --------------------------------------------------------------------------- shape
-def shape_figure(t: np.ndarray, r: np.ndarray, markers: bool,
-                 nodes: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[Figure, Axes, Axes]:
-    """Shape variables against time: ``gamma1, gamma2`` [rad] above ``d1, d2`` [m].
-
-    Parameters
-    ----------
-    t : (n,) array
-        Times [s].
-    r : (n, 4) array
-        Shape, in the order of :data:`rollerblader_ocp.core.layout.R`.
-    markers : bool
-        Mark the samples (circles for leg 1, squares for leg 2).
-    nodes : tuple of arrays, optional
-        ``(t_nodes, r_nodes)``: draw ``(t, r)`` as plain curves (a fine motion) and mark
-        these points instead (gids ``"gamma1_nodes"`` ...); ``markers`` is then ignored.
-
-    Returns
-    -------
-    tuple
-        The figure and its two axes (sharing the time axis).  Leg 2 is dashed so that
-        coincident curves stay visible; the lines carry gids ``"gamma1"``, ``"gamma2"``,
-        ``"d1"``, ``"d2"``.  Non-finite values leave gaps.
-    """
-    fig, (ax_g, ax_d) = new_figure((6.4, 5.0), nrows=2)
-    r = finite(r)
-    for ax, group, sym, unit in ((ax_g, "gamma", r"\gamma", "rad"), (ax_d, "d", "d", "m")):
-        handles = []
-        for i, name, colour, style, mark in zip(R.index(group), R.group_names(group),
-                                                ("C0", "C1"), ("-", "--"), ("o", "s"),
-                                                strict=True):
-            label = rf"${sym}_{name[-1]}$"
-            with_marks = markers and nodes is None
-            ax.plot(t, r[:, i], style, marker=mark if with_marks else None, color=colour,
-                    markersize=3, gid=name)
-            if nodes is not None:
-                ax.plot(nodes[0], finite(nodes[1])[:, i], linestyle="none", marker=mark,
-                        color=colour, markersize=3, gid=f"{name}_nodes")
-            handles.append(Line2D([], [], linestyle=style, color=colour, markersize=3,
-                                  marker=mark if (markers or nodes is not None) else None,
-                                  label=label))
-        ax.set_ylabel(rf"${sym}_1, {sym}_2$ [{unit}]")
-        ax.grid(True, linewidth=0.4, alpha=0.5)
-        ax.legend(handles=handles, fontsize="small", loc="best")
-    return fig, ax_g, ax_d
-
-
 __all__ = [
     "DPI", "GREY", "Geometry", "configuration", "draw_obstacles", "film_strip", "finite",
-    "finite_points", "finite_range", "new_figure", "save", "shape_figure", "time_axis",
+    "finite_points", "finite_range", "new_figure", "save", "time_axis",
 ]

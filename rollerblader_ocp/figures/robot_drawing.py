@@ -23,13 +23,10 @@ from matplotlib.patches import Polygon
 
 from rollerblader_ocp.figures.figure import (
     Geometry,
-    film_strip,
     finite,
     finite_points,
     finite_range,
     new_figure,
-    save,
-    time_axis,
 )
 from rollerblader_ocp.figures.geometry import tex
 from rollerblader_ocp.model.mechanics import MechanicalModel, point_key, roll_key
@@ -217,55 +214,5 @@ def described_inputs_figure(model: MechanicalModel, t: np.ndarray, u: np.ndarray
     return fig, axes
 
 
-def write_robot_simulation_figures(result, directory) -> list:
-    """``snapshots.png`` (film strip), ``shape.png`` (if the robot has joints) and
-    ``velocity.png`` of a simulation.
-
-    Parameters
-    ----------
-    result : RobotSimulation
-        The simulated motion.
-    directory : Path
-        An existing directory.
-    """
-    from pathlib import Path
-
-    directory = Path(directory)
-    traj, model = result.trajectory, result.trajectory.model
-    drawing = drawing_for(model)
-    pose = traj.pose
-    title = (f"{result.problem.name}: {model.robot.name}, net dx = {pose[-1, 0] - pose[0, 0]:.3g}"
-             f" m, dy = {pose[-1, 1] - pose[0, 1]:.3g} m, d$\\theta$ = "
-             f"{pose[-1, 2] - pose[0, 2]:.3g} rad")
-    paths = [directory / "snapshots.png", directory / "velocity.png"]
-    times = np.linspace(float(traj.t[0]), float(traj.t[-1]), 6)
-    film_strip(traj, times, title, paths[0], drawing=drawing)
-    if model.robot.coordinates:  # a robot without joints has no shape to show
-        fig, axes = described_shape_figure(model, traj.t, traj.shape)
-        time_axis(axes[-1], traj.t)
-        undriven = result.problem.undriven_names
-        what = "prescribed joint coordinates" if not undriven else (
-            f"joint coordinates ({', '.join(undriven)} by the {result.problem.route} route)")
-        axes[0].set_title(f"{result.problem.name}: {what}")
-        paths.insert(1, save(fig, directory / "shape.png") and directory / "shape.png")
-    fig, axes = new_figure((6.4, 4.6), nrows=2 if result.p is not None else 1)
-    xi = result.xi
-    for k, (name, style) in enumerate(zip(("xi_x [m/s]", "xi_y [m/s]", "xi_theta [rad/s]"),
-                                          ("-", "--", ":"), strict=True)):
-        axes[0].plot(traj.t, xi[:, k], style, color=f"C{k}", label=name, gid=f"xi{k}")
-    axes[0].set_ylabel("body velocity (eq. 5)")
-    axes[0].legend(fontsize="small")
-    axes[0].set_title(f"{result.problem.name}: body velocity"
-                      + (" and momentum" if result.p is not None else ""))
-    if result.p is not None:
-        axes[1].plot(traj.t, result.p, color="C3", gid="p")
-        axes[1].set_ylabel("momentum p (eq. 13)")
-    for ax in axes:
-        ax.grid(True, linewidth=0.4, alpha=0.5)
-    time_axis(axes[-1], traj.t)
-    save(fig, paths[-1])
-    return paths
-
-
 __all__ = ["DescribedDrawing", "described_inputs_figure", "described_shape_figure",
-           "drawing_for", "write_robot_simulation_figures"]
+           "drawing_for"]

@@ -29,10 +29,9 @@ from rollerblader_ocp.figures.figure import (
     finite_range,
     new_figure,
     save,
-    shape_figure,
     time_axis,
 )
-from rollerblader_ocp.figures.robot_drawing import drawing_for
+from rollerblader_ocp.figures.robot_drawing import described_shape_figure, drawing_for
 from rollerblader_ocp.motion.simulation import SimulationResult
 from rollerblader_ocp.motion.trajectory import TIME_TOL
 
@@ -196,7 +195,7 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     """
     x, y = finite(Q.take(result.trajectory.q, "position")).T
     fig, (ax,) = new_figure((6.4, 4.2))
-    ax.plot(x, y, "-", color="C0", linewidth=1.5, label="platform centre")
+    ax.plot(x, y, "-", color="C0", linewidth=1.5, label="body centre")
     ax.plot([x[0]], [y[0]], "o", color="C2", markersize=11, markerfacecolor="none",
             markeredgewidth=2.0, label=f"start, t = {result.t[0]:g} s")
     ax.plot([x[-1]], [y[-1]], "s", color="C3", markersize=7,
@@ -215,14 +214,14 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.set_title(f"{result.problem.name}: path of the platform centre\n"
+    ax.set_title(f"{result.problem.name}: path of the body centre\n"
                  f"net displacement dx = {_fmt(dx)} m, dy = {_fmt(dy)} m")
     ax.legend(fontsize="small", loc="best")
     return save(fig, path)
 
 
 def plot_shape(result: SimulationResult, path: str | Path | None = None) -> Figure:
-    """Shape variables against time (paper Figs. 3(b) and 5(b)).
+    """Joint coordinates against time (paper Figs. 3(b) and 5(b) for the paper's robot).
 
     Parameters
     ----------
@@ -234,17 +233,22 @@ def plot_shape(result: SimulationResult, path: str | Path | None = None) -> Figu
     Returns
     -------
     matplotlib.figure.Figure
-        Two rows sharing the time axis: ``gamma1, gamma2`` [rad] and ``d1, d2``
-        [m] (:func:`rollerblader_ocp.figures.figure.shape_figure`).
+        One row per joint kind (angles [rad], lengths [m]) sharing the time axis
+        (:func:`~rollerblader_ocp.figures.robot_drawing.described_shape_figure`), the
+        coordinates as gids.
     """
-    fig, ax_g, ax_d = shape_figure(result.t, result.r, markers=False)
-    time_axis(ax_d, result.t)
-    ax_g.set_title(f"{result.problem.name}: shape variables (driven inputs, eq. 23)")
+    model = result.trajectory.model
+    fig, axes = described_shape_figure(model, result.t, result.r)
+    time_axis(axes[-1], result.t)
+    undriven = result.problem.undriven_names
+    what = "joint coordinates (driven, eq. 23)" if not undriven else (
+        f"joint coordinates ({', '.join(undriven)} by the {result.problem.route} route)")
+    axes[0].set_title(f"{result.problem.name}: {what}")
     return save(fig, path)
 
 
 def plot_theta(result: SimulationResult, path: str | Path | None = None) -> Figure:
-    """Platform orientation against time (paper Fig. 5(a)).
+    """Body orientation against time (paper Fig. 5(a)).
 
     Parameters
     ----------
@@ -266,7 +270,7 @@ def plot_theta(result: SimulationResult, path: str | Path | None = None) -> Figu
     ax.set_ylabel(r"$\theta$ [rad]")
     time_axis(ax, t)
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.set_title(f"{result.problem.name}: platform orientation\n"
+    ax.set_title(f"{result.problem.name}: body orientation\n"
                  rf"$\theta$({t[-1]:g} s) = {_fmt(float(theta[-1]))} rad")
     return save(fig, path)
 
@@ -287,12 +291,14 @@ def plot_body_velocity(result: SimulationResult, path: str | Path | None = None)
         Three rows sharing the time axis: ``xi_x, xi_y`` [m/s] with the mean of
         ``xi_x`` dotted (the paper notes that ``xi_x`` is not constant for the
         forward gait), ``xi_theta`` [rad/s] with its mean dotted, and ``p``
-        [kg m^2/s] with its largest magnitude in the legend.  Rows whose data are
-        at round-off level are shown on a fixed minimum range.
+        [kg m^2/s] with its largest magnitude in the legend (reduced route only).  Rows
+        whose data are at round-off level are shown on a fixed minimum range.
     """
-    t, xi, p = result.t, finite(result.xi), finite(result.p)
+    t, xi = result.t, finite(result.xi)
     (xi_x, xi_y), xi_th = XI.take(xi, "linear").T, XI.take(xi, "angular")[:, 0]
-    fig, (ax_v, ax_w, ax_p) = new_figure((6.4, 6.6), nrows=3)
+    momentum = result.p is not None
+    fig, axes = new_figure((6.4, 6.6 if momentum else 4.6), nrows=3 if momentum else 2)
+    ax_v, ax_w = axes[:2]
     ax_v.plot(t, xi_x, "-", color="C0", label=r"$\xi_x$")
     ax_v.plot(t, xi_y, "--", color="C1", label=r"$\xi_y$")
     mean_x, mean_w = _time_mean(t, xi_x), _time_mean(t, xi_th)
@@ -303,15 +309,19 @@ def plot_body_velocity(result: SimulationResult, path: str | Path | None = None)
     _mean_line(ax_w, mean_w, "C2", rf"time mean of $\xi_\theta$ = {_fmt(mean_w)} rad/s")
     _min_span(ax_w, xi_th, 1.0)
     ax_w.set_ylabel(r"$\xi_\theta$ [rad/s]")
-    p_max = finite_range(np.abs(p), (np.nan, np.nan))[1]
-    ax_p.plot(t, p, "-", color="C3", label=rf"$p$ (max $|p|$ = {p_max:.2g})")
-    _min_span(ax_p, p, 1.0)
-    ax_p.set_ylabel(r"$p$ [kg m$^2$/s]")
-    for ax in (ax_v, ax_w, ax_p):
+    if momentum:
+        p = finite(result.p)
+        p_max = finite_range(np.abs(p), (np.nan, np.nan))[1]
+        axes[2].plot(t, p, "-", color="C3", label=rf"$p$ (max $|p|$ = {p_max:.2g})")
+        _min_span(axes[2], p, 1.0)
+        axes[2].set_ylabel(r"$p$ [kg m$^2$/s]")
+    for ax in axes:
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.legend(fontsize="small", loc="best")
-    time_axis(ax_p, t)
-    ax_v.set_title(f"{result.problem.name}: body velocity and generalized momentum")
+    time_axis(axes[-1], t)
+    ax_v.set_title(f"{result.problem.name}: body velocity"
+                   + (" and generalized momentum" if momentum else f" ({result.problem.route} "
+                      "route)"))
     return save(fig, path)
 
 
@@ -328,8 +338,8 @@ def write_simulation_figures(result: SimulationResult, outdir: str | Path) -> li
     Returns
     -------
     list of Path
-        ``snapshots.png`` (at :func:`snapshot_times`), ``path.png``,
-        ``shape.png``, ``theta.png`` and ``velocity.png`` inside ``outdir``.
+        ``snapshots.png`` (at :func:`snapshot_times`), ``path.png``, ``shape.png`` (for a
+        robot with joints), ``theta.png`` and ``velocity.png`` inside ``outdir``.
 
     Raises
     ------
@@ -339,13 +349,15 @@ def write_simulation_figures(result: SimulationResult, outdir: str | Path) -> li
     outdir = Path(outdir)
     if not outdir.is_dir():
         raise FileNotFoundError(f"output directory {outdir} does not exist")
-    paths = [outdir / f"{name}.png" for name in FIGURE_NAMES]
-    plot_snapshots(result, snapshot_times(result), paths[0])
-    plot_path(result, paths[1])
-    plot_shape(result, paths[2])
-    plot_theta(result, paths[3])
-    plot_body_velocity(result, paths[4])
-    return paths
+    names = [n for n in FIGURE_NAMES if n != "shape" or result.trajectory.model.robot.coordinates]
+    paths = {name: outdir / f"{name}.png" for name in names}  # no shape without joints
+    plot_snapshots(result, snapshot_times(result), paths["snapshots"])
+    plot_path(result, paths["path"])
+    if "shape" in paths:
+        plot_shape(result, paths["shape"])
+    plot_theta(result, paths["theta"])
+    plot_body_velocity(result, paths["velocity"])
+    return list(paths.values())
 
 
 __all__ = [

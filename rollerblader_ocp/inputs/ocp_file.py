@@ -17,8 +17,7 @@ from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
 from rollerblader_ocp.model.reduced import R_NAMES
-from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
@@ -44,7 +43,7 @@ from rollerblader_ocp.robot.description import (
 )
 from rollerblader_ocp.robot.schema import problem_robot
 
-GaitLoader = Callable[[str], GaitProblem | RobotSimulationProblem]
+GaitLoader = Callable[[str], SimulationProblem]
 RobotLoader = Callable[[str], RobotDescription]
 Boundary = BoundaryState | GaitBoundary
 
@@ -62,7 +61,7 @@ def _gait_boundary(table: Table, load_gait: GaitLoader, robot: RobotDescription
 
 
 def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
-          robot: RobotDescription | None = None) -> GaitProblem | RobotSimulationProblem:
+          robot: RobotDescription | None = None) -> SimulationProblem:
     """The gait ``name`` that ``key`` refers to, a gait file of the problem's own robot
     (``robot``; not checked when None); a failure names the file and the key."""
     try:
@@ -76,7 +75,7 @@ def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
     return gait
 
 
-def _check_period(table: Table, key: str, gait: GaitProblem, period: float) -> None:
+def _check_period(table: Table, key: str, gait: SimulationProblem, period: float) -> None:
     """A gait used for a steady cycle must have a shape that repeats after ``period``."""
     try:
         check_shape_period(gait, period)
@@ -302,14 +301,15 @@ def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...
     for g in guesses:
         if g.startswith(("gait:", "shape:")):
             gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait, robot)
-            if periodic and isinstance(gait, GaitProblem):  # from its steady cycle
+            if periodic and g.startswith("gait:") and gait.route == "reduced":  # steady cycle
                 _check_period(guess_table, "candidates", gait, settings["horizon"])
     if settings["baseline"] is not None:
         gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait, robot)
-        if not isinstance(gait, GaitProblem):
-            raise ocp_table.fail("baseline", f"a gait of eq. (23)'s family (a baseline is the "
-                                 f"steady cycle of a driven gait and its inverse-dynamics "
-                                 f"effort); robot {robot.name!r} has none", settings["baseline"])
+        if gait.route != "reduced" or robot.actuated != robot.coordinates:
+            raise ocp_table.fail("baseline", "a gait on the reduced route of a robot whose "
+                                 "joints are all actuated (a baseline is the steady cycle of "
+                                 "a driven gait and its inverse-dynamics effort)",
+                                 settings["baseline"])
         if periodic:  # the baseline is the gait's steady cycle: its shape must repeat
             _check_period(ocp_table, "baseline", gait, settings["horizon"])
 
@@ -340,7 +340,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     data : dict
         Parsed TOML.
     load_gait : callable
-        ``name -> GaitProblem`` for gaits referenced by ``[start]``, ``[end]``,
+        ``name -> SimulationProblem`` for gaits referenced by ``[start]``, ``[end]``,
         ``[guess]`` and ``[ocp] baseline``.
     load_robot : callable, optional
         ``name or file -> RobotDescription`` for ``robot = "..."`` (a described robot).

@@ -39,8 +39,7 @@ from rollerblader_ocp.files.reader import check_nesting, data_depth, read_bounde
 from rollerblader_ocp.inputs import schema
 from rollerblader_ocp.inputs.ocp_file import ocp_problem
 from rollerblader_ocp.inputs.sweep_file import parse_sweep
-from rollerblader_ocp.model.reduced import R_NAMES
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.robot.registry import load_robot
 from rollerblader_ocp.robot.schema import problem_robot
@@ -516,26 +515,14 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
-def load_gait_problem(source: ProblemSource, limits: Limits | None = None) -> GaitProblem:
-    """Build a :class:`GaitProblem` (eq. 23's gait family) from a resolved simulation file."""
-    problem = load_simulation(source, limits)
-    if not isinstance(problem, GaitProblem):
-        raise ProblemFileError(f"{source.path}: key 'gait': not a gait of eq. (23)'s family "
-                               f"(channels {', '.join(R_NAMES)})")
-    return problem
-
-
-def load_simulation(source: ProblemSource, limits: Limits | None = None):
-    """The simulation problem of a resolved simulation file, its robot's ``[parameters]``
-    applied: a :class:`GaitProblem` for a robot whose joint coordinates are eq. (23)'s
-    channels (:data:`~rollerblader_ocp.model.reduced.R_NAMES`, the default robot's), else
-    a :class:`~rollerblader_ocp.motion.robot_simulation.RobotSimulationProblem`."""
+def load_simulation(source: ProblemSource, limits: Limits | None = None) -> SimulationProblem:
+    """The :class:`~rollerblader_ocp.motion.simulation.SimulationProblem` of a resolved
+    simulation file, for the robot it names (by default the default robot), its
+    ``[parameters]`` applied."""
     root = schema.Table(source.path, source.data)
     robot = problem_robot(root, lambda name: load_robot(name, limits,
                                                         relative_to=source.path.parent))
-    if robot.coordinates == R_NAMES:
-        return schema.gait_problem(source.name, source.path, source.data, robot)
-    return schema.robot_gait_problem(source.name, source.path, source.data, robot)
+    return schema.simulation_problem(source.name, source.path, source.data, robot)
 
 
 def problem_kind(source: ProblemSource) -> str:
@@ -549,7 +536,7 @@ def problem_kind(source: ProblemSource) -> str:
 
 def load_ocp_problem(
     source: ProblemSource, limits: Limits | None = None,
-) -> tuple[OcpProblem, dict[str, GaitProblem]]:
+) -> tuple[OcpProblem, dict[str, SimulationProblem]]:
     """Build an :class:`OcpProblem` and load the gaits it refers to.
 
     Parameters
@@ -562,11 +549,11 @@ def load_ocp_problem(
     Returns
     -------
     tuple
-        The problem and a mapping from gait name to :class:`GaitProblem`.
+        The problem and a mapping from gait name to :class:`SimulationProblem`.
     """
-    gaits: dict[str, GaitProblem] = {}
+    gaits: dict[str, SimulationProblem] = {}
 
-    def load_gait(name: str) -> GaitProblem:
+    def load_gait(name: str) -> SimulationProblem:
         if name not in gaits:
             try:
                 ref = resolve(name, limits)

@@ -8,15 +8,14 @@ from pathlib import Path
 from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.core.limits import MIN_DURATION_S, MIN_STEPS_PER_PERIOD
 from rollerblader_ocp.files.table import Table
-from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.gait import Channel, Gait
-from rollerblader_ocp.motion.robot_simulation import RobotGait, RobotSimulationProblem
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.robot.description import (
     BODY_VELOCITY_NAMES,
     MOMENTUM_NAME,
     POSE_NAMES,
     RobotDescription,
+    coordinate_domain,
     rate_name,
 )
 from rollerblader_ocp.robot.schema import DEFAULT_ROBOT
@@ -26,51 +25,48 @@ DEFAULT_STEPS_PER_SECOND = 1000
 MIN_PERIOD = MIN_STEPS_PER_PERIOD / DEFAULT_STEPS_PER_SECOND
 
 
-def read_gait(root: Table, key: str = "gait") -> Gait:
-    """A ``[gait.<channel>]`` set of tables holding eq. (23)'s coefficients."""
-    table = root.table(key)
-    channels = {}
-    for name in R_NAMES:
-        ch = table.table(name)
-        offset, amplitude = ch.number("offset"), ch.number("amplitude")
-        period, phase = ch.number("period", positive=True), ch.number("phase")
-        if period < MIN_PERIOD:
-            raise ch.fail("period", f"a period >= {MIN_PERIOD:g} s (at least "
-                          f"{MIN_STEPS_PER_PERIOD} integration steps at the default "
-                          f"{DEFAULT_STEPS_PER_SECOND} steps/s)", period)
-        ch.finish()
-        envelope = _envelope_error(name, offset, amplitude)
-        if envelope:
-            raise table.fail(name, envelope, f"offset {offset:g}, amplitude {amplitude:g}")
-        channels[name] = Channel(offset, amplitude, period, phase)
-    table.finish()
-    return Gait(**channels)
-
-
-def _envelope_error(name: str, offset: float, amplitude: float) -> str | None:
-    """What the envelope ``offset +- amplitude`` of channel ``name`` must satisfy, if it fails."""
+def _channel(gait_table: Table, coordinate: str, joint) -> Channel:
+    """``[gait.<coordinate>]``: eq. (23)'s coefficients, the period resolved by the default
+    steps and the envelope ``offset +- |amplitude|`` inside the coordinate's physical domain
+    (:func:`~rollerblader_ocp.robot.description.coordinate_domain`)."""
+    ch = gait_table.table(coordinate)
+    offset, amplitude = ch.number("offset"), ch.number("amplitude")
+    period, phase = ch.number("period", positive=True), ch.number("phase", 0.0)
+    if period < MIN_PERIOD:
+        raise ch.fail("period", f"a period >= {MIN_PERIOD:g} s (at least "
+                      f"{MIN_STEPS_PER_PERIOD} integration steps at the default "
+                      f"{DEFAULT_STEPS_PER_SECOND} steps/s)", period)
+    ch.finish()
+    lo, _ = coordinate_domain(joint.kind, joint.bounds[0])
     reach = abs(amplitude)
-    if name.startswith("d") and not offset - reach > 0.0:
-        return "offset - |amplitude| > 0 (the leg extension must stay positive)"
-    if name.startswith("gamma") and not abs(offset) + reach < math.pi:
-        return "|offset| + |amplitude| < pi (the leg angle must stay in (-pi, pi))"
-    return None
+    if joint.kind == "prismatic" and lo == 0.0 and not offset - reach > 0.0:
+        envelope = "offset - |amplitude| > 0 (the leg extension must stay positive)"
+    elif joint.kind == "revolute" and not abs(offset) + reach < math.pi:
+        envelope = "|offset| + |amplitude| < pi (the joint angle must stay in (-pi, pi))"
+    else:
+        envelope = None
+    if envelope:
+        raise gait_table.fail(coordinate, envelope,
+                              f"offset {offset:g}, amplitude {amplitude:g}")
+    try:
+        return Channel(offset, amplitude, period, phase)
+    except InputError as exc:
+        raise ProblemFileError(f"{gait_table.source}: key 'gait.{coordinate}': {exc}") from None
 
 
-def gait_problem(name: str, path: Path, data: dict, robot: RobotDescription) -> GaitProblem:
-    """Build a :class:`GaitProblem` from a parsed simulation file of eq. (23)'s gait family.
+def simulation_problem(name: str, path: Path, data: dict, robot: RobotDescription
+                       ) -> SimulationProblem:
+    """Build a :class:`~rollerblader_ocp.motion.simulation.SimulationProblem` from a parsed
+    simulation file, for the robot it names (``robot = "..."``, by default the default robot;
+    its ``[parameters]`` applied by the I/O layer).
 
-    Parameters
-    ----------
-    name : str
-        Problem name.
-    path : Path
-        The file it came from (for error messages only).
-    data : dict
-        Parsed TOML.
-    robot : RobotDescription
-        The file's robot (``robot = "..."``, by default the default robot), its
-        ``[parameters]`` applied; its coordinates are the gait family's channels.
+    ``[gait.<coordinate>]`` gives a driven joint coordinate's channel (eq. 23); a coordinate
+    without one takes its start from ``[initial] <coordinate>`` (and, on the full route, its
+    rate from ``<coordinate>dot``) and moves by the route.  ``[simulation] route`` is
+    ``"reduced"`` (the default with two contacts; ``[initial] p``), ``"kinematic"`` (the
+    default with three or more; no initial velocity) or ``"full"`` (the default with a
+    passive joint; ``[initial] xi_x, xi_y, xi_theta``, any left out solved from the
+    constraints).  Every ``[initial]`` value defaults to 0.
 
     Raises
     ------
@@ -87,42 +83,6 @@ def gait_problem(name: str, path: Path, data: dict, robot: RobotDescription) -> 
     if duration < MIN_DURATION_S:
         raise sim.fail("duration", f"a duration >= {MIN_DURATION_S:g} s (one integration step "
                        f"at the default {DEFAULT_STEPS_PER_SECOND} steps/s)", duration)
-    sim.finish()
-    init = root.table("initial")
-    g0 = (init.number("x"), init.number("y"), init.number("theta"))
-    p0 = init.number("p")
-    init.finish()
-    gait = read_gait(root)
-    root.table("parameters", required=False)  # applied to the robot by the I/O layer
-    root.finish()
-    try:
-        return GaitProblem(name, gait, duration, g0, p0, robot)
-    except InputError as exc:
-        raise ProblemFileError(f"{path}: {exc}") from None
-
-
-def robot_gait_problem(name: str, path: Path, data: dict, robot):
-    """Build a :class:`~rollerblader_ocp.motion.robot_simulation.RobotSimulationProblem` from a
-    parsed simulation file that names a described robot (``robot = "..."``).
-
-    ``[gait.<coordinate>]`` gives a driven joint coordinate's channel; a coordinate without
-    one takes its start from ``[initial] <coordinate>`` (and, on the full route, its rate
-    from ``<coordinate>dot``) and moves by the route.  ``[simulation] route`` is
-    ``"reduced"`` (the default with two contacts; ``[initial] p``), ``"kinematic"`` (the
-    default with three or more; no initial velocity) or ``"full"`` (the default with a
-    passive joint; ``[initial] xi_x, xi_y, xi_theta``, any left out solved from the
-    constraints).
-
-    Raises
-    ------
-    ProblemFileError
-        On any missing, unknown or ill-typed key.
-    """
-    root = Table(path, data)
-    root.string("description", "")
-    root.string("robot")
-    sim = root.table("simulation")
-    duration = sim.number("duration", positive=True)
     route = sim.string("route", _default_route(robot), choices=("reduced", "full", "kinematic"))
     contacts = len(robot.contacts)
     if (route == "reduced" and contacts != 2) or (route == "kinematic" and contacts < 3):
@@ -136,38 +96,36 @@ def robot_gait_problem(name: str, path: Path, data: dict, robot):
     p0 = init.number(MOMENTUM_NAME, 0.0) if route == "reduced" else 0.0
     xi0 = tuple(init.number(k) if init.has(k) else None for k in BODY_VELOCITY_NAMES) \
         if route == "full" else (0.0, 0.0, 0.0)
-    gait_table = root.table("gait", required=False) or Table(path, {}, "gait.")
+    gait, undriven = _gait(root, init, robot, route)
+    init.finish()
+    root.table("parameters", required=False)  # applied to the robot by the I/O layer
+    root.finish()
+    try:
+        return SimulationProblem(name, gait, duration, g0, p0, robot, route, xi0, undriven)
+    except InputError as exc:
+        raise ProblemFileError(f"{path}: {exc}") from None
+
+
+def _gait(root: Table, init: Table, robot: RobotDescription, route: str):
+    """The ``[gait]`` channels in link order and the undriven coordinates from ``[initial]``."""
+    gait_table = root.table("gait", required=False) or Table(root.source, {}, "gait.")
     driven, channels, undriven = [], [], []
-    for coordinate in robot.coordinates:
+    for link in robot.links:
+        coordinate = link.joint.coordinate
         if not gait_table.has(coordinate):
             if route == "reduced":
                 raise gait_table.fail(coordinate, "a table: the reduced route drives every "
                                       "joint (on the full route a coordinate without a "
                                       "channel moves freely)", None)
-            bounds = robot.links[robot.coordinates.index(coordinate)].joint.bounds
-            undriven.append(_undriven(init, coordinate, route, bounds))
+            undriven.append(_undriven(init, coordinate, route, link.joint.bounds))
             continue
         if init.has(coordinate):
             raise init.fail(coordinate, f"no value: {coordinate} is driven by its "
                             f"[gait.{coordinate}] channel, which sets its start", None)
-        ch = gait_table.table(coordinate)
-        try:
-            channels.append(Channel(ch.number("offset"), ch.number("amplitude"),
-                                    ch.number("period", positive=True),
-                                    ch.number("phase", 0.0)))
-        except InputError as exc:
-            raise ProblemFileError(f"{path}: key 'gait.{coordinate}': {exc}") from None
-        ch.finish()
+        channels.append(_channel(gait_table, coordinate, link.joint))
         driven.append(coordinate)
     gait_table.finish()
-    init.finish()
-    root.table("parameters", required=False)  # applied to the robot by the I/O layer
-    root.finish()
-    try:
-        return RobotSimulationProblem(name, robot, RobotGait(tuple(driven), tuple(channels)),
-                                      duration, g0, route, p0, xi0, tuple(undriven))
-    except InputError as exc:
-        raise ProblemFileError(f"{path}: {exc}") from None
+    return Gait(tuple(driven), tuple(channels)), tuple(undriven)
 
 
 def _default_route(robot) -> str:

@@ -13,16 +13,16 @@ from rollerblader_ocp.core.limits import (
     refusal,
     source_text,
 )
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 
 
-def check_simulation(problem: GaitProblem, steps_per_second: int, limits: Limits,
+def check_simulation(problem: SimulationProblem, steps_per_second: int, limits: Limits,
                      source: str | os.PathLike) -> None:
     """Refuse a gait simulation that is too long or cannot resolve its gait.
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         The simulation.
     steps_per_second : int
         Integration steps per second it will run at.
@@ -54,8 +54,7 @@ def check_simulation(problem: GaitProblem, steps_per_second: int, limits: Limits
     if steps > limits.integration_steps:
         raise refusal(src, "simulation.duration", problem.duration, limits.integration_steps,
                       "integration_steps", f"{steps} steps at {steps_per_second} steps/s")
-    names = getattr(problem.gait, "names", ("gamma1", "d1", "gamma2", "d2"))
-    for name, channel in zip(names, problem.gait.channels, strict=True):
+    for name, channel in zip(problem.gait.names, problem.gait.channels, strict=True):
         if channel.period * steps_per_second < MIN_STEPS_PER_PERIOD:
             raise InputError(
                 f"{src}: key 'gait.{name}.period': {shown(channel.period)} s is shorter than "

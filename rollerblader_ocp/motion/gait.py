@@ -1,4 +1,5 @@
-"""Sinusoidal gaits of eq. (23) and the closed-form quadratures of Section V."""
+"""Sinusoidal gaits of eq. (23), one channel per driven coordinate, and the closed-form
+quadratures of Section V."""
 
 from __future__ import annotations
 
@@ -69,37 +70,33 @@ class Channel:
 
 @dataclass(frozen=True)
 class Gait:
-    """A shape trajectory ``r(t) = (gamma1, d1, gamma2, d2)(t)`` built from eq. (23).
+    """A prescribed shape ``r(t)``: one :class:`Channel` of eq. (23) per driven coordinate.
+
+    ``names`` are the driven joint coordinates in link order (every coordinate on the
+    reduced route); the others are left to the route of the simulation.
 
     Raises
     ------
     InputError
-        If a channel is not a :class:`Channel`, a leg extension can reach 0
-        (``offset - |amplitude| <= 0``) or a leg angle can reach +-pi
-        (``|offset| + |amplitude| >= pi``).
+        If the names and channels differ in number, a name repeats, or a channel is not a
+        :class:`Channel`.
     """
 
-    gamma1: Channel
-    d1: Channel
-    gamma2: Channel
-    d2: Channel
+    names: tuple[str, ...]
+    channels: tuple[Channel, ...]
 
     def __post_init__(self) -> None:
-        for name, ch in zip(R_NAMES, self.channels, strict=True):
+        object.__setattr__(self, "names", tuple(self.names))
+        object.__setattr__(self, "channels", tuple(self.channels))
+        if len(self.names) != len(self.channels) or len(set(self.names)) != len(self.names):
+            raise InputError("a gait needs one channel per driven joint coordinate, each once")
+        for name, ch in zip(self.names, self.channels, strict=True):
             if not isinstance(ch, Channel):
                 raise InputError(f"gait channel {name} must be a Channel, got {shown(ch)}")
-            reach = abs(ch.amplitude)
-            if name.startswith("d") and not ch.offset - reach > 0.0:
-                raise InputError(f"gait channel {name}: offset - |amplitude| must be > 0 (a "
-                                 f"leg extension), got {ch.offset:g} - {reach:g}")
-            if name.startswith("gamma") and not abs(ch.offset) + reach < math.pi:
-                raise InputError(f"gait channel {name}: |offset| + |amplitude| must be < pi, "
-                                 f"got {abs(ch.offset):g} + {reach:g}")
 
-    @property
-    def channels(self) -> tuple[Channel, Channel, Channel, Channel]:
-        """The four channels in the order of ``R_NAMES``."""
-        return (self.gamma1, self.d1, self.gamma2, self.d2)
+    def channel(self, name: str) -> Channel:
+        """The channel driving coordinate ``name``."""
+        return self.channels[self.names.index(name)]
 
     def evaluate(self, t):
         """Return ``(r, rdot, rddot)`` at time(s) ``t``.
@@ -107,25 +104,26 @@ class Gait:
         Parameters
         ----------
         t : float, numpy.ndarray or CasADi symbol
-            Time(s).  For an array of length n, each output has shape (n, 4).
-
-        Returns
-        -------
-        tuple
-            Shape, shape velocity and shape acceleration.
+            Time(s).  For an array of length n, each output has shape (n, nr); for a
+            float, (nr,); for CasADi, column vectors.
         """
         parts = [c.expressions(t) for c in self.channels]
         if isinstance(t, ca.SX | ca.MX | ca.DM):
-            return tuple(ca.vertcat(*[p[k] for p in parts]) for k in range(3))
-        return tuple(np.stack([np.asarray(p[k], dtype=float) for p in parts], axis=-1)
+            return tuple(ca.vertcat(*[p[k] for p in parts]) if parts else ca.SX(0, 1)
+                         for k in range(3))
+        shape = np.shape(t)
+        return tuple(np.stack([np.broadcast_to(np.asarray(p[k], dtype=float), shape)
+                               for p in parts], axis=-1) if parts else np.zeros((*shape, 0))
                      for k in range(3))
 
     def symmetry(self, tol: float = 1e-12) -> str | None:
-        """Classify the gait: ``"symmetric"`` (eq. 18), ``"antisymmetric"`` (eq. 22) or None."""
-        same_d = self.d1 == self.d2
-        g1, g2 = self.gamma1, self.gamma2
+        """Classify a gait of the paper's coordinates :data:`R_NAMES`: ``"symmetric"``
+        (eq. 18), ``"antisymmetric"`` (eq. 22) or None (also for any other coordinates)."""
+        if self.names != R_NAMES:
+            return None
+        g1, d1, g2, d2 = self.channels
         same_timing = g1.period == g2.period and abs(g1.phase - g2.phase) <= tol
-        if same_d and same_timing:
+        if d1 == d2 and same_timing:
             if abs(g1.offset + g2.offset) <= tol and abs(g1.amplitude + g2.amplitude) <= tol:
                 return "symmetric"
             if abs(g1.offset - g2.offset) <= tol and abs(g1.amplitude - g2.amplitude) <= tol:
@@ -173,8 +171,8 @@ def closed_form_pose(
         raise InputError("closed form exists only for symmetric or anti-symmetric gaits")
 
     def rate(t: np.ndarray) -> np.ndarray:
-        gamma1 = gait.gamma1.expressions(t)[0]
-        d1dot = gait.d1.expressions(t)[1]
+        gamma1 = gait.channel("gamma1").expressions(t)[0]
+        d1dot = gait.channel("d1").expressions(t)[1]
         return -d1dot / np.sin(gamma1)
 
     panels = max(64, int(math.ceil(64 * duration)))

@@ -1,24 +1,46 @@
-"""Simulation of the ROLLERBLADER: driven-shape gaits (Section V) and full dynamics."""
+"""The one simulator: a robot's joints follow a prescribed gait and its body moves.
+
+The shape ``r(t)`` is prescribed channel by channel (eq. 23's form, one
+:class:`~rollerblader_ocp.motion.gait.Channel` per driven joint coordinate) and the body's
+motion is integrated along one of three routes:
+
+* ``reduced`` (a robot whose constrained fiber has dimension 1: the paper's robot, the
+  snakeboard): eq. (15) and (5) for the pose and eq. (16) for the momentum ``p``, state
+  ``(x, y, theta, p)``, as the paper simulates its robot; every joint is driven.  Fixed
+  implicit Gauss-Legendre steps, whose nodes lie strictly inside each step, carry the
+  integration through the *removable* singularities where the path crosses the reduced
+  model's singular set with a finite limit of the body velocity (the paper's start
+  ``gamma1 = gamma2 = 0``, and every half period of its gaits); a crossing where that limit
+  is infinite, or a path that stays on the set, is refused naming the shape and the time;
+* ``full`` and ``kinematic``: :mod:`rollerblader_ocp.motion.routes` (CVODES).
+
+Where several routes exist each checks the others (tests).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
-from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.errors import ComputationError, InputError, shown
 from rollerblader_ocp.core.integrators import collocation_derivative, cvodes, gauss_legendre_step
 from rollerblader_ocp.core.layout import Q
 from rollerblader_ocp.core.se2 import body_velocity, world_velocity
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
-from rollerblader_ocp.model.mechanics import model_of
+from rollerblader_ocp.model.mechanics import MechanicalModel, model_of
 from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.motion import routes
 from rollerblader_ocp.motion.gait import Gait
 from rollerblader_ocp.motion.trajectory import Trajectory
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import RobotDescription, coordinate_domain
 from rollerblader_ocp.robot.registry import default_robot
+
+ROUTES = ("reduced", "full", "kinematic")
+STAGE_TOL = 1e-8
+"""Largest Gauss-Legendre stage residual a reduced-route step may leave."""
 
 
 class SimulationError(ComputationError):
@@ -26,24 +48,41 @@ class SimulationError(ComputationError):
 
 
 @dataclass(frozen=True)
-class GaitProblem:
-    """A driven-shape simulation: the shape follows ``gait``, the group and p are integrated.
+class SimulationProblem:
+    """What to simulate: a robot whose joints follow ``gait``.
 
     Parameters
     ----------
     name : str
-        Problem name (used for output directories).
+        Problem name (the output directory).
     gait : Gait
-        Shape trajectory, eq. (23).
+        The prescribed shape: the driven coordinates, in link order.
     duration : float
         Final time [s], > 0.
     g0 : tuple of float
         Initial pose ``(x, y, theta)``.
     p0 : float
-        Initial generalized momentum (eq. 13); 0 means "starting from rest".
+        Initial momentum (eq. 13), reduced route; 0 means "starting from rest".
     robot : RobotDescription
-        The robot, its parameters applied (by default the default robot's description,
-        ``robots/rollerblader.toml``, whose coordinates the four channels drive).
+        The robot, its parameters applied (by default the default robot,
+        ``robots/rollerblader.toml``).
+    route : str
+        ``"reduced"`` (initial momentum ``p0``), ``"full"`` (initial body velocity ``xi0``) or
+        ``"kinematic"`` (no initial velocity: the shape's motion fixes the body's).
+    xi0 : tuple of float or None
+        Initial body velocity ``(xi_x, xi_y, xi_theta)``, full route.  A component given as
+        ``None`` is solved from the constraints (least kinetic energy).
+    undriven : tuple of (str, float, float or None)
+        The coordinates the gait does not drive, in link order, each with its initial
+        value and (full route) initial rate, ``None`` to solve it from the constraints.
+
+    Raises
+    ------
+    InputError
+        A bad number, route or robot; a gait and undriven coordinates that do not cover
+        the robot's coordinates once each in link order; a channel whose envelope
+        ``offset +- |amplitude|`` leaves its coordinate's physical domain (a leg extension
+        must stay > 0, an angle inside ``(-pi, pi)``).
     """
 
     name: str
@@ -52,41 +91,82 @@ class GaitProblem:
     g0: tuple[float, float, float] = (0.0, 0.0, 0.0)
     p0: float = 0.0
     robot: RobotDescription = field(default_factory=default_robot)
+    route: str = "reduced"
+    xi0: tuple[float | None, float | None, float | None] = (0.0, 0.0, 0.0)
+    undriven: tuple[tuple[str, float, float | None], ...] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.robot, RobotDescription):
-            raise InputError(f"robot must be a RobotDescription, got {type(self.robot).__name__}")
-        if not (math.isfinite(self.duration) and self.duration > 0.0):
-            raise InputError(f"duration must be finite and > 0, got {self.duration!r}")
-        if len(self.g0) != 3 or not all(math.isfinite(v) for v in self.g0):
-            raise InputError(f"g0 must be three finite numbers, got {self.g0!r}")
-        if not math.isfinite(self.p0):
-            raise InputError(f"p0 must be finite, got {self.p0!r}")
+        if not (isinstance(self.duration, int | float) and math.isfinite(self.duration)
+                and self.duration > 0.0):
+            raise InputError(f"duration must be finite and > 0, got {shown(self.duration)}")
+        if not isinstance(self.robot, RobotDescription) or not isinstance(self.gait, Gait):
+            raise InputError("a simulation needs a RobotDescription and a Gait")
+        if self.route not in ROUTES:
+            raise InputError(f"route must be one of {', '.join(ROUTES)}, got {shown(self.route)}")
+        values = (*self.g0, self.p0, *(v for v in self.xi0 if v is not None),
+                  *(v for u in self.undriven for v in u[1:] if v is not None))
+        if len(self.g0) != 3 or len(self.xi0) != 3 or not all(math.isfinite(v) for v in values):
+            raise InputError("g0 and xi0 need three finite numbers each, p0 and the undriven "
+                             "coordinates finite numbers")
+        self._check_cover()
+        self._check_envelopes()
+
+    def _check_cover(self) -> None:
+        names = set(self.gait.names) | {u[0] for u in self.undriven}
+        order = [c for c in self.robot.coordinates if c in self.gait.names]
+        if (names != set(self.robot.coordinates) or list(self.gait.names) != order
+                or len(self.undriven) + len(order) != len(self.robot.coordinates)):
+            raise InputError(f"the gait and the undriven coordinates must cover robot "
+                             f"{self.robot.name!r}'s coordinates "
+                             f"{', '.join(self.robot.coordinates) or '(none)'} once each, "
+                             "in link order")
+        if self.route == "reduced" and self.undriven:
+            raise InputError(f"the reduced route drives every joint; "
+                             f"{', '.join(u[0] for u in self.undriven)} has no gait channel "
+                             "(the full route lets it move freely)")
+
+    def _check_envelopes(self) -> None:
+        for name, ch in zip(self.gait.names, self.gait.channels, strict=True):
+            joint = self.robot.links[self.robot.coordinates.index(name)].joint
+            lo, _ = coordinate_domain(joint.kind, joint.bounds[0])
+            reach = abs(ch.amplitude)
+            if joint.kind == "revolute" and not abs(ch.offset) + reach < math.pi:
+                raise InputError(f"gait channel {name}: |offset| + |amplitude| must be < pi, "
+                                 f"got {abs(ch.offset):g} + {reach:g}")
+            if joint.kind == "prismatic" and lo == 0.0 and not ch.offset - reach > 0.0:
+                raise InputError(f"gait channel {name}: offset - |amplitude| must be > 0 (a "
+                                 f"leg extension), got {ch.offset:g} - {reach:g}")
+
+    @property
+    def undriven_names(self) -> tuple[str, ...]:
+        """The coordinates without a gait channel."""
+        return tuple(u[0] for u in self.undriven)
 
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """A driven-shape simulation: its problem, its :class:`Trajectory` and the integrated p.
+    """A simulated motion: its problem, its :class:`Trajectory`, the body velocity and, on
+    the reduced route, the integrated momentum.
 
     Attributes
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         What was simulated.
     trajectory : Trajectory
         The motion on the step grid (no inputs: the shape is driven).
-    p : (n,) array
-        Generalized momentum, as integrated by eq. (16) (the trajectory's
-        :meth:`~rollerblader_ocp.motion.trajectory.Trajectory.p` recomputes it from
-        ``(q, qdot)`` by eq. (13), an independent check).
     xi : (n, 3) array
-        Body velocity by eq. (15); on the singular set it is the limit value, taken
-        from the collocation polynomial.
+        Body velocity (eq. 5; on the reduced route eq. 15, and on the singular set the limit
+        value, from the collocation polynomial).
+    p : (n,) array or None
+        Generalized momentum, as integrated by eq. (16) on the reduced route (the
+        trajectory's :meth:`~rollerblader_ocp.motion.trajectory.Trajectory.p` recomputes it
+        from ``(q, qdot)`` by eq. (13), an independent check); None on the other routes.
     """
 
-    problem: GaitProblem
+    problem: SimulationProblem
     trajectory: Trajectory
-    p: np.ndarray
     xi: np.ndarray
+    p: np.ndarray | None = None
 
     @property
     def t(self) -> np.ndarray:
@@ -100,90 +180,156 @@ class SimulationResult:
 
     @property
     def r(self) -> np.ndarray:
-        """Shape ``(gamma1, d1, gamma2, d2)``, (n, 4)."""
+        """Shape, (n, nr)."""
         return self.trajectory.shape
 
     @property
     def rdot(self) -> np.ndarray:
-        """Shape velocity, (n, 4)."""
+        """Shape velocity, (n, nr)."""
         return self.trajectory.shape_rate
 
     def final(self) -> dict[str, float]:
-        """Final time, pose and momentum."""
-        return {**self.trajectory.final(), "p": float(self.p[-1])}
+        """Final time and pose (and momentum on the reduced route)."""
+        out = self.trajectory.final()
+        if self.p is not None:
+            out["p"] = float(self.p[-1])
+        return out
 
 
-def simulate_gait(
-    problem: GaitProblem, steps_per_second: int = 1000, stages: int = 3
-) -> SimulationResult:
-    """Integrate eq. (15), (16) and (5) with the shape driven by the gait.
+def simulate(problem: SimulationProblem, steps_per_second: int = 1000) -> SimulationResult:
+    """Integrate the body's motion under the prescribed shape (see the module notes).
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         What to simulate.
     steps_per_second : int
-        Fixed steps per second of simulated time.
-    stages : int
-        Gauss-Legendre stages (order ``2 * stages``).
-
-    Returns
-    -------
-    SimulationResult
-        Histories on the step grid.
+        Gauss-Legendre steps per second on the reduced route; output samples per second on
+        the others (CVODES chooses its own steps within).
 
     Raises
     ------
-    SimulationError
-        If a step's stage equations cannot be solved (residual above 1e-8), which
-        happens when the path meets the singular set where xi is unbounded.
+    InputError
+        The reduced route for a robot without a reduced model; undriven coordinates that
+        are not the kinematic model's slaved ones; an initial velocity that violates the
+        constraints; a reduced-route path that stays on the singular set or crosses it where
+        the body velocity has no finite limit.
+    ComputationError
+        The integration failed (:class:`SimulationError` on the reduced route).
+    """
+    model = model_of(problem.robot)
+    n = max(1, int(math.ceil(problem.duration * steps_per_second)))
+    grid = np.linspace(0.0, problem.duration, n + 1)
+    if problem.route == "reduced":
+        return _reduced_route(model, problem, grid)
+    try:
+        if problem.route == "kinematic":
+            g, gdot, r, rdot = routes.kinematic_route(model, problem, grid)
+        else:
+            g, gdot, r, rdot = routes.full_route(model, problem, grid)
+    except ComputationError as exc:
+        raise ComputationError(f"{exc}{_singular_hint(model, problem, grid)}") from None
+    hit = routes.singular_shape(model, grid, r)
+    if hit is not None:
+        raise ComputationError(f"the motion is not determined: "
+                               f"{routes.singular_text(model, hit)}")
+    trajectory = Trajectory(grid, np.hstack([g, r]), np.hstack([gdot, rdot]), None, model)
+    return SimulationResult(problem, trajectory, trajectory.xi())
+
+
+def _singular_hint(model: MechanicalModel, problem: SimulationProblem,
+                   grid: np.ndarray) -> str:
+    """Where the driven shape path meets the singular set (undriven coordinates held at
+    their initial values), as a clause to append to an integration failure."""
+    index = tuple(model.robot.coordinates.index(c) for c in problem.undriven_names)
+    rs_d, _, _ = problem.gait.evaluate(grid)
+    held = np.tile([u[1] for u in problem.undriven], (len(grid), 1))
+    hit = routes.singular_shape(model, grid, routes.merge(
+        model, rs_d, held.reshape(len(grid), len(index)), index))
+    return "" if hit is None else "; " + routes.singular_text(model, hit)
+
+
+def _reduced_route(model: MechanicalModel, problem: SimulationProblem, grid: np.ndarray,
+                   stages: int = 3) -> SimulationResult:
+    """Eq. (15), (16) and (5) by Gauss-Legendre steps of order ``2 stages``.
 
     Notes
     -----
-    The paper's start ``gamma1 = gamma2 = 0`` lies on the singular set, where eq.
-    (15) reads 0/0 although ``xi`` has a finite limit (for the forward gait
-    ``xi_x -> -d1ddot(0) / gamma1dot(0)``).  The symmetric and rotary gaits return
-    to the singular set at every half period.  The right-hand side is a smooth
-    function of time along the trajectory with removable singularities at those
-    instants, so it is integrated with an implicit Gauss-Legendre method, whose
-    nodes lie strictly inside each step: eq. (15) is never evaluated at the
-    singular instant and the method keeps its full order.
+    On the singular set eq. (15) reads 0/0 where ``xi`` has a finite limit (for the paper's
+    forward gait ``xi_x -> -d1ddot(0) / gamma1dot(0)``): the right-hand side is then a
+    smooth function of time with a removable singularity at that instant.  The method's
+    nodes lie strictly inside each step, so eq. (15) is never evaluated at the singular
+    instant and the method keeps its full order; :func:`_check_crossings` refuses the
+    crossings that are not removable.
     """
-    reduced = ReducedModel(model_of(problem.robot))
+    reduced = ReducedModel(model)
     t = ca.SX.sym("t")
     z = ca.SX.sym("z", 4)
     r, rdot, _ = problem.gait.evaluate(t)
     rhs = ca.Function("rhs", [t, z], [reduced.driven_ode(z, r, rdot)])
     step = gauss_legendre_step(rhs, 4, stages)
-
-    n = max(1, int(math.ceil(problem.duration * steps_per_second)))
+    n = len(grid) - 1
     h = problem.duration / n
     tz = ca.SX.sym("tz", 5)
     z_next, K, residual = step(tz[0], tz[1:], h)
     F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K), residual])
     traj, Ks, res = F.mapaccum("sweep", n)(ca.DM([0.0, *problem.g0, problem.p0]))
     traj, res = np.asarray(traj, dtype=float), np.asarray(res, dtype=float).ravel()
-    bad = np.flatnonzero(~(res < 1e-8) | ~np.isfinite(traj).all(axis=0))
+    crossings = routes.singular_crossings(model, problem.gait, grid)
+    bad = np.flatnonzero(~(res < STAGE_TOL) | ~np.isfinite(traj).all(axis=0))
     if bad.size:
         k = int(bad[0])
         p_before = float(traj[4, k - 1]) if k > 0 else float(problem.p0)
-        raise SimulationError(
-            f"integration failed at t = {k * h:.6g} s (stage residual {res[k]:.3g}, "
-            f"p = {p_before:.3g} before that step); the shape path meets the singular set "
-            "sin(gamma1) = sin(gamma2) = 0 with p != 0 (also round-off in p, which grows at "
-            "each crossing of a long drive) or with shape velocities the constraints cannot "
-            "follow"
-        )
+        near = [c for c in crossings if abs(c[0] - k * h) <= 2 * h]
+        where = f"; {routes.singular_text(model, near[0])}" if near else (
+            "; the shape path meets the singular set with p != 0 (also round-off in p, which "
+            "grows at each crossing of a long drive) or has shape velocities the constraints "
+            "cannot follow")
+        raise SimulationError(f"integration failed at t = {k * h:.6g} s (stage residual "
+                              f"{res[k]:.3g}, p = {p_before:.3g} before that step){where}")
     Ks = np.asarray(Ks, dtype=float).reshape(4, stages, n, order="F")
     zs = np.vstack([np.array([0.0, *problem.g0, problem.p0]), traj.T])
-
-    tgrid = np.linspace(0.0, problem.duration, n + 1)
-    rs, rdots, _ = problem.gait.evaluate(tgrid)
+    rs, rdots, _ = problem.gait.evaluate(grid)
+    _check_crossings(model, reduced, problem, crossings, grid, zs[:, 4])
     xi = _body_velocity_on_grid(reduced, zs[:, 1:], rs, rdots, Ks, stages)
     g = zs[:, 1:4]
-    trajectory = Trajectory(tgrid, np.hstack([g, rs]), np.hstack([world_velocity(g, xi), rdots]),
-                            None, reduced.full)
-    return SimulationResult(problem, trajectory, zs[:, 4], xi)
+    trajectory = Trajectory(grid, np.hstack([g, rs]), np.hstack([world_velocity(g, xi), rdots]),
+                            None, model)
+    return SimulationResult(problem, trajectory, xi, zs[:, 4])
+
+
+POLE_GROWTH = 5.0
+"""A crossing is not removable when ``|xi|`` grows by more than this factor from ``h / 10`` to
+``h / 100`` of the singular instant (a simple pole grows 10-fold, a finite limit not at all)."""
+
+
+def _check_crossings(model, reduced, problem, crossings, grid, p) -> None:
+    """Refuse a path that stays on the singular set, or crosses it where ``xi`` (eq. 15) has
+    no finite limit, naming the shape and the time."""
+    h = float(grid[1] - grid[0])
+    for hit in crossings:
+        t0 = hit[0]
+        p0 = float(np.interp(t0, grid, p))  # for the message
+        for side in (-1.0, 1.0):
+            ts = t0 + side * h * np.array([1e-1, 1e-2])
+            if ts.min() < grid[0] or ts.max() > grid[-1]:
+                continue
+            rs, rdots, _ = problem.gait.evaluate(ts)
+            ratio = routes.singular_ratio(model, rs)
+            if not ratio[0] > 3.0 * ratio[1]:  # a transversal crossing: 10-fold
+                raise InputError(f"the driven shape stays on the singular set: "
+                                 f"{routes.singular_text(model, hit)}, where the body's "
+                                 "motion is not determined; shift the gait's offsets or "
+                                 "phases to avoid it")
+            ps = np.interp(ts, grid, p)  # p is continuous: eq. (16) is regular there
+            xi = np.asarray(reduced.body_velocity.map(2)(rs.T, rdots.T, ps[None, :]),
+                            dtype=float)
+            near, nearer = np.linalg.norm(xi[:, 0]), np.linalg.norm(xi[:, 1])
+            if not nearer <= POLE_GROWTH * near + 1e-9:
+                raise InputError(f"the driven shape crosses the singular set where the body "
+                                 f"velocity has no finite limit (p = {p0:.3g}): "
+                                 f"{routes.singular_text(model, hit)}; shift the gait's "
+                                 "offsets or phases to avoid it")
 
 
 def _body_velocity_on_grid(reduced, z, rs, rdots, Ks, stages, tol=1e-6) -> np.ndarray:
@@ -305,12 +451,12 @@ def simulate_ode(ode: ca.Function, z0, u, duration: float, tol: float = 1e-12,
     return np.vstack(out)
 
 
-def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
+def gait_state(problem: SimulationProblem, t: float, steps_per_second: int = 2000):
     """Full state ``(q, qdot)`` of a driven gait at time ``t`` (from its own start).
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         The gait, with its initial pose and momentum.
     t : float
         Time [s], >= 0.
@@ -320,15 +466,17 @@ def gait_state(problem: GaitProblem, t: float, steps_per_second: int = 2000):
     Returns
     -------
     tuple of numpy.ndarray
-        ``q`` and ``qdot`` (7 each).  On the singular set the group velocity is
-        the limit value (see :func:`simulate_gait`).
+        ``q`` and ``qdot``.  On the singular set the group velocity is the limit value
+        (see :func:`simulate`).
     """
     if not (math.isfinite(t) and t >= 0.0):
         raise InputError(f"gait time must be finite and >= 0, got {t!r}")
     duration = t if t > 0 else 1.0 / steps_per_second
-    res = simulate_gait(
-        GaitProblem(problem.name, problem.gait, duration, problem.g0, problem.p0, problem.robot),
-        steps_per_second=steps_per_second,
-    )
+    res = simulate(replace(problem, duration=duration), steps_per_second=steps_per_second)
     k = -1 if t > 0 else 0
     return res.trajectory.q[k], res.trajectory.qdot[k]
+
+
+__all__ = ["ROUTES", "SimulationError", "SimulationProblem", "SimulationResult",
+           "consistent_group_velocity", "gait_state", "simulate", "simulate_full_prescribed_shape",
+           "simulate_ode"]

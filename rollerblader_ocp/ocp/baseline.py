@@ -13,15 +13,15 @@ from rollerblader_ocp.core.quadrature import gauss_panels
 from rollerblader_ocp.core.se2 import relative_pose
 from rollerblader_ocp.model.mechanics import model_of
 from rollerblader_ocp.model.reduced import ReducedModel
-from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 
 
-def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.ndarray:
+def gait_inputs(problem: SimulationProblem, t: np.ndarray, route: str = "full") -> np.ndarray:
     """Inputs ``u(t)`` that make the robot follow the gait's shape path exactly.
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         The gait (its ``p0`` and parameters are used; the pose is irrelevant by symmetry).
     t : numpy.ndarray
         Times, none on the singular set.
@@ -35,7 +35,8 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     Returns
     -------
     numpy.ndarray
-        Shape (len(t), 4).
+        Shape (len(t), nr): the generalized force on every joint coordinate (the inputs of
+        a robot whose joints are all actuated).
 
     Notes
     -----
@@ -43,19 +44,25 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
     (identically 0 for the paper's gaits).  By SE(2) invariance the inputs do not
     depend on the pose, so the robot is placed at the identity.
     """
+    robot = problem.robot
+    if problem.route != "reduced" or robot.actuated != robot.coordinates:
+        raise InputError(f"gait {problem.name!r}: inverse-dynamics inputs need the reduced "
+                         f"route and every joint of robot {robot.name!r} actuated")
     t = np.asarray(t, dtype=float)
-    full = model_of(problem.robot)
+    full = model_of(robot)
     red = ReducedModel(full)
     r, rdot, rddot = problem.gait.evaluate(t)
     if problem.gait.symmetry() is not None and problem.p0 == 0.0:
         p = np.zeros_like(t)
     else:
-        sim = simulate_gait(replace(problem, duration=float(t.max())))
+        sim = simulate(replace(problem, duration=float(t.max())))
         p = np.interp(t, sim.t, sim.p)
     n = len(t)
     xi = np.asarray(red.body_velocity.map(n)(r.T, rdot.T, p), dtype=float)
     if route == "reduced":
-        Mt = np.asarray(red.shape_inertia.map(n)(r.T)[0], dtype=float).reshape(4, 4, n, order="F")
+        nr = r.shape[1]
+        Mt = np.asarray(red.shape_inertia.map(n)(r.T)[0], dtype=float).reshape(nr, nr, n,
+                                                                               order="F")
         rCr, Nt = (np.asarray(v, dtype=float) for v in red.shape_forces.map(n)(r.T, rdot.T, p))
         u = np.einsum("ijk,kj->ki", Mt, rddot) + rCr.T + Nt.T
         if problem.robot.c_roll != 0.0:  # rolling resistance: + N_roll = -H^T Q_roll
@@ -70,14 +77,14 @@ def gait_inputs(problem: GaitProblem, t: np.ndarray, route: str = "full") -> np.
 
 
 def gait_effort(
-    problem: GaitProblem, weights, duration: float, panels: int = 100, order: int = 8,
+    problem: SimulationProblem, weights, duration: float, panels: int = 100, order: int = 8,
     route: str = "full",
 ) -> float:
     """``int_0^T u^T W u dt`` for the inputs that drive the gait (composite Gauss-Legendre).
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         The gait.
     weights : array_like
         Diagonal of W (4 numbers).
@@ -167,27 +174,27 @@ class SteadyCycle:
                 / max(abs(self.effort), 1e-300)}
 
 
-def check_shape_period(problem: GaitProblem, period: float) -> None:
+def check_shape_period(problem: SimulationProblem, period: float) -> None:
     """Raise :class:`InputError` unless every channel of the gait repeats after ``period``."""
-    for name, ch in zip(("gamma1", "d1", "gamma2", "d2"), problem.gait.channels, strict=True):
+    for name, ch in zip(problem.gait.names, problem.gait.channels, strict=True):
         ratio = period / ch.period
         if ch.amplitude != 0.0 and abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             raise InputError(f"gait {problem.name!r}: channel {name} has period {ch.period:g} s, "
                              f"which does not divide the cycle's period {period:g} s")
 
 
-def _period_map(problem: GaitProblem, period: float, p0: float, steps: int):
-    return simulate_gait(replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=p0),
+def _period_map(problem: SimulationProblem, period: float, p0: float, steps: int):
+    return simulate(replace(problem, duration=period, g0=(0.0, 0.0, 0.0), p0=p0),
                          steps_per_second=steps)
 
 
-def steady_period(problem: GaitProblem, period: float,
+def steady_period(problem: SimulationProblem, period: float,
                   steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND):
     """Drive ``problem``'s shape period after period until the motion is periodic.
 
     Parameters
     ----------
-    problem : GaitProblem
+    problem : SimulationProblem
         The gait, started at its ``p0`` (its parameters include ``c_roll``).
     period : float
         The cycle's period T [s]; every shape channel must repeat after T.
@@ -237,7 +244,7 @@ def steady_period(problem: GaitProblem, period: float,
     return sim, len(history)
 
 
-def steady_cycle(problem: GaitProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
+def steady_cycle(problem: SimulationProblem, period: float, weights=(1.0, 1.0, 1.0, 1.0),
                  steps_per_second: int = STEADY_CYCLE_STEPS_PER_SECOND) -> SteadyCycle:
     """The steady period of a driven gait (:func:`steady_period`), its stride and effort.
 

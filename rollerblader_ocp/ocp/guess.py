@@ -8,8 +8,7 @@ import numpy as np
 
 from rollerblader_ocp.core.layout import Q
 from rollerblader_ocp.core.se2 import compose
-from rollerblader_ocp.motion.robot_simulation import RobotSimulationProblem, simulate_robot
-from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel, FullControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
@@ -47,7 +46,7 @@ def _straight(problem: OcpProblem, t: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
-                gait: GaitProblem | RobotSimulationProblem):
+                gait: SimulationProblem):
     """The gait's shape path with the straight guess's pose, velocities slaved, zero inputs.
 
     Notes
@@ -59,11 +58,8 @@ def shape_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
     """
     q, qdot = _straight(problem, t)
     r, rdot, _ = gait.gait.evaluate(t)
-    if isinstance(gait, RobotSimulationProblem):  # its channels drive some coordinates
-        driven = [3 + gait.robot.coordinates.index(name) for name in gait.gait.names]
-        q[:, driven], qdot[:, driven] = r, rdot
-    else:
-        q[:, 3:], qdot[:, 3:] = r, rdot
+    driven = [3 + gait.robot.coordinates.index(name) for name in gait.gait.names]
+    q[:, driven], qdot[:, driven] = r, rdot
     return _slaved(model, q, qdot), np.zeros((len(t) - 1, model.full.u.numel()))
 
 
@@ -129,7 +125,7 @@ def _slaved(model: ControlModel, q: np.ndarray, qdot_free: np.ndarray) -> np.nda
 
 
 def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
-               gait: GaitProblem | RobotSimulationProblem):
+               gait: SimulationProblem):
     """The driven gait, started at the problem's start pose, sampled on the node grid.
 
     Notes
@@ -138,7 +134,7 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
     interval midpoints (never on the singular instants of the paper's gaits); a described
     robot's gait (:func:`robot_gait_guess`) starts with zero inputs.
     """
-    if isinstance(gait, RobotSimulationProblem):
+    if gait.route != "reduced" or gait.robot.actuated != gait.robot.coordinates:
         return robot_gait_guess(problem, model, t, gait)
     p0 = gait.p0
     if problem.periodic:  # start on the gait's steady cycle under the same friction
@@ -146,9 +142,9 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
         p0 = float(steady_period(replace(gait, robot=problem.robot), problem.horizon)[0].p[0])
     else:
         start = Q.take(problem.start.q, "pose")
-    sim_problem = GaitProblem(gait.name, gait.gait, problem.horizon, tuple(start), p0,
-                              problem.robot)
-    sim = simulate_gait(sim_problem, steps_per_second=max(400, 4 * len(t)))
+    sim_problem = replace(gait, duration=problem.horizon, g0=tuple(start), p0=p0,
+                          robot=problem.robot)
+    sim = simulate(sim_problem, steps_per_second=max(400, 4 * len(t)))
     X = np.empty((len(t), model.nx))
     q, qdot = sim.trajectory.q, sim.trajectory.qdot
     for k, tk in enumerate(t):
@@ -160,7 +156,7 @@ def gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
 
 
 def robot_gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
-                     gait: RobotSimulationProblem):
+                     gait: SimulationProblem):
     """A described robot's gait simulated by its own route from the problem's start pose
     over the horizon, sampled on the node grid, with zero inputs.
 
@@ -171,7 +167,7 @@ def robot_gait_guess(problem: OcpProblem, model: ControlModel, t: np.ndarray,
     the ``straight`` and ``wave`` guesses.
     """
     start = problem.start.pose if problem.periodic else tuple(problem.start.q[:3])
-    sim = simulate_robot(replace(gait, g0=tuple(float(v) for v in start),
+    sim = simulate(replace(gait, g0=tuple(float(v) for v in start),
                                  duration=problem.horizon),
                          steps_per_second=max(400, int(np.ceil(4 * len(t) / problem.horizon))))
     traj = sim.trajectory

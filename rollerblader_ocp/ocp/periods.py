@@ -8,7 +8,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import MAX_PERIODS
-from rollerblader_ocp.motion.simulation import GaitProblem, simulate_gait, simulate_ode
+from rollerblader_ocp.motion.simulation import SimulationProblem, simulate, simulate_ode
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.baseline import gait_inputs, steady_period
 from rollerblader_ocp.ocp.control_model import ControlModel
@@ -103,7 +103,7 @@ def repeated_optimum(model: ControlModel, z0: np.ndarray, U: np.ndarray, period:
     return Trajectory(t, q, qdot, U_fine, model.full)
 
 
-def gait_periods(gait: GaitProblem, period: float, pose0, periods: int) -> Trajectory:
+def gait_periods(gait: SimulationProblem, period: float, pose0, periods: int) -> Trajectory:
     """``gait`` driven through ``periods`` periods of its steady cycle from ``pose0``.
 
     Notes
@@ -114,7 +114,7 @@ def gait_periods(gait: GaitProblem, period: float, pose0, periods: int) -> Traje
     """
     p0 = float(steady_period(gait, period)[0].p[0])
     problem = replace(gait, duration=period * periods, g0=tuple(pose0), p0=p0)
-    sim = simulate_gait(problem, steps_per_second=GAIT_STEPS_PER_SECOND)
+    sim = simulate(problem, steps_per_second=GAIT_STEPS_PER_SECOND)
     t = sim.t
     u = gait_inputs(problem, 0.5 * (t[:-1] + t[1:]))
     tr = sim.trajectory
@@ -122,7 +122,7 @@ def gait_periods(gait: GaitProblem, period: float, pose0, periods: int) -> Traje
 
 
 def periodic_motion(model: ControlModel, z0: np.ndarray, U: np.ndarray, period: float,
-                    periods: int, weights, gait: GaitProblem | None, pose0,
+                    periods: int, weights, gait: SimulationProblem | None, pose0,
                     baseline: dict | None = None) -> PeriodicMotion:
     """K periods of the optimum and, if ``gait`` is given, of its steady cycle.
 
@@ -140,7 +140,7 @@ def periodic_motion(model: ControlModel, z0: np.ndarray, U: np.ndarray, period: 
         K, in ``[1, MAX_PERIODS]``.
     weights : array_like
         Diagonal of W.
-    gait : GaitProblem or None
+    gait : SimulationProblem or None
         The baseline gait, with the problem's parameters (its friction).
     pose0 : tuple of float
         Where both motions start.

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.layout import Q, U
 from rollerblader_ocp.core.limits import MAX_MAGNITUDE
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import MethodSpec
@@ -115,7 +115,7 @@ class GaitBoundary:
 
     Parameters
     ----------
-    gait : GaitProblem
+    gait : SimulationProblem
         The gait, with its initial pose and momentum.
     time : float
         Time on the gait [s], finite and >= 0.
@@ -128,13 +128,13 @@ class GaitBoundary:
     resolve_boundaries` integrates the gait and replaces this by a :class:`BoundaryState`.
     """
 
-    gait: GaitProblem
+    gait: SimulationProblem
     time: float
     origin: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.gait, GaitProblem):
-            raise InputError(f"a gait boundary needs a GaitProblem, got {shown(self.gait)}")
+        if not isinstance(self.gait, SimulationProblem):
+            raise InputError(f"a gait boundary needs a SimulationProblem, got {shown(self.gait)}")
         t = self.time
         if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) \
                 or not 0.0 <= t <= MAX_MAGNITUDE:

@@ -11,7 +11,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
-from rollerblader_ocp.motion.simulation import GaitProblem
+from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
@@ -94,7 +94,7 @@ def _winner(attempts: list[Attempt]) -> Attempt:
                 if c <= best + 1e-9 * abs(best) + 1e-12)
 
 
-def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
+def _guess(problem, model, t, name: str, gaits: Mapping[str, SimulationProblem],
            warm: Mapping[str, WarmStart]):
     if name == "straight":
         return straight_guess(problem, model, t)
@@ -115,7 +115,7 @@ def _guess(problem, model, t, name: str, gaits: Mapping[str, GaitProblem],
         raise ComputationError(f"key 'guess.candidates': guess {name!r}: {exc}") from None
 
 
-def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: ControlModel,
+def _baseline(problem: OcpProblem, gaits: Mapping[str, SimulationProblem], model: ControlModel,
               method, progress, solved: bool = True) -> dict | None:
     if problem.baseline is None:
         return None
@@ -130,7 +130,7 @@ def _baseline(problem: OcpProblem, gaits: Mapping[str, GaitProblem], model: Cont
             "note": BASELINE_NOTE}
 
 
-def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
+def _steady_baseline(problem: OcpProblem, gait: SimulationProblem, model: ControlModel, method,
                      progress, solved: bool = True) -> dict:
     """The gait's steady cycle: driven exactly if that effort is bounded, else pinned.
 
@@ -159,7 +159,7 @@ def _steady_baseline(problem: OcpProblem, gait: GaitProblem, model: ControlModel
             "note": note}
 
 
-def _pinned(problem: OcpProblem, gait: GaitProblem, model: ControlModel, method,
+def _pinned(problem: OcpProblem, gait: SimulationProblem, model: ControlModel, method,
             progress) -> dict:
     """Minimum effort of the problem's NLP with the gait's shape fixed at nodes 0..N-1.
 
@@ -230,7 +230,7 @@ def _attached(a: Attempt, model: ControlModel) -> Attempt:
 
 def solve(
     problem: OcpProblem,
-    gaits: Mapping[str, GaitProblem] | None = None,
+    gaits: Mapping[str, SimulationProblem] | None = None,
     progress: Callable[[str], None] | None = None,
     method=None,
     warm: Mapping[str, WarmStart] | None = None,
@@ -243,7 +243,7 @@ def solve(
     ----------
     problem : OcpProblem
         What to solve.
-    gaits : mapping of str to GaitProblem, optional
+    gaits : mapping of str to SimulationProblem, optional
         The gaits that ``"gait:<name>"`` guesses and the baseline refer to.
     progress : callable, optional
         Receives short progress lines.

@@ -3,7 +3,7 @@
 Result files are written here through :mod:`rollerblader_ocp.files.writer` (atomic) and read
 through :mod:`rollerblader_ocp.files.reader` (bounded).  A result directory holds
 
-* ``trajectory.csv`` (columns :data:`SIMULATION_COLUMNS` or :data:`SOLUTION_COLUMNS`),
+* ``trajectory.csv`` (columns :func:`simulation_columns` or :func:`solution_columns`),
 * for a solve, ``trajectory_fine.csv``: the re-simulated motion on a grid ``fine_refine``
   (``solution.json``) times finer than the nodes, with the columns of ``trajectory.csv``,
 * ``simulation.json`` or ``solution.json`` (the run's summary),
@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp.core.errors import InputError, printable, shown
-from rollerblader_ocp.core.layout import QDOT, XI, Layout, Q, R, U
+from rollerblader_ocp.core.layout import QDOT, Layout, Q, R, U
 from rollerblader_ocp.files import reader
 from rollerblader_ocp.files.paths import refuse_system_path
 from rollerblader_ocp.files.writer import (
@@ -53,9 +53,6 @@ from rollerblader_ocp.robot.description import (
     rate_name,
 )
 from rollerblader_ocp.robot.registry import DEFAULT_ROBOT, load_robot, named_robots
-
-SIMULATION_COLUMNS = ("t", *Q.names, *R.renamed("dot").names, *XI.names, "p")
-"""Columns of a simulation's ``trajectory.csv``."""
 
 SOLUTION_COLUMNS = ("t", *Q.names, *QDOT.names, *U.names)
 """Columns of a solve's ``trajectory.csv``: row k holds the state at ``t_k`` and the input
@@ -235,29 +232,22 @@ def write_csv(path: Path, header: Sequence[str], rows) -> None:
 Figures = Callable[[Path], list[Path]]
 
 
+def simulation_columns(result: SimulationResult) -> tuple[str, ...]:
+    """The columns of a simulation's ``trajectory.csv``: ``t``, ``q`` and ``qdot`` by name, the
+    body velocity ``xi_x, xi_y, xi_theta`` and, on the reduced route, the momentum ``p``."""
+    names = result.trajectory.model.layout.names
+    return (TIME_NAME, *names, *(rate_name(n) for n in names), *BODY_VELOCITY_NAMES,
+            *((MOMENTUM_NAME,) if result.p is not None else ()))
+
+
 def write_simulation(target: Path, result: SimulationResult, summary: dict,
                      figures: Figures) -> Path:
-    """Write a simulation's result directory atomically; ``summary`` gets ``figures``."""
-    rows = np.column_stack([result.t, result.g, result.r, result.rdot, result.xi, result.p])
-    with atomic_directory(target, final=True) as tmp:
-        write_csv(tmp / "trajectory.csv", SIMULATION_COLUMNS, rows)
-        summary["figures"] = [p.name for p in figures(tmp)]
-        write_json(tmp / "simulation.json", summary)
-    return Path(target)
-
-
-def write_robot_simulation(target: Path, result, summary: dict, figures: Figures) -> Path:
-    """Write a described robot's simulation atomically: ``trajectory.csv`` holds ``t``,
-    ``q``, ``qdot``, the body velocity ``xi`` and, on the reduced route, ``p``."""
+    """Write a simulation's result directory atomically (:func:`simulation_columns`);
+    ``summary`` gets ``figures``."""
     traj = result.trajectory
-    names = traj.model.layout.names
-    columns = [TIME_NAME, *names, *(rate_name(n) for n in names), *BODY_VELOCITY_NAMES]
-    parts = [traj.t, traj.q, traj.qdot, result.xi]
-    if result.p is not None:
-        columns.append(MOMENTUM_NAME)
-        parts.append(result.p)
+    parts = [traj.t, traj.q, traj.qdot, result.xi, *(() if result.p is None else (result.p,))]
     with atomic_directory(target, final=True) as tmp:
-        write_csv(tmp / "trajectory.csv", columns, np.column_stack(parts))
+        write_csv(tmp / "trajectory.csv", simulation_columns(result), np.column_stack(parts))
         summary["figures"] = [p.name for p in figures(tmp)]
         write_json(tmp / "simulation.json", summary)
     return Path(target)
@@ -658,7 +648,7 @@ def _model(summary: dict, path: Path):
 
 
 __all__ = [
-    "GEOMETRY_FIELDS", "GEOMETRY_SUMMARY", "KNOWN_FILES", "MARKER", "SIMULATION_COLUMNS",
+    "GEOMETRY_FIELDS", "GEOMETRY_SUMMARY", "KNOWN_FILES", "MARKER", "simulation_columns",
     "SOLUTION_COLUMNS", "SOLUTION_LAYOUT", "atomic_directory", "solution_columns",
     "solution_layout", "check_output", "fine_refine",
     "is_result_directory", "read_shape_path", "read_solution", "read_summary",

@@ -1,0 +1,239 @@
+"""The full and kinematic routes of :func:`~rollerblader_ocp.motion.simulation.simulate`, and
+the constraints' singular set along a driven shape path.
+
+* ``full`` (any robot, e.g. the Chaplygin sleigh): the Lagrange-d'Alembert equations with
+  multipliers (:meth:`~rollerblader_ocp.model.lagrangian.ConstrainedLagrangian.
+  driven_dynamics`), state ``(g, r_u, gdot, rdot_u)``: a coordinate without a channel
+  (a passive joint, the trailer's hitch) moves under the dynamics with no input;
+* ``kinematic`` (contacts fixing the body's velocity, fiber dimension 0): eq. (5) with
+  ``xi = -A(r) rdot`` (:class:`~rollerblader_ocp.model.kinematic.KinematicModel`), state
+  ``g``; with more than three contacts the slaved shape coordinates are integrated too,
+  by the shape-velocity constraints.
+
+Both are integrated by CVODES (:func:`~rollerblader_ocp.core.integrators.cvodes`) to
+:data:`TOLERANCE` and sampled on the output grid.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.integrators import cvodes
+from rollerblader_ocp.core.se2 import body_to_world, world_velocity
+from rollerblader_ocp.model.kinematic import KinematicModel
+from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.reduced import fiber_dimensions
+from rollerblader_ocp.model.velocities import body_constraints
+
+TOLERANCE = 1e-10
+"""CVODES relative and absolute tolerance of the full and kinematic routes."""
+SINGULAR_RATIO = 1e-4
+"""A shape is on the constraints' singular set when the group block's singular value of its
+generic rank falls below this fraction of the largest (the skating gaits shipped keep 0.025)."""
+
+
+def singular_ratio(model: MechanicalModel, rs: np.ndarray) -> np.ndarray:
+    """The singular-set measure at each row of ``rs`` (n, nr): the group block ``W_g(r)``'s
+    singular value of its generic rank (3 minus the fiber dimension) over its largest."""
+    generic = 3 - min(fiber_dimensions(model))
+    Wb = body_constraints(model.W, model.q, len(model.robot.coordinates))
+    rs = np.atleast_2d(np.asarray(rs, dtype=float))
+    blocks = np.asarray(Wb.map(len(rs))(rs.T), dtype=float)  # (m, n * nq) side by side
+    m, width = blocks.shape[0], blocks.shape[1] // len(rs)
+    stacked = blocks.reshape(m, len(rs), width).transpose(1, 0, 2)[:, :, :3]
+    sv = np.linalg.svd(stacked, compute_uv=False)
+    top = sv[:, 0]
+    return np.where(top > 0, sv[:, generic - 1] / np.where(top > 0, top, 1.0), 0.0)
+
+
+def singular_shape(model: MechanicalModel, grid: np.ndarray, rs: np.ndarray):
+    """The first ``(t, r, ratio)`` on the constraints' singular set, or None."""
+    if 3 - min(fiber_dimensions(model)) == 0:
+        return None
+    ratio = singular_ratio(model, rs)
+    hits = np.flatnonzero(ratio < SINGULAR_RATIO)
+    if hits.size == 0:
+        return None
+    k = int(hits[0])
+    return float(grid[k]), rs[k], float(ratio[k])
+
+
+def singular_crossings(model: MechanicalModel, gait, grid: np.ndarray) -> list:
+    """Every ``(t, r, ratio)`` where a driven shape path (every coordinate driven) meets or
+    crosses the singular set.
+
+    Notes
+    -----
+    The measure of :func:`singular_ratio` is evaluated on the grid, and each of its local
+    minima below 0.05 is refined by a golden-section search between its neighbours, so a
+    path that sweeps through the set between two samples is found as well as one that
+    stays on it (then every sample on it is listed).
+    """
+    if 3 - min(fiber_dimensions(model)) == 0:
+        return []
+    rs = gait.evaluate(grid)[0]
+    ratio = singular_ratio(model, rs)
+    out = []
+    for k in range(len(grid)):
+        if ratio[k] < SINGULAR_RATIO:  # on the set at a sample
+            out.append((float(grid[k]), rs[k], float(ratio[k])))
+            continue
+        left, right = ratio[max(k - 1, 0)], ratio[min(k + 1, len(grid) - 1)]
+        if ratio[k] > 0.05 or ratio[k] > left or ratio[k] > right:
+            continue
+        a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        for _ in range(60):  # golden section on the measure along the path
+            c, d = b - 0.618033988749895 * (b - a), a + 0.618033988749895 * (b - a)
+            fc, fd = singular_ratio(model, gait.evaluate(np.array([c, d]))[0])
+            a, b = (a, d) if fc < fd else (c, b)
+        tm = 0.5 * (a + b)
+        rm = gait.evaluate(np.array([tm]))[0][0]
+        value = float(singular_ratio(model, rm[None, :])[0])
+        if value < SINGULAR_RATIO:
+            out.append((float(tm), rm, value))
+    return out
+
+
+def singular_text(model: MechanicalModel, hit) -> str:
+    """The shape and time of a singular ``hit``, for a message."""
+    t, r, ratio = hit
+    shape = ", ".join(f"{c} = {v:.4g}" for c, v in zip(model.robot.coordinates, r, strict=True))
+    return (f"at t = {t:.4g} s the shape ({shape}) is on the constraints' singular set (the "
+            f"contacts' group block loses rank: singular values' ratio {ratio:.2g} < "
+            f"{SINGULAR_RATIO:g}, e.g. rolling directions that line up, or legs whose lines "
+            "meet in one point)")
+
+
+def integrate(name: str, x: ca.SX, t: ca.SX, rhs: ca.SX, x0, grid: np.ndarray) -> np.ndarray:
+    """``x`` on ``grid`` by CVODES from ``x0`` at ``grid[0] = 0``."""
+    F = cvodes(name, {"x": x, "t": t, "ode": rhs}, grid[1:], TOLERANCE, 100000)
+    try:
+        out = np.asarray(F(x0=ca.DM(x0))["xf"], dtype=float).T
+    except RuntimeError as exc:
+        raise ComputationError(f"the integration failed ({str(exc).splitlines()[0][:120]})"
+                               ) from None
+    return np.vstack([np.asarray(x0, dtype=float), out])
+
+
+def merge(model: MechanicalModel, driven, undriven, undriven_index):
+    """Shape columns in link order from the driven (gait) and undriven (integrated) ones."""
+    nr = len(model.robot.coordinates)
+    out = ca.SX(nr, 1) if isinstance(driven, ca.SX) else np.zeros((driven.shape[0], nr))
+    d = 0
+    for i in range(nr):
+        if i in undriven_index:
+            col = undriven[undriven_index.index(i)] if isinstance(out, ca.SX) else \
+                undriven[:, undriven_index.index(i)]
+        else:
+            col = driven[d] if isinstance(out, ca.SX) else driven[:, d]
+            d += 1
+        if isinstance(out, ca.SX):
+            out[i] = col
+        else:
+            out[:, i] = col
+    return out
+
+
+def kinematic_route(model: MechanicalModel, problem, grid: np.ndarray):
+    """``g`` (and the slaved shape) by eq. (5) with ``xi = -A(r) rdot``: no momentum."""
+    kinematic = KinematicModel(model)
+    if problem.undriven_names != kinematic.slaved:
+        raise InputError(_kinematic_split(model, kinematic))
+    index = kinematic.slaved_index
+    t = ca.SX.sym("t")
+    z = ca.SX.sym("z", 3 + len(index))
+    r_f, rdot_f, _ = problem.gait.evaluate(t)
+    r = merge(model, r_f, z[3:], index)
+    gdot, rdot_s = kinematic.driven_ode(z[:3], r, rdot_f)
+    z0 = [*problem.g0, *(u[1] for u in problem.undriven)]
+    Z = integrate("kinematic_route", z, t, ca.vertcat(gdot, rdot_s), z0, grid)
+    rs_f, rdots_f, _ = problem.gait.evaluate(grid)
+    rs = merge(model, rs_f, Z[:, 3:], index)
+    xi = np.asarray(kinematic.body_velocity.map(len(grid))(rs.T, rdots_f.T), dtype=float).T
+    slaved = np.asarray(kinematic.slaved_rates.map(len(grid))(rs.T, rdots_f.T),
+                        dtype=float).T.reshape(len(grid), len(index))
+    return Z[:, :3], world_velocity(Z[:, :3], xi), rs, merge(model, rdots_f, slaved, index)
+
+
+def _kinematic_split(model: MechanicalModel, kinematic: KinematicModel) -> str:
+    slaved = ", ".join(kinematic.slaved)
+    if not slaved:
+        return ("the kinematic route drives every joint: give a [gait.<coordinate>] channel "
+                f"for each of {', '.join(model.robot.coordinates)}")
+    return (f"on the kinematic route the shape-velocity constraints of robot "
+            f"{model.robot.name!r} fix {slaved}: give it an initial value in [initial] and "
+            f"no gait channel, and a channel for every other coordinate")
+
+
+def full_route(model: MechanicalModel, problem, grid: np.ndarray):
+    """``(g, gdot, r, rdot)`` by the Lagrange-d'Alembert equations with multipliers."""
+    coords = model.robot.coordinates
+    index = tuple(coords.index(c) for c in problem.undriven_names)
+    if model.nk > 3 + len(index):
+        raise InputError(f"robot {model.robot.name!r} has {model.nk} contacts: with only "
+                         f"{len(index)} coordinate(s) left undriven its constraint forces are "
+                         "statically indeterminate and the gait over-determined; leave at "
+                         f"least {model.nk - 3} coordinate(s) without a gait channel")
+    q0, qdot0 = _initial_state(model, problem, index)
+    nu = 3 + len(index)
+    unknown = [0, 1, 2, *(3 + i for i in index)]
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 2 * nu)
+    r_d, rdot_d, rddot_d = problem.gait.evaluate(t)
+    q = ca.vertcat(x[0:3], merge(model, r_d, x[3:nu], index))
+    qdot = ca.vertcat(x[nu:nu + 3], merge(model, rdot_d, x[nu + 3:], index))
+    acc = model.driven_dynamics(tuple(3 + i for i in index))(q, qdot, rddot_d)[0]
+    X = integrate("full_route", x, t, ca.vertcat(x[nu:], acc),
+                  np.r_[q0[unknown], qdot0[unknown]], grid)
+    rs_d, rdots_d, _ = problem.gait.evaluate(grid)
+    r = merge(model, rs_d, X[:, 3:nu], index)
+    rdot = merge(model, rdots_d, X[:, nu + 3:], index)
+    return X[:, :3], X[:, nu:nu + 3], r, rdot
+
+
+def _initial_state(model: MechanicalModel, problem,
+                   index: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``(q0, qdot0)``: given values held, unknown rates of least kinetic energy."""
+    r0_d, rdot0_d, _ = problem.gait.evaluate(np.zeros(1))
+    r0 = merge(model, r0_d, np.array([[u[1] for u in problem.undriven]]), index)[0]
+    rate = [u[2] for u in problem.undriven]
+    rdot0 = merge(model, rdot0_d, np.array([[0.0 if v is None else v for v in rate]]),
+                  index)[0]
+    q0 = np.r_[problem.g0, r0]
+    R = np.asarray(body_to_world(problem.g0[2]), dtype=float)
+    xi = np.array([0.0 if v is None else v for v in problem.xi0])
+    qdot0 = np.r_[R @ xi, rdot0]
+    unknown = [k for k, v in enumerate(problem.xi0) if v is None]
+    unknown += [3 + i for i, v in zip(index, rate, strict=True) if v is None]
+    W = np.asarray(model.constraint_forms(q0), dtype=float).reshape(model.nk, -1)
+    if unknown:
+        qdot0 = _least_energy(model, q0, qdot0, W, unknown, R)
+    resid = float(np.max(np.abs(W @ qdot0), initial=0.0))
+    if resid > 1e-8:
+        raise InputError(f"the initial velocity violates the rolling constraints at the "
+                         f"gait's start (residual {resid:.3g}): leave a component of "
+                         "[initial] unset to have it solved from the constraints")
+    return q0, qdot0
+
+
+def _least_energy(model: MechanicalModel, q0, qdot0, W, unknown, R) -> np.ndarray:
+    """``qdot0`` with the ``unknown`` components (body xi_* for 0-2) of least energy."""
+    nq = model.nq
+    T = np.eye(nq)  # qdot = T w with w = (xi, rdot): the unknowns are components of w
+    T[:3, :3] = R
+    w = np.linalg.solve(T, qdot0)
+    Mw = T.T @ np.asarray(model.mass_matrix(q0), dtype=float) @ T
+    Ww = W @ T
+    known = [i for i in range(nq) if i not in unknown]
+    K = np.block([[Mw[np.ix_(unknown, unknown)], Ww[:, unknown].T],
+                  [Ww[:, unknown], np.zeros((model.nk, model.nk))]])
+    rhs = np.r_[-Mw[np.ix_(unknown, known)] @ w[known], -Ww[:, known] @ w[known]]
+    sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    w[unknown] = sol[:len(unknown)]
+    return T @ w
+
+
+__all__ = ["SINGULAR_RATIO", "TOLERANCE", "full_route", "integrate", "kinematic_route",
+           "merge", "singular_crossings", "singular_ratio", "singular_shape", "singular_text"]

@@ -2,7 +2,8 @@
 
 The public API (:mod:`rollerblader_ocp.api`) is re-exported here and loaded on first use:
 ``load_robot``, ``robot_model``, ``load_problem``, ``solve``, ``simulate``,
-``controllability_report`` and ``sweep``.  :class:`Parameters` are the paper's robot's parameters.
+``controllability_report`` and ``sweep``.  A robot's parameters are its description's
+(``load_robot("rollerblader", {"c_roll": 2.0})``).
 """
 
 from __future__ import annotations
@@ -13,8 +14,7 @@ __version__ = "0.1.0"
 
 _API = ("controllability_report", "load_problem", "load_robot", "robot_model", "simulate", "solve",
         "sweep")
-_LAZY = {**{name: "rollerblader_ocp.api" for name in _API},
-         "Parameters": "rollerblader_ocp.paper.parameters"}
+_LAZY = {name: "rollerblader_ocp.api" for name in _API}
 
 
 def __getattr__(name: str):
@@ -24,4 +24,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'rollerblader_ocp' has no attribute {name!r}")
 
 
-__all__ = ["Parameters", "__version__", *_API]
+__all__ = ["__version__", *_API]

@@ -32,7 +32,7 @@ from rollerblader_ocp.app.solve import SolveReport, solve_problem
 from rollerblader_ocp.app.sweep import run_sweep
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
-from rollerblader_ocp.model.mechanics import MechanicalModel
+from rollerblader_ocp.model.mechanics import MechanicalModel, model_of
 from rollerblader_ocp.robot import registry
 from rollerblader_ocp.robot.description import RobotDescription
 
@@ -70,7 +70,7 @@ def robot_model(robot: str | RobotDescription = registry.DEFAULT_ROBOT,
         description = robot.with_parameters(dict(parameters)) if parameters else robot
     else:
         description = load_robot(robot, parameters)
-    return MechanicalModel(description)
+    return model_of(description)
 
 
 def load_problem(name_or_file: str, overrides: Sequence[str] = (),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from rollerblader_ocp.cli import main
 from rollerblader_ocp.core.errors import ProblemFileError
 from rollerblader_ocp.inputs import problem_file as io
 from rollerblader_ocp.motion.simulation import simulate
+from rollerblader_ocp.ocp.baseline import gait_inputs
 from rollerblader_ocp.ocp.control_model import control_model
 from rollerblader_ocp.ocp.guess import gait_guess, shape_guess
 from rollerblader_ocp.ocp.method import MethodSpec
@@ -296,9 +298,15 @@ def test_a_shape_guess_follows_the_robots_own_gait_file_with_consistent_velociti
 
 def test_a_gait_guess_is_the_robots_simulation_from_the_problems_start():
     problem, gaits, model, t = _snakeboard_with("gait:snakeboard_drive")
-    X, U = gait_guess(problem, model, t, gaits["snakeboard_drive"])
-    sim = simulate(gaits["snakeboard_drive"], steps_per_second=400)  # same start, rest
-    assert not U.any()
+    # issue 21: the snakeboard's joints are all actuated and its gait is on the reduced route,
+    # so its guess carries the inverse-dynamics inputs that drive the gait, as the paper's
+    gait = gaits["snakeboard_drive"]
+    X, U = gait_guess(problem, model, t, gait)
+    sim = simulate(gait, steps_per_second=400)  # same start, rest
+    mid = 0.5 * (t[:-1] + t[1:])
+    driving = gait_inputs(replace(gait, duration=problem.horizon), mid)
+    np.testing.assert_array_equal(U, driving)
+    assert np.max(np.abs(U)) > 1e-3  # inputs that move the joints, not zeros
     Q, QD = model.to_full(X)
     for k, tk in enumerate(t):
         q, qdot = Q[k], QD[k]

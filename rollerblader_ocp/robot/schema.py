@@ -12,6 +12,7 @@ from pathlib import Path
 from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.files.table import Table, bounded, is_number
 from rollerblader_ocp.robot.description import (
+    C_ROLL,
     CONTACTS,
     JOINTS,
     MAX_CONTACTS,
@@ -28,6 +29,9 @@ from rollerblader_ocp.robot.description import (
 )
 
 QUANTITY = "a number or a parameter name (optionally -name)"
+MIN_POSITIVE = 1e-12
+"""Smallest positive parameter value a problem file may set [SI units]; below it a value is
+0 to working precision (a mass of 1e-300 would make the mass matrix singular)."""
 DEFAULT_ROBOT = "rollerblader"
 """The robot of a problem file without ``robot = ...``: the paper's, with its hand-written
 model (:class:`~rollerblader_ocp.paper.oracle.FullModel`)."""
@@ -234,6 +238,10 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
     if table is None:
         return robot
     values = {k: table.number(k, lo=0.0) for k in list(table.data)}
+    for k, value in values.items():
+        if 0.0 < value < MIN_POSITIVE:  # a denormal: 0 to working precision, not a value
+            what = "0 (frictionless)" if k == C_ROLL else "0"
+            raise table.fail(k, f"{what} or a number >= {MIN_POSITIVE:g} (SI units)", value)
     table.finish()
     try:
         changed = robot.with_parameters(values)

@@ -73,7 +73,7 @@ def edited(tmp_path: Path, old: str, new: str) -> Path:
 
 
 @pytest.mark.parametrize(("old", "new", "fragment"), [
-    ("c_roll = 10.0", "c_roll = 0.0", "coasts through any displacement at zero effort"),
+    ("c_roll = 10.0", "c_roll = 0.0", "coasts through any stride at zero effort"),
     ("c_roll = 10.0", "c_roll = -1.0", "key 'parameters.c_roll': expected a number >= 0"),
     ("c_roll = 10.0", "c_roll = 1e-320", "key 'parameters.c_roll': expected 0 (frictionless)"),
     ("dtheta = 0.0", "dtheta = 0.0\ngamma1 = 0.1", "key 'end.gamma1': a periodic end is the"),

@@ -6,14 +6,11 @@ that the I/O layer provides.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 
 from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
-from rollerblader_ocp.core.layout import U
 from rollerblader_ocp.core.limits import MIN_DURATION_S
-from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
 from rollerblader_ocp.model.reduced import R_NAMES
@@ -25,20 +22,14 @@ from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
 from rollerblader_ocp.ocp.problem import (
     MODELS,
-    SHAPE_NAMES,
     BoundaryState,
-    Bounds,
     GaitBoundary,
     OcpProblem,
-    PeriodicEnd,
     PeriodicStart,
-    bound_error,
     is_guess,
 )
 from rollerblader_ocp.robot import registry
 from rollerblader_ocp.robot.description import (
-    DISPLACEMENT_NAMES,
-    POSE_NAMES,
     RobotDescription,
 )
 from rollerblader_ocp.robot.schema import problem_robot
@@ -47,17 +38,6 @@ GaitLoader = Callable[[str], SimulationProblem]
 RobotLoader = Callable[[str], RobotDescription]
 Boundary = BoundaryState | GaitBoundary
 
-DEFAULT_SHAPE_BOUNDS = ((-0.8, 0.8), (0.1, 0.15), (-0.8, 0.8), (0.1, 0.15))
-FREE = (-math.inf, math.inf)
-
-
-def _gait_boundary(table: Table, load_gait: GaitLoader, robot: RobotDescription
-                   ) -> GaitBoundary:
-    """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
-    name = table.string("gait")
-    time = table.number("time", lo=0.0)
-    return GaitBoundary(_gait(table, "gait", name, load_gait, robot), time,
-                        f"gait {name} at t = {time:g} s")
 
 
 def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
@@ -81,114 +61,6 @@ def _check_period(table: Table, key: str, gait: SimulationProblem, period: float
         check_shape_period(gait, period)
     except InputError as exc:
         raise table.fail(key, f"a gait whose shape repeats after the period: {exc}") from None
-
-
-def _shape(table: Table, defaults: tuple[float, ...] | None = None) -> tuple[float, ...]:
-    """The four shape keys of ``table``: ``d > 0`` and ``|gamma| < pi``."""
-    out = []
-    for i, key in enumerate(SHAPE_NAMES):
-        value = table.number(key, None if defaults is None else defaults[i])
-        if key.startswith("d") and not value > 0.0:
-            raise table.fail(key, "a leg extension > 0", value)
-        if key.startswith("gamma") and not abs(value) < math.pi:
-            raise table.fail(key, "a leg angle in (-pi, pi)", value)
-        out.append(value)
-    return tuple(out)
-
-
-def _start(root: Table, load_gait: GaitLoader, robot: RobotDescription
-           ) -> Boundary | PeriodicStart:
-    table = root.table("start")
-    kind = table.string("kind", "rest", choices=("rest", "gait", "periodic"))
-    if kind == "gait":
-        state: Boundary | PeriodicStart = _gait_boundary(table, load_gait, robot)
-    elif kind == "periodic":  # only the pose is given: shape and velocities are free
-        state = PeriodicStart(tuple(table.number(k, 0.0) for k in POSE_NAMES))
-    else:
-        pose = [table.number(k, 0.0) for k in POSE_NAMES]
-        state = BoundaryState((*pose, *_shape(table)), origin="rest")
-    table.finish()
-    return state
-
-
-def _periodic_end(table: Table) -> PeriodicEnd:
-    """After ``[start] kind = "periodic"``: only the displacement ``dx, dy, dtheta``."""
-    for key in ("kind", *POSE_NAMES, *SHAPE_NAMES):
-        if table.has(key):
-            raise ProblemFileError(
-                f"{table.source}: key 'end.{key}': a periodic end is the start carried by the "
-                "displacement (dx, dy, dtheta); its shape and velocities are the start's")
-    dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
-    table.finish()
-    return PeriodicEnd(dg)
-
-
-def _end(root: Table, start: Boundary | PeriodicStart, load_gait: GaitLoader,
-         robot: RobotDescription) -> Boundary | PeriodicEnd:
-    table = root.table("end")
-    if isinstance(start, PeriodicStart):
-        return _periodic_end(table)
-    kind = table.string("kind", "rest", choices=("rest", "gait"))
-    if kind == "gait":
-        state = _gait_boundary(table, load_gait, robot)
-        table.finish()
-        return state
-    absolute = any(table.has(k) for k in POSE_NAMES)
-    relative = any(table.has(k) for k in DISPLACEMENT_NAMES)
-    if absolute and relative:
-        raise ProblemFileError(
-            f"{table.source}: [end] gives both a pose (x, y, theta) and a displacement "
-            "(dx, dy, dtheta); use one"
-        )
-    if isinstance(start, GaitBoundary):
-        _need_absolute_end(table, relative)
-    q0 = start.q if isinstance(start, BoundaryState) else None
-    if relative:
-        dg = tuple(table.number(k, 0.0) for k in DISPLACEMENT_NAMES)
-        pose = compose(q0[:3], dg)
-        origin = f"rest, displaced by ({dg[0]:g}, {dg[1]:g}, {dg[2]:g}) in the start's body frame"
-    else:
-        pose = tuple(table.number(k, None if q0 is None else q0[i])
-                     for i, k in enumerate(POSE_NAMES))
-        origin = "rest"
-    shape = _shape(table, None if q0 is None else q0[3:])
-    table.finish()
-    return BoundaryState((*pose, *shape), origin=origin)
-
-
-def _need_absolute_end(table: Table, relative: bool) -> None:
-    """After a gait start, ``[end]`` at rest must give its pose and shape in full."""
-    why = ("the start state comes from a gait and is known only after integration; "
-           "give x, y, theta, gamma1, d1, gamma2 and d2")
-    if relative:
-        key = next(k for k in DISPLACEMENT_NAMES if table.has(k))
-        raise ProblemFileError(f"{table.source}: key 'end.{key}': a displacement needs "
-                               f"[start] kind = \"rest\"; {why}")
-    for key in (*POSE_NAMES, *SHAPE_NAMES):
-        if not table.has(key):
-            raise table.fail(key, f"a number (missing: {why})")
-
-
-def _bounds(root: Table) -> Bounds:
-    table = root.table("bounds", required=False)
-    if table is None:
-        return Bounds(DEFAULT_SHAPE_BOUNDS, (FREE,) * 4)
-
-    def channel(name: str, family: str, default):
-        if table.has(name) and table.has(family):
-            raise ProblemFileError(f"{table.source}: [bounds] sets both '{family}' and '{name}'")
-        key = name if table.has(name) else family
-        box = table.interval(name, table.interval(family, default))
-        problem = bound_error(name, box)
-        if problem:
-            raise ProblemFileError(f"{table.source}: key 'bounds.{key}': {problem}")
-        return box
-
-    shape = tuple(channel(n, n.rstrip("12"), d)
-                  for n, d in zip(SHAPE_NAMES, DEFAULT_SHAPE_BOUNDS, strict=True))
-    inputs = tuple(channel(n, n.rstrip("12"), FREE) for n in U.names)
-    table.finish()
-    return Bounds(shape, inputs)
 
 
 def _ocp_settings(root: Table) -> dict:
@@ -314,11 +186,11 @@ def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...
             _check_period(ocp_table, "baseline", gait, settings["horizon"])
 
 
-def _robot_tables(root: Table, robot: RobotDescription) -> dict:
-    """Start, end, bounds and weights of a described robot (:mod:`.robot_spec`)."""
+def _robot_tables(root: Table, robot: RobotDescription, load_gait: GaitLoader) -> dict:
+    """Start, end and bounds, keyed by the robot's names (:mod:`.robot_tables`)."""
     try:
-        start = robot_start(root, robot)
-        end = robot_end(root, robot, start)
+        start = robot_start(root, robot, load_gait)
+        end = robot_end(root, robot, start, load_gait)
         bounds = robot_bounds(root, robot)
     except ProblemFileError:
         raise
@@ -360,18 +232,8 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
         raise ProblemFileError(
             f"{path}: key 'robot': robot {robot.name!r} has no inputs (no actuated joint), so "
             "there is nothing to optimize; simulate its motion instead")
-    if robot.coordinates != R_NAMES:
-        tables = _robot_tables(root, robot)
-        start, end, bounds = (tables[k] for k in ("start", "end", "bounds"))
-    else:  # eq. (23)'s coordinates: the paper's tables (gait boundaries, bounds by family)
-        try:
-            start = _start(root, load_gait, robot)
-            end = _end(root, start, load_gait, robot)
-        except ProblemFileError:
-            raise
-        except InputError as exc:  # from BoundaryState's own checks
-            raise ProblemFileError(f"{path}: {exc}") from None
-        bounds = _bounds(root)
+    tables = _robot_tables(root, robot, load_gait)
+    start, end, bounds = (tables[k] for k in ("start", "end", "bounds"))
     weights, terms = _cost(root, len(bounds.input_names))
     keep_out = _keep_out(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
     guesses = _guesses(root)

@@ -7,7 +7,7 @@ from dataclasses import replace
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import GAIT_STATE_STEPS_PER_SECOND
 from rollerblader_ocp.motion.simulation import gait_state
-from rollerblader_ocp.ocp.problem import BoundaryState, GaitBoundary, OcpProblem, RobotState
+from rollerblader_ocp.ocp.problem import GaitBoundary, OcpProblem, RobotState
 
 
 def boundary_state(boundary: RobotState | GaitBoundary) -> RobotState:
@@ -15,12 +15,12 @@ def boundary_state(boundary: RobotState | GaitBoundary) -> RobotState:
 
     Parameters
     ----------
-    boundary : BoundaryState or GaitBoundary
+    boundary : RobotState or GaitBoundary
         A boundary of an :class:`OcpProblem`.
 
     Returns
     -------
-    BoundaryState
+    RobotState
         ``(q, qdot)`` of the gait at ``boundary.time`` (velocities included), with the
         boundary's ``origin``.
     """
@@ -28,11 +28,11 @@ def boundary_state(boundary: RobotState | GaitBoundary) -> RobotState:
         return boundary
     q, qdot = gait_state(boundary.gait, boundary.time,
                          steps_per_second=GAIT_STATE_STEPS_PER_SECOND)
-    return BoundaryState(tuple(q), tuple(qdot), boundary.origin)
+    return RobotState(tuple(q), tuple(qdot), boundary.origin)
 
 
 def resolve_boundaries(problem: OcpProblem) -> OcpProblem:
-    """``problem`` with every :class:`GaitBoundary` replaced by its :class:`BoundaryState`.
+    """``problem`` with every :class:`GaitBoundary` replaced by its fixed :class:`RobotState`.
 
     Parameters
     ----------

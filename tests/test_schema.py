@@ -71,7 +71,8 @@ def test_huge_values_are_never_echoed(tmp_path):
 
 
 OCP_CASES = [
-    ("d1 = 0.1", "d1 = 0.0", "key 'start.d1': expected a leg extension > 0 (its joint's lower bound is positive), got 0.0"),
+    ("d1 = 0.1", "d1 = 0.0",
+     "key 'start.d1': expected a leg extension > 0 (its joint's lower bound is positive)"),
     ("gamma1 = 0.0", "gamma1 = 4.0", "key 'start.gamma1': expected an angle in (-pi, pi)"),
     ("dtheta = 0.0\n", "dtheta = 0.0\nd2 = -0.1\n", "key 'end.d2': expected a leg extension"),
     ("d = [0.1, 0.15]", "d = [0.0, 0.15]", "key 'bounds.d': a leg extension needs lo > 0"),

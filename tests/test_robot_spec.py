@@ -204,7 +204,7 @@ def test_a_keep_out_body_the_robot_lacks_is_refused_naming_its_bodies(tmp_path):
         problem_from(tmp_path, SNAKE + disk)
     assert str(info.value) == (
         f"{tmp_path / 'probe.toml'}: key 'keep_out[0].body': expected one of body, "
-        "front_wheels, back_wheels, contacts, all, got 'skates'")
+        "platform, front_wheels, back_wheels, contacts, wheels, all, got 'skates'")
     default = problem_from(tmp_path, SNAKE + disk.replace('body = "skates"\n', ""))
     assert [k.as_dict() for k in default.keep_out] == [
         {"center": [0.25, 0.0], "radius": 0.05, "body": "body"}]
@@ -218,8 +218,8 @@ def test_the_papers_platform_and_skates_keep_their_meaning(tmp_path):
 
     text = (ROOT / "problems" / "keep_out.toml").read_text()
     assert [k.body for k in problem_from(tmp_path, text).keep_out] == ["platform"]
-    with pytest.raises(ProblemFileError, match="expected one of platform, skates, body, "
-                       "skate1, skate2, contacts, all, got 'wheels'"):
+    with pytest.raises(ProblemFileError, match="expected one of body, platform, skate1, "
+                       "skate2, contacts, skates, all, got 'wheels'"):
         problem_from(tmp_path, text.replace('body = "platform"', 'body = "wheels"'))
     model, oracle = paper_model(), FullModel(Parameters())  # the hand-written skates
     q = np.array([0.1, -0.2, 0.7, 0.3, 0.12, -0.4, 0.14])
@@ -333,3 +333,25 @@ def test_the_snakeboard_from_its_drive_gait_reaches_the_waves_optimum(tmp_path):
     assert report.ok
     wave = json.loads((ROOT / "results" / "snakeboard_forward" / "solution.json").read_text())
     assert report.summary["cost"] == pytest.approx(wave["cost"], rel=1e-8)
+
+
+def test_a_contact_kind_names_every_contact_of_that_kind():
+    # the keep-out groups come from the description: the trailer has two skates and a wheel
+    # pair (its cart), so "skates" keeps two points out and "wheels" one
+    from rollerblader_ocp.model.mechanics import model_of
+    from rollerblader_ocp.ocp.constraint import KeepOut, body_names
+    from rollerblader_ocp.robot import registry
+
+    robot = registry.load_robot("trailer")
+    kinds = tuple((c.name, c.kind) for c in robot.contacts)
+    names = body_names(kinds)
+    assert names[0] == "body" and {"skates", "wheels", "contacts", "all"} <= set(names)
+    model = model_of(robot)
+    q = np.array([0.1, -0.2, 0.7, 0.3, 0.12, -0.4, 0.14, 0.2])
+    positions = [np.asarray(p, float).ravel() for p in model.contact_positions(q)]
+    for group, kind in (("skates", "skate"), ("wheels", "wheel")):
+        expected = [p for p, (_, k) in zip(positions, kinds, strict=True) if k == kind]
+        g = np.asarray(KeepOut((0.3, 0.1), 0.05, group).node_function(model)[0](q), float)
+        assert len(expected) >= 1
+        assert g.ravel() == pytest.approx([np.sum((p - (0.3, 0.1)) ** 2) - 0.05**2
+                                           for p in expected], abs=1e-12)

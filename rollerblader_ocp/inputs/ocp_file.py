@@ -13,7 +13,6 @@ from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
 from rollerblader_ocp.core.limits import MIN_DURATION_S
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
-from rollerblader_ocp.model.reduced import R_NAMES
 from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
@@ -123,7 +122,7 @@ def _cost(root: Table, nu: int = 4) -> tuple[tuple[float, ...], tuple[Term, ...]
 
 def _keep_out_bodies(robot: RobotDescription) -> tuple[str, ...]:
     """The names a ``keep_out`` body may take on the problem's robot, the default first."""
-    return body_names(tuple(c.name for c in robot.contacts), paper=robot.coordinates == R_NAMES)
+    return body_names(tuple((c.name, c.kind) for c in robot.contacts))
 
 
 def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:

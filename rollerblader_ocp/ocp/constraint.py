@@ -17,17 +17,20 @@ import numpy as np
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.model.mechanics import MechanicalModel
 
-BODIES = ("platform", "skates", "all")
-"""The paper's robot's names: the platform centre (the body origin), both skates, the three."""
-ALIASES = {"platform": "body", "skates": "contacts"}
-"""The paper's names for the general ones."""
+SYNONYMS = {"platform": "body"}
+"""Other names of the body frame's origin (the paper calls the body its platform)."""
+KIND_GROUPS = {"skate": "skates", "wheel": "wheels"}
+"""The name of every contact of one kind, for a robot that has contacts of that kind."""
 
 
-def body_names(contacts: tuple[str, ...], paper: bool = False) -> tuple[str, ...]:
-    """What may keep out on a robot with these contact names: ``"body"`` (the body frame's
-    origin), each contact, ``"contacts"`` (every contact) and ``"all"`` (the origin and every
-    contact); the paper's robot also has ``"platform"`` and ``"skates"`` (:data:`ALIASES`)."""
-    return (*(BODIES[:2] if paper else ()), "body", *contacts, "contacts", "all")
+def body_names(contacts: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
+    """What may keep out on a robot with these ``(name, kind)`` contacts, the default first:
+    ``"body"`` (the body frame's origin; also ``"platform"``), each contact, ``"contacts"``
+    (every contact), ``"skates"`` or ``"wheels"`` (every contact of that kind, where the robot
+    has one) and ``"all"`` (the origin and every contact)."""
+    kinds = {kind for _, kind in contacts}
+    groups = tuple(group for kind, group in KIND_GROUPS.items() if kind in kinds)
+    return ("body", *SYNONYMS, *(name for name, _ in contacts), "contacts", *groups, "all")
 
 
 @dataclass(frozen=True)
@@ -41,15 +44,15 @@ class KeepOut:
     radius : float
         Its radius [m], > 0.
     body : str
-        Which points keep out (:func:`body_names`): ``"body"`` (the body frame's origin,
-        ``"platform"`` for the paper's robot), a contact's name, ``"contacts"`` (every
-        contact, ``"skates"`` for the paper's robot) or ``"all"`` (the origin and every
+        Which points keep out (:func:`body_names`): ``"body"`` (the body frame's origin, also
+        ``"platform"``), a contact's name, ``"contacts"`` (every contact), ``"skates"`` or
+        ``"wheels"`` (every contact of that kind) or ``"all"`` (the origin and every
         contact).  The model's names are checked when the points are formed.
     """
 
     center: tuple[float, float]
     radius: float
-    body: str = "platform"
+    body: str = "body"
 
     def __post_init__(self) -> None:
         c = tuple(float(v) for v in self.center)
@@ -65,19 +68,20 @@ class KeepOut:
     def points(self, full: MechanicalModel, q) -> list:
         """The kept points of configuration ``q`` (CasADi), each a 2-vector: the body
         origin from the model's layout, the contacts from its ``contact_positions``."""
-        contacts = tuple(c.name for c in full.robot.contacts)
-        body = ALIASES.get(self.body, self.body)
-        if body not in body_names(contacts):
-            raise InputError(f"keep_out: body must be one of {', '.join(body_names(contacts))}"
-                             f", got {self.body!r}")
+        contacts = tuple((c.name, c.kind) for c in full.robot.contacts)
+        names = body_names(contacts)
+        if self.body not in names:
+            raise InputError(f"keep_out: body must be one of {', '.join(names)}, got "
+                             f"{self.body!r}")
+        body = SYNONYMS.get(self.body, self.body)
         out = []
         if body in ("body", "all"):
             out.append(q[full.layout.index("position")])
         positions = full.contact_positions.call([q])
-        if body in ("contacts", "all"):
-            out.extend(positions)
-        elif body in contacts:
-            out.append(positions[contacts.index(body)])
+        kind = next((k for k, group in KIND_GROUPS.items() if group == body), None)
+        for (name, contact_kind), s in zip(contacts, positions, strict=True):
+            if body in ("contacts", "all", name) or contact_kind == kind:
+                out.append(s)
         return out
 
     def node_function(self, full: MechanicalModel) -> tuple[ca.Function, np.ndarray, np.ndarray]:
@@ -101,4 +105,4 @@ class KeepOut:
         return {"center": list(self.center), "radius": self.radius, "body": self.body}
 
 
-__all__ = ["ALIASES", "BODIES", "KeepOut", "body_names"]
+__all__ = ["KIND_GROUPS", "SYNONYMS", "KeepOut", "body_names"]

@@ -265,10 +265,10 @@ def test_a_clashing_name_is_refused_by_the_robots_command(tmp_path, capsys):
 
 def test_the_reserved_names_are_the_readers_and_writers_names():
     """One place: the problem readers and the CSV writers use these constants."""
-    from rollerblader_ocp.inputs import ocp_file, robot_tables
+    from rollerblader_ocp.inputs import robot_tables, schema
     from rollerblader_ocp.robot import description as d
 
-    assert robot_tables.POSE_NAMES is d.POSE_NAMES is ocp_file.POSE_NAMES
+    assert robot_tables.POSE_NAMES is d.POSE_NAMES is schema.POSE_NAMES
     assert robot_tables.DISPLACEMENT_NAMES is d.DISPLACEMENT_NAMES
     assert set(d.RESERVED) >= {"x", "y", "theta", "dx", "dy", "dtheta", "kind", "gait", "time",
                                "t", "p", "xi_x", "xi_y", "xi_theta", "body"}

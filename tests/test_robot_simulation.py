@@ -188,7 +188,7 @@ def test_a_route_the_robot_cannot_have_is_named_by_its_contacts(tmp_path, capsys
 
 def test_a_refusal_by_the_model_names_the_problem_file(capsys):
     # found by the long hostile campaign: the model's own refusal named only the robot
-    assert main(["simulate", "sleigh_coast", "--set", "parameters.m=1e-300",
+    assert main(["simulate", "sleigh_coast", "--set", "parameters.m=1e-12",
                  "--out", "/nonexistent/never"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1

@@ -282,14 +282,121 @@ def test_a_directory_in_place_of_the_library_is_a_computation_failure(fresh_cach
     assert (fresh_cache / f"{key}.so").is_dir()  # not the tool's to delete
 
 
-def test_a_failed_compilation_is_not_retried_by_auto(fresh_cache, monkeypatch):
+def test_a_failed_compilation_is_retried_only_after_the_stated_builds(fresh_cache,
+                                                                      monkeypatch):
     bad = Evaluation("auto", ("-fno-such-flag-anywhere",))
     for _ in range(2):
         nlp = MultipleShooting(N, 2, 1, bad).build(unicycle())
     assert nlp.evaluated.startswith("virtual machine (the compiler failed")
-    monkeypatch.setattr(compiled, "compiler", lambda: pytest.fail("compiled again"))
-    again = MultipleShooting(N, 2, 1, bad).build(unicycle())
-    assert again.evaluated.startswith("virtual machine (compiling failed before: the compiler")
+    key = bad.key(nlp.nlp, nlp.opts["ipopt"])
+    assert cache.failure(key)["environment"] == bad.environment()
+    real = compiled.compiler()
+    monkeypatch.setattr(compiled, "compiler", lambda: real)
+    calls = []
+    monkeypatch.setattr(compiled, "_run_compiler", lambda *a: calls.append(a) or "no again")
+    for runs in range(1, compiled.RETRY_AFTER_BUILDS):
+        again = MultipleShooting(N, 2, 1, bad).build(unicycle())
+        assert again.evaluated.startswith(
+            "virtual machine (compiling failed before in this environment: the compiler")
+        assert f"after {compiled.RETRY_AFTER_BUILDS - runs} more builds" in again.evaluated
+        assert cache.failure(key)["runs"] == runs and not calls
+    MultipleShooting(N, 2, 1, bad).build(unicycle())  # the 10th build tries again
+    assert len(calls) == 1 and cache.failure(key) == {
+        "why": "no again", "environment": bad.environment(), "runs": 0}
+
+
+def test_the_inherited_address_space_limit_is_respected(monkeypatch):
+    """Issue 23: under `ulimit -v 3000000` the wrapper asked for 60 % of the memory, more
+    than the hard limit: the shell failed (exit 97) and the NLP was marked failed forever."""
+    import resource
+
+    limit = 3_000_000 * 1024
+    monkeypatch.setattr(resource, "getrlimit", lambda _which: (limit, limit))
+    assert compiled.inherited_memory_kb() == 3_000_000
+    assert compiled.compile_memory_kb() == 3_000_000
+    monkeypatch.setattr(resource, "getrlimit", lambda _which: (2_000_000 * 1024,
+                                                               resource.RLIM_INFINITY))
+    assert compiled.compile_memory_kb() == 2_000_000  # the soft limit, if that is smaller
+    monkeypatch.setattr(resource, "getrlimit", lambda _which: (resource.RLIM_INFINITY,) * 2)
+    assert compiled.inherited_memory_kb() is None
+    assert compiled.compile_memory_kb() > 3_000_000  # this machine's share (24 GB: 14 GB)
+
+
+@pytest.mark.parametrize(("change", "changed"), [
+    ({}, False),
+    ({"memory_limit_kb": 2_000_000}, False),  # lower: it fails again
+    ({"memory_limit_kb": 4_000_000}, True),  # the limit lifted
+    ({"timeout_s": 3600.0}, True),
+    ({"compiler": "tcc version 0.9.27"}, True),
+    ({"flags": "-O1"}, True),
+    ({"casadi": "9.9.9"}, True),
+    ({"rollerblader_ocp": "9.9"}, True),
+])
+def test_environment_changed(change, changed):
+    before = {"compiler": "gcc (Debian 12.2.0-14) 12.2.0", "flags": "-O0",
+              "memory_limit_kb": 3_000_000, "timeout_s": 1800.0, "casadi": "3.6.7",
+              "rollerblader_ocp": "0.1.0"}
+    assert compiled.environment_changed(before, {**before, **change}) is changed
+    assert compiled.environment_changed({}, before)  # a note of an older version: unknown
+
+
+HUNGRY = "#!/bin/sh\n{python} -c 'bytearray(3500 * 2**20)' 2>/dev/null || {{ echo " \
+         "'fakecc: out of memory allocating 3670016000 bytes' >&2; exit 1; }}\nexec {cc} \"$@\"\n"
+
+UNDER_A_LIMIT = (
+    "import sys\n"
+    "sys.path.insert(0, {tests!r})\n"
+    "from rollerblader_ocp.ocp import compiled\n"
+    "compiled.compiler = lambda: ({fake!r}, 'fake cc')\n"
+    "from test_compiled import solved, unicycle\n"
+    "for _ in range(2):\n"
+    "    nlp, res = solved(unicycle(), 'auto')\n"
+    "print(compiled.compile_memory_kb())\n"
+    "print(nlp.evaluated)\n")
+
+
+def limited(kb: int):
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_AS, (kb * 1024, kb * 1024))
+
+
+def test_under_ulimit_v_the_compiler_says_why_and_compiles_once_it_is_lifted(
+        fresh_cache, tmp_path, monkeypatch):
+    """A compiler that needs 3.5 GB fails under `ulimit -v 3000000` with its own message and
+    the limit; the solve goes on in the virtual machine. Without the limit the next build
+    compiles (the limit rose: the remembered failure is not the NLP's)."""
+    fake = tmp_path / "hungrycc"
+    fake.write_text(HUNGRY.format(python=sys.executable, cc=compiled.compiler()[0]))
+    fake.chmod(0o755)
+    code = UNDER_A_LIMIT.format(tests=os.path.dirname(__file__), fake=str(fake))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, preexec_fn=limited(3_000_000),
+                         env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+    assert out.returncode == 0, out.stderr[-800:]
+    limit, evaluated = out.stdout.strip().splitlines()[-2:]
+    assert limit == "3000000"
+    assert evaluated == ("virtual machine (the compiler failed (exit 1): fakecc: out of memory "
+                         "allocating 3670016000 bytes (under an address-space limit of 2929 "
+                         "MiB, ulimit -v))")
+    monkeypatch.setattr(compiled, "compiler", lambda: (str(fake), "fake cc"))
+    nlp, res = solved(unicycle(), "auto")  # no limit now: compiled at once, same numbers
+    assert nlp.evaluated.startswith("compiled now") and res.success
+    assert not list(fresh_cache.glob("*.failed")) and len(list(fresh_cache.glob("*.so"))) == 1
+
+
+def test_under_ulimit_v_the_real_compiler_compiles(fresh_cache):
+    """The wrapper's own limit no longer exceeds a hard one: the real compiler runs."""
+    code = SOLVE_IN_A_CHILD.format(tests=os.path.dirname(__file__)).replace(
+        "'auto')", "'always')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, preexec_fn=limited(3_000_000),
+                         env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+    assert out.returncode == 0, out.stderr[-800:]
+    evaluated, success = out.stdout.strip().splitlines()[-2:]
+    assert evaluated.startswith("compiled now") and success == "True"
+    nlp, _ = solved(unicycle(), "auto")  # without the limit, the library is loaded
+    assert nlp.evaluated.startswith("compiled (")
 
 
 def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, monkeypatch):
@@ -384,10 +491,28 @@ def test_a_library_truncated_while_loaded_does_not_crash_the_process(fresh_cache
 
 def test_a_failed_note_with_terminal_escapes_reaches_evaluation_sanitised(fresh_cache):
     """Issue 28: a cache `.failed` note with escapes reached the solve's `evaluation`."""
+    import json
+
     key = key_of(unicycle())
     fresh_cache.mkdir()
-    (fresh_cache / f"{key}.failed").write_text("gcc\x1b[2J\x1b]0;owned\x07\rdied\nhere\n")
+    (fresh_cache / f"{key}.failed").write_text(json.dumps({
+        "why": "gcc\x1b[2J\x1b]0;owned\x07\rdied\nhere\n",
+        "environment": Evaluation("auto").environment(), "runs": 0}))
     nlp = MultipleShooting(N, 2, 1, Evaluation("auto")).build(unicycle())
     assert nlp.evaluated.isprintable()
-    assert nlp.evaluated == ("virtual machine (compiling failed before: "
-                             "gcc?[2J?]0;owned? died here)")
+    assert nlp.evaluated.startswith("virtual machine (compiling failed before in this "
+                                    "environment: gcc?[2J?]0;owned? died here; tried again "
+                                    "after 9 more builds")
+
+
+def test_an_old_plain_failure_note_is_tried_again(fresh_cache):
+    """A note without its environment (written before issue 23) may have been the machine's
+    fault: the next build compiles."""
+    key = key_of(unicycle())
+    fresh_cache.mkdir()
+    (fresh_cache / f"{key}.failed").write_text("the compiler failed (exit 97): ulimit\n")
+    assert cache.failure(key) == {"why": "the compiler failed (exit 97): ulimit",
+                                  "environment": {}, "runs": 0}
+    solved(unicycle(), "auto")
+    nlp, _ = solved(unicycle(), "auto")
+    assert nlp.evaluated.startswith("compiled now")

@@ -9,7 +9,10 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
   load copies the library privately and checks the copy against the manifest and as a
   whole ELF file (a manifest can be rewritten to match a truncated library, and loading a
   truncated library kills the process with a bus error), see :func:`private_copy`;
-* ``<key>.failed`` - why compiling it failed, so that ``auto`` does not try again;
+* ``<key>.failed`` - why compiling it failed, in which environment (compiler, flags, memory
+  limit, versions) and how many builds since, so that ``auto`` tries again only when the
+  environment changes or after a stated number of builds (JSON; see
+  :mod:`rollerblader_ocp.ocp.compiled`);
 * ``<key>.seen`` - one byte per time the NLP was built without a library (the hot counter
   of the ``auto`` policy);
 * ``<key>.lock`` - held (``flock``) by the one process compiling the library; another
@@ -266,15 +269,39 @@ def sighted(key: str) -> int:
 
 
 def failed(key: str) -> str | None:
-    """Why compiling ``key`` failed before, or None."""
-    text = _read(_entry(key, ".failed"), 400)  # shown to the user: no terminal escapes
-    return printable(" ".join(text.split())) if text and text.strip() else None
+    """Why compiling ``key`` failed before, or None (:func:`failure`'s ``why``)."""
+    record = failure(key)
+    return record["why"] if record is not None else None
 
 
-def record_failure(key: str, why: str) -> None:
-    """Remember that compiling ``key`` failed (best effort)."""
+def failure(key: str) -> dict | None:
+    """The remembered failure of ``key``: ``{"why": str, "environment": dict, "runs": int}``,
+    or None.
+
+    ``why`` is sanitised (it is shown to the user: no terminal escapes). A note in the older
+    plain-text form has an empty ``environment`` (unknown) and ``runs`` 0.
+    """
+    text = _read(_entry(key, ".failed"), 4096)
+    if not text or not text.strip():
+        return None
+    try:
+        record = json.loads(text)
+    except ValueError:
+        record = {"why": text}
+    if not isinstance(record, dict):
+        record = {"why": text}
+    environment, runs = record.get("environment"), record.get("runs")
+    return {"why": printable(" ".join(str(record.get("why", "")).split()))[:300],
+            "environment": environment if isinstance(environment, dict) else {},
+            "runs": runs if isinstance(runs, int) and not isinstance(runs, bool) else 0}
+
+
+def record_failure(key: str, why: str, environment: dict | None = None, runs: int = 0) -> None:
+    """Remember that compiling ``key`` failed, in ``environment``, ``runs`` builds ago (best
+    effort)."""
+    record = {"why": why[:300], "environment": environment or {}, "runs": int(runs)}
     with contextlib.suppress(OSError):
-        write_text_atomic(_entry(key, ".failed"), why[:300] + "\n")
+        write_text_atomic(_entry(key, ".failed"), json.dumps(record) + "\n")
 
 
 @contextlib.contextmanager
@@ -334,5 +361,5 @@ def discard(key: str) -> None:
 
 
 __all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "failed",
-           "elf_incomplete", "install", "library", "private_copy", "record_failure",
+           "failure", "elf_incomplete", "install", "library", "private_copy", "record_failure",
            "sighted"]

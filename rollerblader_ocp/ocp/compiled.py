@@ -39,6 +39,7 @@ import hashlib
 import os
 import platform
 import re
+import resource
 import shutil
 import signal
 import stat
@@ -77,6 +78,12 @@ reserves more than it touches: the reduced model's NLP with M = 4 needs over 9.4
 COMPILE_TIMEOUT_S = 1800.0
 """A compilation still running after this long is stopped (then ``auto`` goes on in the
 virtual machine; ``always`` fails)."""
+
+RETRY_AFTER_BUILDS = 10
+"""``auto`` compiles an NLP whose compilation failed again after this many builds of it in the
+same environment (a failure may be the machine's, not the NLP's: memory taken by other work,
+a load that ran it over the time limit); at once when the environment changes
+(:func:`environment_changed`)."""
 
 
 def default_policy() -> str:
@@ -188,8 +195,8 @@ class Evaluation:
             if counted:
                 cache.sighted(key)
             return vm, f"virtual machine (the cached library {rejected}; discarded)"
-        if self.policy == "auto" and (before := cache.failed(key)):
-            return vm, f"virtual machine (compiling failed before: {before[:200]})"
+        if self.policy == "auto" and (before := self._remembered(key, counted)):
+            return vm, f"virtual machine ({before})"
         if self.policy == "auto":
             builds = cache.sighted(key) if counted else -1
             if builds == 0:
@@ -211,10 +218,39 @@ class Evaluation:
             raise ComputationError(f"cannot compile the NLP: {why}")
         return vm, f"virtual machine ({why})"
 
+    def environment(self) -> dict:
+        """What a compilation's success may depend on besides the NLP: the compiler, its
+        flags, the memory limit and the time limit it runs under, and the versions of CasADi
+        and of this tool (recorded with a failure, see :meth:`_remembered`)."""
+        from rollerblader_ocp import __version__
+
+        found = compiler()
+        return {"compiler": found[1] if found else None, "flags": " ".join(self.flags),
+                "memory_limit_kb": compile_memory_kb(), "timeout_s": COMPILE_TIMEOUT_S,
+                "casadi": ca.__version__, "rollerblader_ocp": __version__}
+
+    def _remembered(self, key: str, counted: bool) -> str:
+        """Why ``auto`` does not compile ``key`` now: its compilation failed before in this
+        same environment, fewer than :data:`RETRY_AFTER_BUILDS` builds ago; else "" (no
+        failure, or it is time to try again). A counted build counts towards the retry."""
+        record = cache.failure(key)
+        if record is None or environment_changed(record["environment"], self.environment()):
+            return ""
+        runs = record["runs"] + (1 if counted else 0)
+        if runs >= RETRY_AFTER_BUILDS:
+            return ""
+        if counted:
+            cache.record_failure(key, record["why"], record["environment"], runs)
+        return (f"compiling failed before in this environment: {record['why'][:200]}; tried "
+                f"again after {RETRY_AFTER_BUILDS - runs} more builds, or at once when the "
+                "compiler, its flags, CasADi or the tool change or the memory or time limit "
+                "rises")
+
     def _compile(self, vm: ca.Function, key: str):
         """Generate and compile the library of ``vm``; ``(path, "")`` or ``(None, why)``.
 
-        A failure of the compiler itself is remembered (``auto`` does not try again)."""
+        A failure of the compiler is remembered with the environment it ran in
+        (:meth:`_remembered`)."""
         found = compiler()
         if found is None:
             return None, "no C compiler (gcc or cc) on the PATH"
@@ -236,20 +272,50 @@ class Evaluation:
                        str(source), "-o", str(library), "-lm"]
             failure = _run_compiler(command, scratch)
             if failure:
-                cache.record_failure(key, failure)
+                cache.record_failure(key, failure, self.environment())
                 return None, failure
             return cache.install(library, key, found[1])
+
+
+def environment_changed(before: dict, now: dict) -> bool:
+    """Whether a compilation that failed in the environment ``before`` may succeed ``now``.
+
+    An unknown environment (a note of an older version) has changed; so has any entry of it,
+    except the memory and time limits, which count only when they rise (a compiler that ran
+    out of memory or time under a limit fails again under a lower one).
+    """
+    if not before:
+        return True
+    for name, value in now.items():
+        old = before.get(name)
+        if name in ("memory_limit_kb", "timeout_s"):
+            if not isinstance(old, int | float) or value > old:
+                return True
+        elif old != value:
+            return True
+    return False
 
 
 def compile_memory_kb() -> int:
     """The compiler's address-space limit [KiB]: :data:`COMPILE_MEMORY_SHARE` of the physical
     memory (gcc at ``-O1`` on the reduced model's NLP with M = 4 reached 23.7 GB and was
-    killed by the kernel's OOM killer)."""
+    killed by the kernel's OOM killer), or the limit this process already runs under
+    (``ulimit -v``, soft or hard) if that is smaller: the compiler cannot be given more."""
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (OSError, ValueError):
         total = 8 << 30
-    return max(1 << 20, int(total * COMPILE_MEMORY_SHARE) >> 10)
+    own = max(1 << 20, int(total * COMPILE_MEMORY_SHARE) >> 10)
+    inherited = inherited_memory_kb()
+    return own if inherited is None else min(own, inherited)
+
+
+def inherited_memory_kb() -> int | None:
+    """The address-space limit of this process [KiB], the smaller of soft and hard, or None
+    when there is none."""
+    limits = [value for value in resource.getrlimit(resource.RLIMIT_AS)
+              if value != resource.RLIM_INFINITY and value >= 0]
+    return min(limits) >> 10 if limits else None
 
 
 def _run_compiler(command: list[str], scratch) -> str:
@@ -257,8 +323,9 @@ def _run_compiler(command: list[str], scratch) -> str:
     interrupted or the time runs out), within :func:`compile_memory_kb` of address space,
     temporary files in ``scratch``; "" or why it failed."""
     env = {**os.environ, "TMPDIR": str(scratch)}
+    limit_kb = compile_memory_kb()
     limited = ["/bin/sh", "-c", 'ulimit -v "$1" || exit 97; shift; exec "$@"', "sh",
-               str(compile_memory_kb()), *command]  # ulimit is inherited by cc1, as and ld
+               str(limit_kb), *command]  # ulimit is inherited by cc1, as and ld
     try:
         proc = subprocess.Popen(limited, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 stdin=subprocess.DEVNULL, text=True, env=env,
@@ -276,7 +343,11 @@ def _run_compiler(command: list[str], scratch) -> str:
     if proc.returncode != 0:
         lines = err.strip().splitlines() or ["no message"]
         said = next((ln for ln in lines if "error" in ln.lower()), lines[-1])
-        return f"the compiler failed (exit {proc.returncode}): {said.strip()[:200]}"
+        memory = ("memory" in err.lower() or proc.returncode in (-signal.SIGKILL, 137)
+                  or proc.returncode == 97)
+        limit = (f" (under an address-space limit of {limit_kb >> 10} MiB, ulimit -v)"
+                 if memory else "")
+        return f"the compiler failed (exit {proc.returncode}): {said.strip()[:200]}{limit}"
     return ""
 
 
@@ -314,5 +385,5 @@ def _load(name: str, opts: dict, key: str) -> tuple[ca.Function | None, str]:
 
 
 __all__ = ["COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS",
-           "POLICIES", "Evaluation", "compile_memory_kb", "compiler", "default_policy",
-           "evaluation_for"]
+           "POLICIES", "RETRY_AFTER_BUILDS", "Evaluation", "compile_memory_kb", "compiler",
+           "default_policy", "environment_changed", "evaluation_for", "inherited_memory_kb"]

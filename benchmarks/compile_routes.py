@@ -1,0 +1,143 @@
+"""Benchmark: C compilers and flags for the NLP's library, on the shipped problems.
+
+For each problem the NLP is built once (virtual machine), its C is generated once, and each
+route compiles that same file under ``/usr/bin/time`` (wall time, the peak resident memory of
+the largest process: cc1, clang or tcc). The library is then loaded and every candidate guess
+of the problem solved with it, one map thread, beside the virtual machine in the same run.
+Each line of ``--out`` (JSON) is one route on one problem, written as soon as it is measured,
+so an interrupted run keeps what it measured.
+
+Routes whose compiler is not installed are skipped (``gcc``; Debian's ``clang-16`` and
+``tcc``; the ``ziglang`` wheel's ``zig cc``).
+
+Usage::
+
+    .venv/bin/python benchmarks/compile_routes.py [--problem forward_gait ...]
+        [--route gcc-O0 ...] [--out compile_routes.jsonl] [--timeout 900]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+
+from rollerblader_ocp.core.limits import Limits
+from rollerblader_ocp.inputs import problem_file
+from rollerblader_ocp.ocp.boundary import resolve_boundaries
+from rollerblader_ocp.ocp.compiled import Evaluation
+from rollerblader_ocp.ocp.control_model import control_model
+from rollerblader_ocp.ocp.solve import _guess, build_ocp
+
+ZIG = [sys.executable, "-m", "ziglang", "cc"]
+ROUTES = {
+    "tcc": (["tcc"], []),
+    "gcc-O0": (["gcc"], ["-O0"]),
+    "clang-O0": (["clang-16"], ["-O0"]),
+    "zig-O0": (ZIG, ["-O0"]),
+    "gcc-O1": (["gcc"], ["-O1"]),
+    "clang-O1": (["clang-16"], ["-O1"]),
+    "zig-O1": (ZIG, ["-O1"]),
+    "gcc-O2": (["gcc"], ["-O2"]),
+    "clang-O2": (["clang-16"], ["-O2"]),
+}
+
+
+def available(route: str) -> bool:
+    command = ROUTES[route][0]
+    if command is ZIG:
+        return subprocess.run([*ZIG, "--version"], capture_output=True).returncode == 0
+    return shutil.which(command[0]) is not None
+
+
+def built(name: str):
+    """The problem's NLP in the virtual machine (one map thread) and its guesses."""
+    source = problem_file.resolve(name, Limits())
+    problem, gaits = problem_file.load_ocp_problem(source, Limits())
+    problem = resolve_boundaries(problem)
+    model = control_model(problem.model, problem.params, problem.robot)
+    method = problem.method.build(threads=1, evaluation=Evaluation("never"))
+    nlp = method.build(build_ocp(problem, model), dict(problem.ipopt), None)
+    t = method.grid(problem.horizon)
+    starts = [(g, *_guess(problem, model, t, g, gaits, {})) for g in problem.guesses]
+    return nlp, starts
+
+
+def solved(nlp, solver, starts) -> list[dict]:
+    nlp.solver = solver
+    out = []
+    for guess, X0, U0 in starts:
+        res = nlp.solve(X0, U0)
+        out.append({"guess": guess, "solve_s": round(res.wall_time_s, 3), "cost": res.cost,
+                    "iterations": res.iterations, "success": res.success})
+    return out
+
+
+def compiled(route: str, source: Path, timeout: float) -> dict:
+    command, flags = ROUTES[route]
+    library = source.with_name(f"{route}.so")
+    argv = ["/usr/bin/time", "-f", "%e %M", *command, "-fPIC", "-shared", "-pthread", *flags,
+            str(source), "-o", str(library), "-lm"]
+    try:
+        proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
+                              stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return {"error": f"over {timeout:.0f} s"}
+    if proc.returncode != 0:
+        return {"error": proc.stderr.strip().splitlines()[-2:]}
+    wall, peak_kb = proc.stderr.strip().splitlines()[-1].split()
+    return {"compile_s": float(wall), "peak_mb": int(peak_kb) // 1024,
+            "library_mb": round(library.stat().st_size / 2**20, 1), "library": str(library)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--problem", action="append")
+    parser.add_argument("--route", action="append")
+    parser.add_argument("--out", default="compile_routes.jsonl")
+    parser.add_argument("--timeout", type=float, default=900.0)
+    args = parser.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="rollerblader-routes-"))
+    with open(args.out, "a") as log:
+        def record(row: dict) -> None:
+            print(json.dumps(row), flush=True)
+            log.write(json.dumps(row) + "\n")
+            log.flush()
+
+        for name in args.problem or ["forward_gait", "snakeboard_forward"]:
+            nlp, starts = built(name)
+            vm = nlp.solver
+            record({"problem": name, "route": "virtual machine",
+                    "solves": solved(nlp, vm, starts)})
+            source = work / name / "nlp.c"
+            source.parent.mkdir()
+            cwd = os.getcwd()
+            os.chdir(source.parent)
+            start = time.perf_counter()
+            vm.generate_dependencies(source.name)
+            os.chdir(cwd)
+            record({"problem": name, "route": "generate C",
+                    "seconds": round(time.perf_counter() - start, 2),
+                    "source_mb": round(source.stat().st_size / 2**20, 1)})
+            for route in args.route or list(ROUTES):
+                if not available(route):
+                    record({"problem": name, "route": route, "error": "not installed"})
+                    continue
+                row = {"problem": name, "route": route, **compiled(route, source, args.timeout)}
+                if "library" in row:
+                    row["solves"] = solved(nlp, ca.nlpsol(name, "ipopt", row.pop("library"),
+                                                          nlp.opts), starts)
+                record(row)
+    shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -48,6 +48,18 @@ def fresh_cache(tmp_path, monkeypatch):
     return tmp_path / "cache"
 
 
+def fake_route(path) -> compiled.Route:
+    """A compiler ``path`` that compiles at once, as tcc does."""
+    return compiled.Route("fake", str(path), "fake cc", (), True)
+
+
+@pytest.fixture(autouse=True)
+def _at_once(monkeypatch):
+    """Every compiler compiles before the solve, as tcc does (the background builds of a slow
+    compiler are tested by themselves)."""
+    monkeypatch.setattr(compiled, "CHEAP", frozenset(name for name, _ in compiled.ROUTES))
+
+
 def test_compiled_library_gives_the_virtual_machines_numbers(fresh_cache):
     vm_nlp, vm = solved(unicycle(), "never")
     for threads in (1, 2):  # a threaded map compiles to threaded C
@@ -60,7 +72,23 @@ def test_compiled_library_gives_the_virtual_machines_numbers(fresh_cache):
         np.testing.assert_allclose(lib.lam_g, vm.lam_g, rtol=1e-9, atol=1e-12)
 
 
-def test_auto_compiles_on_the_second_build_and_reuses_the_library(fresh_cache):
+def test_auto_compiles_at_once_with_a_cheap_compiler_and_reuses_the_library(fresh_cache):
+    ocp = unicycle()
+    first, res = solved(ocp, "auto")
+    assert first.evaluated.startswith("compiled now (")
+    second, again = solved(ocp, "auto")
+    assert second.evaluated.startswith("compiled (")
+    assert again.cost == res.cost
+    assert len(list(fresh_cache.glob("*.so"))) == 1
+    assert not list(fresh_cache.glob("*.seen"))  # the counter goes once the library exists
+    assert not list(fresh_cache.glob(".tmp-*"))  # no scratch left behind
+
+
+def test_auto_compiles_a_slow_compiler_on_the_second_build_outside_a_run(fresh_cache,
+                                                                        monkeypatch):
+    """Outside :func:`interrupts.trapped` no background builder can be stopped by a signal:
+    the hot counter decides, as before."""
+    monkeypatch.setattr(compiled, "CHEAP", frozenset())
     ocp = unicycle()
     first, _ = solved(ocp, "auto")
     assert first.evaluated == "virtual machine (first build of this NLP)"
@@ -69,9 +97,7 @@ def test_auto_compiles_on_the_second_build_and_reuses_the_library(fresh_cache):
     third, again = solved(ocp, "auto")
     assert third.evaluated.startswith("compiled (")
     assert again.cost == res.cost
-    assert len(list(fresh_cache.glob("*.so"))) == 1
-    assert not list(fresh_cache.glob("*.seen"))  # the counter goes once the library exists
-    assert not list(fresh_cache.glob(".tmp-*"))  # no scratch left behind
+    assert not list(fresh_cache.glob("*.seen")) and not list(fresh_cache.glob(".tmp-*"))
 
 
 def test_one_library_serves_every_horizon_and_stride():
@@ -149,10 +175,10 @@ def test_a_corrupt_or_foreign_library_is_never_loaded(fresh_cache):
 
 
 def test_without_a_compiler_auto_falls_back_and_always_fails(fresh_cache, monkeypatch):
-    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    monkeypatch.setattr(compiled, "compiler", lambda *_: None)
     solved(unicycle(), "auto")
     nlp, res = solved(unicycle(), "auto")
-    assert nlp.evaluated == "virtual machine (no C compiler (gcc or cc) on the PATH)"
+    assert nlp.evaluated == "virtual machine (no C compiler (tcc, clang, gcc, cc) on the PATH)"
     assert res.success
     with pytest.raises(ComputationError, match="no C compiler"):
         solved(unicycle(), "always")
@@ -218,7 +244,7 @@ def test_ctrl_c_during_compilation_kills_the_whole_compiler(fresh_cache, tmp_pat
     fake = tmp_path / "fakecc"
     fake.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
     fake.chmod(0o755)
-    monkeypatch.setattr(compiled, "compiler", lambda: (str(fake), "fake cc"))
+    monkeypatch.setattr(compiled, "compiler", lambda *_: fake_route(fake))
     cwd = os.getcwd()
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     start = time.perf_counter()
@@ -285,13 +311,12 @@ def test_a_directory_in_place_of_the_library_is_a_computation_failure(fresh_cach
 def test_a_failed_compilation_is_retried_only_after_the_stated_builds(fresh_cache,
                                                                       monkeypatch):
     bad = Evaluation("auto", ("-fno-such-flag-anywhere",))
-    for _ in range(2):
-        nlp = MultipleShooting(N, 2, 1, bad).build(unicycle())
+    nlp = MultipleShooting(N, 2, 1, bad).build(unicycle())
     assert nlp.evaluated.startswith("virtual machine (the compiler failed")
     key = bad.key(nlp.nlp, nlp.opts["ipopt"])
     assert cache.failure(key)["environment"] == bad.environment()
-    real = compiled.compiler()
-    monkeypatch.setattr(compiled, "compiler", lambda: real)
+    real = compiled.compiler(bad.flags)
+    monkeypatch.setattr(compiled, "compiler", lambda *_: real)
     calls = []
     monkeypatch.setattr(compiled, "_run_compiler", lambda *a: calls.append(a) or "no again")
     for runs in range(1, compiled.RETRY_AFTER_BUILDS):
@@ -347,10 +372,11 @@ UNDER_A_LIMIT = (
     "import sys\n"
     "sys.path.insert(0, {tests!r})\n"
     "from rollerblader_ocp.ocp import compiled\n"
-    "compiled.compiler = lambda: ({fake!r}, 'fake cc')\n"
+    "compiled.compiler = lambda *_: compiled.Route('fake', {fake!r}, 'fake cc', (), True)\n"
+    "from rollerblader_ocp.ocp import compiled\n"
+    "compiled.CHEAP = frozenset()  # a slow compiler: the bad library is only discarded\n"
     "from test_compiled import solved, unicycle\n"
-    "for _ in range(2):\n"
-    "    nlp, res = solved(unicycle(), 'auto')\n"
+    "nlp, res = solved(unicycle(), 'auto')\n"
     "print(compiled.compile_memory_kb())\n"
     "print(nlp.evaluated)\n")
 
@@ -367,7 +393,7 @@ def test_under_ulimit_v_the_compiler_says_why_and_compiles_once_it_is_lifted(
     the limit; the solve goes on in the virtual machine. Without the limit the next build
     compiles (the limit rose: the remembered failure is not the NLP's)."""
     fake = tmp_path / "hungrycc"
-    fake.write_text(HUNGRY.format(python=sys.executable, cc=compiled.compiler()[0]))
+    fake.write_text(HUNGRY.format(python=sys.executable, cc=compiled.compiler().path))
     fake.chmod(0o755)
     code = UNDER_A_LIMIT.format(tests=os.path.dirname(__file__), fake=str(fake))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -379,7 +405,7 @@ def test_under_ulimit_v_the_compiler_says_why_and_compiles_once_it_is_lifted(
     assert evaluated == ("virtual machine (the compiler failed (exit 1): fakecc: out of memory "
                          "allocating 3670016000 bytes (under an address-space limit of 2929 "
                          "MiB, ulimit -v))")
-    monkeypatch.setattr(compiled, "compiler", lambda: (str(fake), "fake cc"))
+    monkeypatch.setattr(compiled, "compiler", lambda *_: fake_route(fake))
     nlp, res = solved(unicycle(), "auto")  # no limit now: compiled at once, same numbers
     assert nlp.evaluated.startswith("compiled now") and res.success
     assert not list(fresh_cache.glob("*.failed")) and len(list(fresh_cache.glob("*.so"))) == 1
@@ -403,6 +429,10 @@ def test_a_cache_that_cannot_be_written_falls_back_with_the_reason(tmp_path, mon
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")
     monkeypatch.setenv(cache.CACHE_ENV, str(blocker))
+    nlp, res = solved(unicycle(), "auto")
+    assert nlp.evaluated.startswith(f"virtual machine (the cache {blocker} is not writable")
+    assert res.success
+    monkeypatch.setattr(compiled, "CHEAP", frozenset())  # a slow compiler counts first
     solved(unicycle(), "auto")
     nlp, res = solved(unicycle(), "auto")  # the counter cannot be kept either: never hot
     assert nlp.evaluated == "virtual machine (the cache cannot be written)" and res.success
@@ -415,7 +445,6 @@ def test_the_compiler_runs_under_a_memory_limit(fresh_cache, monkeypatch):
     """gcc at -O1 on a large NLP grew past 20 GB and was OOM-killed; under the limit it fails
     with its own message and auto goes on in the virtual machine."""
     monkeypatch.setattr(compiled, "compile_memory_kb", lambda: 4 * 1024)  # 4 MB: too little
-    solved(unicycle(), "auto")
     nlp, res = solved(unicycle(), "auto")
     assert nlp.evaluated.startswith("virtual machine (the compiler failed") and res.success
     assert not list(fresh_cache.glob("*.so"))
@@ -443,6 +472,8 @@ def forge_truncation(library, size: int) -> None:
 SOLVE_IN_A_CHILD = (
     "import sys\n"
     "sys.path.insert(0, {tests!r})\n"
+    "from rollerblader_ocp.ocp import compiled\n"
+    "compiled.CHEAP = frozenset()  # a slow compiler: the bad library is only discarded\n"
     "from test_compiled import solved, unicycle\n"
     "nlp, res = solved(unicycle(), 'auto')\n"
     "print(nlp.evaluated)\n"
@@ -513,6 +544,66 @@ def test_an_old_plain_failure_note_is_tried_again(fresh_cache):
     (fresh_cache / f"{key}.failed").write_text("the compiler failed (exit 97): ulimit\n")
     assert cache.failure(key) == {"why": "the compiler failed (exit 97): ulimit",
                                   "environment": {}, "runs": 0}
-    solved(unicycle(), "auto")
     nlp, _ = solved(unicycle(), "auto")
     assert nlp.evaluated.startswith("compiled now")
+
+
+def test_a_slow_compiler_builds_in_the_background_for_the_next_run(fresh_cache, monkeypatch):
+    """Issue 23: the run that compiles with a slow compiler is not slower than the first; it
+    solves in the virtual machine while a builder of its own compiles for the next run."""
+    from rollerblader_ocp.core import interrupts
+    from rollerblader_ocp.ocp import background
+
+    monkeypatch.setattr(compiled, "CHEAP", frozenset())
+    route = compiled.compiler()
+    _, vm = solved(unicycle(), "never")
+    with interrupts.trapped():
+        first, res = solved(unicycle(), "auto")
+        assert first.evaluated.startswith(
+            f"virtual machine (compiling with {route.label} in the background for the next "
+            "run, process ")
+        assert res.cost == vm.cost  # this run is the virtual machine's
+        assert background.wait(120)
+    second, again = solved(unicycle(), "auto")
+    assert second.evaluated.startswith("compiled (")
+    assert again.cost == pytest.approx(vm.cost, rel=1e-13)
+    assert len(list(fresh_cache.glob("*.so"))) == 1 and not list(fresh_cache.glob(".tmp-*"))
+
+
+def test_ctrl_c_stops_the_background_builder_and_leaves_nothing(fresh_cache, tmp_path,
+                                                                monkeypatch):
+    """The builder is in a process group of its own (the terminal's Ctrl-C does not reach it):
+    the run's handler stops it, its compiler and the compiler's children, and its scratch
+    directory goes. A run while it compiles does not wait for it."""
+    import signal
+
+    from rollerblader_ocp.core import interrupts
+    from rollerblader_ocp.core.errors import Interrupted
+    from rollerblader_ocp.ocp import background
+
+    pid_file = tmp_path / "grandchild.pid"
+    fake = tmp_path / "slowcc"
+    fake.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(compiled, "compiler",
+                        lambda *_: compiled.Route("slow", str(fake), "slow cc", (), False))
+    with pytest.raises(Interrupted), interrupts.trapped():
+        first, _ = solved(unicycle(), "auto")
+        builder = background.running()[0]
+        assert first.evaluated.endswith(f"in the background for the next run, process {builder})")
+        deadline = time.monotonic() + 30
+        while not pid_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert os.getpgid(builder) == builder != os.getpgid(0)  # a group of its own
+        second, res = solved(unicycle(), "auto")
+        assert second.evaluated == "virtual machine (another process is compiling it)"
+        assert res.success
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5)  # the handler raises at once
+    assert background.running() == []
+    grandchild = int(pid_file.read_text())
+    for pid in (builder, grandchild):
+        assert not os.path.exists(f"/proc/{pid}") or "Z" in open(
+            f"/proc/{pid}/stat").read().split()[2]
+    assert not list(fresh_cache.glob("*.so")) and not list(fresh_cache.glob(".tmp-*"))
+    assert not cache.locked(key_of(unicycle()))

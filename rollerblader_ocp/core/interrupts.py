@@ -40,10 +40,31 @@ _FRESH = {"received": None, "native": 0, "deferred": 0, "depth": 0, "incremental
 _state = dict(_FRESH)
 
 
+_callbacks: list = []
+"""Called with the signal number when a signal arrives inside :func:`trapped`
+(:func:`on_signal`)."""
+
+
 def _handler(signum: int, _frame) -> None:
     _state["received"] = signum
+    for callback in list(_callbacks):
+        with contextlib.suppress(Exception):
+            callback(signum)
     if not _state["native"] and not _state["deferred"] and not _state["finished"]:
         raise Interrupted(signum)
+
+
+def on_signal(callback) -> None:
+    """Call ``callback(signum)`` whenever SIGINT or SIGTERM arrives inside :func:`trapped`,
+    before the run is interrupted (once per callback, however often it is registered): what
+    stops the work a run started in processes of their own (a background compiler)."""
+    if callback not in _callbacks:
+        _callbacks.append(callback)
+
+
+def trapping() -> bool:
+    """Whether the signals are trapped (inside :func:`trapped` in the main thread)."""
+    return _state["depth"] > 0 and threading.current_thread() is threading.main_thread()
 
 
 def finished() -> bool:
@@ -145,5 +166,5 @@ def incremental() -> Iterator[None]:
         _state["incremental"] -= 1
 
 
-__all__ = ["SIGNALS", "check", "deferred", "finished", "incremental", "native", "requested",
-           "trapped"]
+__all__ = ["SIGNALS", "check", "deferred", "finished", "incremental", "native", "on_signal",
+           "requested", "trapped", "trapping"]

@@ -333,6 +333,31 @@ def compiling(key: str) -> Iterator[tuple[Path | None, str]]:
         os.close(fd)
 
 
+def locked(key: str) -> bool:
+    """Whether another process holds the compile lock of ``key`` now."""
+    try:
+        fd = _open(_entry(key, ".lock"), os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # closing releases a lock taken here
+    return False
+
+
+def remove_scratch(key: str, pid: int) -> None:
+    """Remove the scratch directories of ``key`` that process ``pid`` left (it was killed
+    before it could remove them)."""
+    if not _KEY.match(key):
+        raise InputError(f"not a cache key: {shown(key)}")
+    for path in cache_dir().glob(f".tmp-{key[:12]}-{int(pid)}-*"):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+
+
 def install(built: Path, key: str, compiler: str) -> tuple[Path | None, str]:
     """Move the compiled library ``built`` into the cache as ``<key>.so`` with its manifest;
     ``(path, "")``, or ``(None, why)`` if the cache refuses it."""
@@ -360,6 +385,6 @@ def discard(key: str) -> None:
                 path.unlink()
 
 
-__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "failed",
-           "failure", "elf_incomplete", "install", "library", "private_copy", "record_failure",
-           "sighted"]
+__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "elf_incomplete",
+           "failed", "failure", "install", "library", "locked", "private_copy",
+           "record_failure", "remove_scratch", "sighted"]

@@ -53,6 +53,7 @@ import casadi as ca
 
 from rollerblader_ocp.core.errors import ComputationError, InputError, shown
 from rollerblader_ocp.files import cache
+from rollerblader_ocp.ocp import background
 
 COMPILE_ENV = "ROLLERBLADER_COMPILE"
 """Environment variable with the default policy."""
@@ -62,8 +63,22 @@ POLICIES = ("auto", "always", "never")
 HOT_BUILDS = 2
 """``auto`` compiles when the same NLP is built for this many times without a library."""
 
-FLAGS = ("-O0",)
-"""C compiler optimisation flags (benchmarks/README.md: compile time against speed)."""
+FLAGS: tuple[str, ...] = ()
+"""No flags: the first installed compiler of :data:`ROUTES` with its own flags. Flags given
+(GCC-style, such as ``("-O1",)``) choose the first of :data:`FLAGGED` instead."""
+
+ROUTES = (("tcc", ()), ("clang", ("-O0",)), ("gcc", ("-O0",)), ("cc", ("-O0",)))
+"""The default chain of compilers, the first installed one used (docs/compiled.md, measured
+on ``forward_gait``'s 26 MB of C: tcc compiles it in 0.6 s with 43 MB, clang -O0 in 20 s with
+1.9 GB, gcc -O0 in 43 s with 3 GB; the three libraries solve within 10 % of each other, 5.5x
+faster than the virtual machine)."""
+
+FLAGGED = ("gcc", "clang", "cc")
+"""The compilers that take GCC-style flags, in the order tried when flags are given."""
+
+CHEAP = frozenset({"tcc"})
+"""Compilers fast enough to compile before the first solve (under a second for the shipped
+NLPs); ``auto`` compiles with the others in the background (:mod:`.background`)."""
 
 _GENERATING = threading.Lock()
 """Held while the working directory is the scratch directory (one process, many threads)."""
@@ -110,20 +125,66 @@ def evaluation_for(policy: str | None) -> Evaluation:
     return evaluation
 
 
+@dataclass(frozen=True)
+class Route:
+    """One compiler and its flags.
+
+    Attributes
+    ----------
+    name : str
+        ``"tcc"``, ``"clang"``, ``"gcc"`` or ``"cc"``.
+    path : str
+        The executable.
+    identity : str
+        The first line of its version (recorded in the library's manifest).
+    flags : tuple of str
+        Its flags.
+    cheap : bool
+        Fast enough to compile before the first solve (:data:`CHEAP`).
+    """
+
+    name: str
+    path: str
+    identity: str
+    flags: tuple[str, ...] = ()
+    cheap: bool = False
+
+    def command(self, source, library) -> list[str]:
+        """The compiler's command line for ``source`` into the shared library ``library``."""
+        return [self.path, "-pipe", "-fPIC", "-shared", "-pthread", *self.flags, str(source),
+                "-o", str(library), "-lm"]
+
+    @property
+    def label(self) -> str:
+        """``"tcc"``, ``"gcc -O0"``: what progress lines and ``evaluation`` say."""
+        return " ".join((self.name, *self.flags))
+
+
 @functools.cache
-def compiler() -> tuple[str, str] | None:
-    """The C compiler ``(path, identity)``: ``gcc`` or ``cc`` on the PATH, or None."""
-    for name in ("gcc", "cc"):
-        path = shutil.which(name)
-        if path is None:
-            continue
-        try:
-            out = subprocess.run([path, "--version"], capture_output=True, text=True,
-                                 timeout=30, stdin=subprocess.DEVNULL)
-        except (OSError, subprocess.SubprocessError):
-            continue
-        if out.returncode == 0:
-            return path, (out.stdout.splitlines() or [name])[0]
+def installed(name: str) -> tuple[str, str] | None:
+    """``(path, identity)`` of the compiler ``name`` on the PATH, or None."""
+    path = shutil.which(name)
+    if path is None:
+        return None
+    try:
+        out = subprocess.run([path, "-v" if name == "tcc" else "--version"],
+                             capture_output=True, text=True, timeout=30,
+                             stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return path, (out.stdout.splitlines() or [name])[0]
+
+
+def compiler(flags: tuple[str, ...] = FLAGS) -> Route | None:
+    """The compiler for ``flags``: without flags the first installed of :data:`ROUTES`,
+    with flags the first installed of :data:`FLAGGED`; None if there is none."""
+    chain = ROUTES if not flags else tuple((name, tuple(flags)) for name in FLAGGED)
+    for name, own in chain:
+        found = installed(name)
+        if found is not None:
+            return Route(name, found[0], found[1], own, name in CHEAP)
     return None
 
 
@@ -191,32 +252,59 @@ class Evaluation:
         if solver is not None:
             return solver, f"compiled ({key[:12]})"
         vm = ca.nlpsol(name, "ipopt", nlp, opts)
-        if rejected and self.policy == "auto":  # counted: the next build compiles it again
-            if counted:
-                cache.sighted(key)
-            return vm, f"virtual machine (the cached library {rejected}; discarded)"
-        if self.policy == "auto" and (before := self._remembered(key, counted)):
-            return vm, f"virtual machine ({before})"
-        if self.policy == "auto":
-            builds = cache.sighted(key) if counted else -1
-            if builds == 0:
-                return vm, "virtual machine (the cache cannot be written)"
-            if builds < HOT_BUILDS:
-                return vm, ("virtual machine (first build of this NLP)" if builds == 1
-                            else "virtual machine (no library yet)")
+        if self.policy == "auto" and (why := self._not_now(vm, key, rejected, counted)):
+            return vm, f"virtual machine ({why})"
+        route = compiler(self.flags)
         start = time.perf_counter()
-        if progress is not None:
-            progress(f"compiling the NLP's functions once (gcc {' '.join(self.flags)}, about a "
-                     f"minute); later builds load them from {cache.cache_dir()}")
+        if progress is not None and route is not None:
+            progress(f"compiling the NLP's functions once ({route.label}"
+                     f"{'' if route.cheap else ', about a minute'}); later builds load them "
+                     f"from {cache.cache_dir()}")
         built, why = self._compile(vm, key)
         if built is not None:
             solver, rejected = _load(name, opts, key)
             if solver is not None:
-                return solver, f"compiled now ({key[:12]}, {time.perf_counter() - start:.0f} s)"
+                return solver, (f"compiled now ({key[:12]}, {route.label}, "
+                                f"{time.perf_counter() - start:.1f} s)")
             why = f"the library {rejected or 'did not load'}"
         if self.policy == "always":
             raise ComputationError(f"cannot compile the NLP: {why}")
         return vm, f"virtual machine ({why})"
+
+    def _not_now(self, vm: ca.Function, key: str, rejected: str, counted: bool) -> str:
+        """Why ``auto`` does not compile ``key`` before this solve, or "" (compile now).
+
+        A cheap compiler (:data:`CHEAP`) compiles at once. Another one compiles in the
+        background for the next run (:mod:`.background`) where it can, else on the
+        :data:`HOT_BUILDS`-th build; either way this solve runs in the virtual machine."""
+        route = compiler(self.flags)
+        cheap = route is not None and route.cheap and counted
+        if rejected and not cheap:  # counted: the next build compiles it again
+            if counted:
+                cache.sighted(key)
+            return f"the cached library {rejected}; discarded"
+        if before := self._remembered(key, counted):
+            return before
+        if not counted:
+            return "no library yet"
+        if route is None:
+            return f"no C compiler ({', '.join(name for name, _ in ROUTES)}) on the PATH"
+        if cheap:
+            return ""
+        if cache.locked(key):
+            return "another process is compiling it"
+        if background.possible():
+            pid = background.start(lambda: self._compile(vm, key),
+                                   functools.partial(cache.remove_scratch, key))
+            if pid is not None:
+                return (f"compiling with {route.label} in the background for the next run, "
+                        f"process {pid}")
+        builds = cache.sighted(key)
+        if builds == 0:
+            return "the cache cannot be written"
+        if builds < HOT_BUILDS:
+            return "first build of this NLP" if builds == 1 else "no library yet"
+        return ""
 
     def environment(self) -> dict:
         """What a compilation's success may depend on besides the NLP: the compiler, its
@@ -224,8 +312,9 @@ class Evaluation:
         and of this tool (recorded with a failure, see :meth:`_remembered`)."""
         from rollerblader_ocp import __version__
 
-        found = compiler()
-        return {"compiler": found[1] if found else None, "flags": " ".join(self.flags),
+        route = compiler(self.flags)
+        return {"compiler": route.identity if route else None,
+                "flags": " ".join(route.flags if route else self.flags),
                 "memory_limit_kb": compile_memory_kb(), "timeout_s": COMPILE_TIMEOUT_S,
                 "casadi": ca.__version__, "rollerblader_ocp": __version__}
 
@@ -251,9 +340,9 @@ class Evaluation:
 
         A failure of the compiler is remembered with the environment it ran in
         (:meth:`_remembered`)."""
-        found = compiler()
-        if found is None:
-            return None, "no C compiler (gcc or cc) on the PATH"
+        route = compiler(self.flags)
+        if route is None:
+            return None, f"no C compiler ({', '.join(name for name, _ in ROUTES)}) on the PATH"
         with cache.compiling(key) as (scratch, why):
             if scratch is None:
                 return None, why
@@ -268,13 +357,11 @@ class Evaluation:
                     vm.generate_dependencies(source.name)
                 finally:
                     os.chdir(cwd)
-            command = [found[0], "-pipe", "-fPIC", "-shared", "-pthread", *self.flags,
-                       str(source), "-o", str(library), "-lm"]
-            failure = _run_compiler(command, scratch)
+            failure = _run_compiler(route.command(source, library), scratch)
             if failure:
                 cache.record_failure(key, failure, self.environment())
                 return None, failure
-            return cache.install(library, key, found[1])
+            return cache.install(library, key, f"{route.identity} ({route.label})")
 
 
 def environment_changed(before: dict, now: dict) -> bool:
@@ -329,7 +416,7 @@ def _run_compiler(command: list[str], scratch) -> str:
     try:
         proc = subprocess.Popen(limited, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 stdin=subprocess.DEVNULL, text=True, env=env,
-                                start_new_session=True)
+                                start_new_session=not background.in_builder())
     except OSError as exc:
         return f"the compiler did not run ({exc.strerror})"
     try:
@@ -384,6 +471,7 @@ def _load(name: str, opts: dict, key: str) -> tuple[ca.Function | None, str]:
     return None, why
 
 
-__all__ = ["COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGS", "HOT_BUILDS",
-           "POLICIES", "RETRY_AFTER_BUILDS", "Evaluation", "compile_memory_kb", "compiler",
+__all__ = ["CHEAP", "COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGGED",
+           "FLAGS", "HOT_BUILDS", "POLICIES", "RETRY_AFTER_BUILDS", "ROUTES", "Evaluation",
+           "Route", "installed", "compile_memory_kb", "compiler",
            "default_policy", "environment_changed", "evaluation_for", "inherited_memory_kb"]

@@ -607,3 +607,73 @@ def test_ctrl_c_stops_the_background_builder_and_leaves_nothing(fresh_cache, tmp
             f"/proc/{pid}/stat").read().split()[2]
     assert not list(fresh_cache.glob("*.so")) and not list(fresh_cache.glob(".tmp-*"))
     assert not cache.locked(key_of(unicycle()))
+
+
+def test_the_environment_orders_the_compilers(monkeypatch):
+    monkeypatch.setattr(compiled, "CHEAP", frozenset({"tcc"}))
+    monkeypatch.setattr(compiled, "installed", lambda name: (f"/usr/bin/{name}", f"{name} 1"))
+    assert compiled.compiler().label == "tcc" and compiled.compiler().cheap
+    monkeypatch.setenv(compiled.CC_ENV, "gcc, clang")
+    assert compiled.compiler() == compiled.Route("gcc", "/usr/bin/gcc", "gcc 1", ("-O0",))
+    assert compiled.compiler(("-O1",)).label == "gcc -O1"
+    monkeypatch.setenv(compiled.CC_ENV, "tcc")
+    assert compiled.compiler(("-O1",)) is None  # tcc ignores GCC's flags: not a route for them
+    monkeypatch.setenv(compiled.CC_ENV, "nonesuch")
+    assert compiled.compiler() is None
+
+
+CLI = "import sys; from rollerblader_ocp.cli import main; sys.exit(main())"
+
+
+def cli_solve(out, cache_dir, limit_kb: int | None = None) -> str:
+    """``solve forward_gait`` (its gait guess only: the same NLP) in a fresh process, under
+    ``ulimit -v limit_kb`` if given; its ``evaluation``."""
+    import json
+
+    env = {**os.environ, cache.CACHE_ENV: str(cache_dir), compiled.COMPILE_ENV: "auto"}
+    proc = subprocess.run(
+        [sys.executable, "-c", CLI, "solve", "forward_gait", "--set",
+         'guess.candidates=["gait:paper_forward"]', "--out", str(out), "--force", "--quiet",
+         "--no-animation"], capture_output=True, text=True, timeout=900, env=env,
+        preexec_fn=limited(limit_kb) if limit_kb else None)
+    assert proc.returncode == 0, proc.stderr[-800:]
+    return json.loads((out / "solution.json").read_text())["evaluation"]
+
+
+def held(lock) -> bool:
+    with open(lock, "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return True
+    return False
+
+
+def builders_done(cache_dir, timeout: float = 900.0) -> None:
+    """Wait until no background builder holds a lock of ``cache_dir``."""
+    deadline = time.monotonic() + timeout
+    while any(held(lock) for lock in cache_dir.glob("*.lock")):
+        assert time.monotonic() < deadline, "a background build did not end"
+        time.sleep(0.5)
+
+
+@pytest.mark.slow
+def test_a_solve_under_ulimit_v_compiles_or_says_why_and_later_compiles(tmp_path):
+    """Issue 23: under `ulimit -v 3000000` the wrapper's own ulimit failed (exit 97) and the
+    NLP was marked failed forever. Now it compiles (tcc: 43 MB) or says why (gcc -O0 needs
+    3 GB), and a later run without the limit compiles normally."""
+    store = tmp_path / "cache"
+    first = cli_solve(tmp_path / "a", store, 3_000_000)
+    builders_done(store)
+    if first.startswith("compiled now"):  # a cheap compiler: nothing more to do
+        assert cli_solve(tmp_path / "b", store).startswith("compiled (")
+        return
+    assert "in the background for the next run" in first, first
+    second = cli_solve(tmp_path / "b", store, 3_000_000)
+    assert second.startswith("compiled (") or (
+        "compiling failed before in this environment" in second
+        and "(under an address-space limit of 2929 MiB, ulimit -v)" in second), second
+    third = cli_solve(tmp_path / "c", store)  # without the limit
+    assert third.startswith("compiled (") or "in the background for the next run" in third
+    builders_done(store)
+    assert cli_solve(tmp_path / "d", store).startswith("compiled (")

@@ -304,27 +304,41 @@ def record_failure(key: str, why: str, environment: dict | None = None, runs: in
         write_text_atomic(_entry(key, ".failed"), json.dumps(record) + "\n")
 
 
+def lock(key: str) -> tuple[int | None, str]:
+    """Take the compile lock of ``key`` (``flock``, not waited for): ``(descriptor, "")``, or
+    ``(None, why)`` when another process holds it or the cache cannot be written.
+
+    The lock lasts while any copy of the descriptor is open: a forked builder that inherits
+    it holds it after its parent closed its own copy.
+    """
+    try:
+        _ensure()
+        fd = _open(_entry(key, ".lock"), os.O_RDWR | os.O_CREAT)
+    except OSError as exc:
+        return None, f"the cache {cache_dir()} is not writable ({exc.strerror or exc})"
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None, "another process is compiling it"
+    return fd, ""
+
+
 @contextlib.contextmanager
-def compiling(key: str) -> Iterator[tuple[Path | None, str]]:
-    """Hold the compile lock of ``key``; yield ``(scratch directory, "")``, or ``(None, why)``
-    when another process holds the lock or the cache cannot be written.
+def compiling(key: str, held: int | None = None) -> Iterator[tuple[Path | None, str]]:
+    """Hold the compile lock of ``key`` (:func:`lock`, or the descriptor ``held`` already
+    locked, closed at the end); yield ``(scratch directory, "")``, or ``(None, why)`` when
+    another process holds the lock or the cache cannot be written.
 
     The scratch directory and its files are removed when the block ends, whatever happens.
     """
-    try:
-        directory = _ensure()
-        fd = _open(_entry(key, ".lock"), os.O_RDWR | os.O_CREAT)
-    except OSError as exc:
-        yield None, f"the cache {cache_dir()} is not writable ({exc.strerror or exc})"
+    fd, why = (held, "") if held is not None else lock(key)
+    if fd is None:
+        yield None, why
         return
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            yield None, "another process is compiling it"
-            return
         scratch = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:12]}-{os.getpid()}-",
-                                        dir=directory))
+                                        dir=cache_dir()))
         try:
             yield scratch, ""
         finally:
@@ -386,5 +400,5 @@ def discard(key: str) -> None:
 
 
 __all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "elf_incomplete",
-           "failed", "failure", "install", "library", "locked", "private_copy",
+           "failed", "failure", "install", "library", "lock", "locked", "private_copy",
            "record_failure", "remove_scratch", "sighted"]

@@ -177,10 +177,19 @@ def installed(name: str) -> tuple[str, str] | None:
     return path, (out.stdout.splitlines() or [name])[0]
 
 
+CC_ENV = "ROLLERBLADER_CC"
+"""Environment variable: the compilers to try, in order, a comma-separated subset of the names
+of :data:`ROUTES` (``gcc`` or ``clang,gcc``); unknown names are ignored."""
+
+
 def compiler(flags: tuple[str, ...] = FLAGS) -> Route | None:
     """The compiler for ``flags``: without flags the first installed of :data:`ROUTES`,
-    with flags the first installed of :data:`FLAGGED`; None if there is none."""
+    with flags the first installed of :data:`FLAGGED`, both in the order and within the names
+    of ``$ROLLERBLADER_CC`` when it is set; None if there is none."""
     chain = ROUTES if not flags else tuple((name, tuple(flags)) for name in FLAGGED)
+    wanted = [name.strip() for name in os.environ.get(CC_ENV, "").split(",") if name.strip()]
+    if wanted:
+        chain = tuple(route for name in wanted for route in chain if route[0] == name)
     for name, own in chain:
         found = installed(name)
         if found is not None:
@@ -291,11 +300,15 @@ class Evaluation:
             return f"no C compiler ({', '.join(name for name, _ in ROUTES)}) on the PATH"
         if cheap:
             return ""
-        if cache.locked(key):
-            return "another process is compiling it"
         if background.possible():
-            pid = background.start(lambda: self._compile(vm, key),
-                                   functools.partial(cache.remove_scratch, key))
+            held, why = cache.lock(key)  # taken here, so a next run sees it at once
+            if held is None:
+                return why
+            try:
+                pid = background.start(lambda: self._compile(vm, key, held),
+                                       functools.partial(cache.remove_scratch, key))
+            finally:
+                os.close(held)  # the builder's copy holds the lock
             if pid is not None:
                 return (f"compiling with {route.label} in the background for the next run, "
                         f"process {pid}")
@@ -335,15 +348,16 @@ class Evaluation:
                 "compiler, its flags, CasADi or the tool change or the memory or time limit "
                 "rises")
 
-    def _compile(self, vm: ca.Function, key: str):
+    def _compile(self, vm: ca.Function, key: str, held: int | None = None):
         """Generate and compile the library of ``vm``; ``(path, "")`` or ``(None, why)``.
 
-        A failure of the compiler is remembered with the environment it ran in
+        ``held``: the compile lock of ``key``, already taken (a background builder's). A
+        failure of the compiler is remembered with the environment it ran in
         (:meth:`_remembered`)."""
         route = compiler(self.flags)
         if route is None:
             return None, f"no C compiler ({', '.join(name for name, _ in ROUTES)}) on the PATH"
-        with cache.compiling(key) as (scratch, why):
+        with cache.compiling(key, held) as (scratch, why):
             if scratch is None:
                 return None, why
             source, library = scratch / "nlp.c", scratch / "nlp.so"
@@ -471,7 +485,7 @@ def _load(name: str, opts: dict, key: str) -> tuple[ca.Function | None, str]:
     return None, why
 
 
-__all__ = ["CHEAP", "COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGGED",
+__all__ = ["CC_ENV", "CHEAP", "COMPILE_ENV", "COMPILE_MEMORY_SHARE", "COMPILE_TIMEOUT_S", "FLAGGED",
            "FLAGS", "HOT_BUILDS", "POLICIES", "RETRY_AFTER_BUILDS", "ROUTES", "Evaluation",
            "Route", "installed", "compile_memory_kb", "compiler",
            "default_policy", "environment_changed", "evaluation_for", "inherited_memory_kb"]

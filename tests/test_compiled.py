@@ -318,7 +318,7 @@ def test_a_failed_compilation_is_retried_only_after_the_stated_builds(fresh_cach
     real = compiled.compiler(bad.flags)
     monkeypatch.setattr(compiled, "compiler", lambda *_: real)
     calls = []
-    monkeypatch.setattr(compiled, "_run_compiler", lambda *a: calls.append(a) or "no again")
+    monkeypatch.setattr(compiled, "_run_compiler", lambda *a: calls.append(a) or ("no again", True))
     for runs in range(1, compiled.RETRY_AFTER_BUILDS):
         again = MultipleShooting(N, 2, 1, bad).build(unicycle())
         assert again.evaluated.startswith(

@@ -238,3 +238,45 @@ def test_an_inner_trapped_block_keeps_a_signal_the_outer_one_received(tmp_path):
     assert (target / "solution.json").read_text() == "previous"
     assert signal.getsignal(signal.SIGINT) is before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_ctrl_c_stops_a_solve_and_its_background_compiler_leaving_nothing(tmp_path):
+    """Issue 23: with a slow compiler, ``auto`` compiles in a builder of its own process group
+    while the solve runs in the virtual machine. Ctrl-C stops the solve and the builder with
+    its compiler's children: the previous result stays, the cache keeps no scratch, no lock."""
+    bin_dir, cache_dir = tmp_path / "bin", tmp_path / "cache"
+    bin_dir.mkdir()
+    pid_file = tmp_path / "compiler-child.pid"
+    fake = bin_dir / "gcc"  # answers --version, then compiles for a minute
+    fake.write_text('#!/bin/sh\n[ "$1" = --version ] && { echo "slow gcc 1"; exit 0; }\n'
+                    f"sleep 60 &\necho $! > {pid_file}\nwait\n")
+    fake.chmod(0o755)
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "solution.json").write_text('{"previous": true}')
+    env = {**os.environ, "PATH": f"{bin_dir}:{os.environ['PATH']}", "ROLLERBLADER_CC": "gcc",
+           "ROLLERBLADER_COMPILE": "auto", "ROLLERBLADER_CACHE": str(cache_dir)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rollerblader_ocp.cli", "solve",
+         str(ROOT / "problems" / "forward_gait.toml"), "--out", str(out), "--no-animation"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    for line in proc.stderr:  # Ipopt runs in the virtual machine, the builder compiles
+        if "solving from guess" in line:
+            break
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    grandchild = int(pid_file.read_text())
+    assert os.getpgid(grandchild) != os.getpgid(proc.pid)  # not in the terminal's group
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=30) == 130
+    assert rest.strip().splitlines()[-1] == "rollerblader-ocp: interrupted; nothing written"
+    time.sleep(0.2)
+    assert not os.path.exists(f"/proc/{grandchild}") or "Z" in open(
+        f"/proc/{grandchild}/stat").read().split()[2]
+    assert (out / "solution.json").read_text() == '{"previous": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bin", "cache",
+                                                          "compiler-child.pid", "res"]
+    assert not [p for p in cache_dir.iterdir() if p.name.startswith(".")]  # no scratch
+    assert not list(cache_dir.glob("*.so")) and not list(cache_dir.glob("*.failed"))

@@ -371,9 +371,10 @@ class Evaluation:
                     vm.generate_dependencies(source.name)
                 finally:
                     os.chdir(cwd)
-            failure = _run_compiler(route.command(source, library), scratch)
+            failure, remember = _run_compiler(route.command(source, library), scratch)
             if failure:
-                cache.record_failure(key, failure, self.environment())
+                if remember:
+                    cache.record_failure(key, failure, self.environment())
                 return None, failure
             return cache.install(library, key, f"{route.identity} ({route.label})")
 
@@ -419,10 +420,13 @@ def inherited_memory_kb() -> int | None:
     return min(limits) >> 10 if limits else None
 
 
-def _run_compiler(command: list[str], scratch) -> str:
+def _run_compiler(command: list[str], scratch) -> tuple[str, bool]:
     """Run the compiler in its own process group (all of it is killed if this process is
-    interrupted or the time runs out), within :func:`compile_memory_kb` of address space,
-    temporary files in ``scratch``; "" or why it failed."""
+    interrupted or the time runs out; in a background builder, in the builder's group),
+    within :func:`compile_memory_kb` of address space, temporary files in ``scratch``.
+
+    Returns ``("", False)``, or why it failed and whether to remember that (not when the
+    compiler was stopped by SIGTERM or SIGINT from outside)."""
     env = {**os.environ, "TMPDIR": str(scratch)}
     limit_kb = compile_memory_kb()
     limited = ["/bin/sh", "-c", 'ulimit -v "$1" || exit 97; shift; exec "$@"', "sh",
@@ -432,12 +436,12 @@ def _run_compiler(command: list[str], scratch) -> str:
                                 stdin=subprocess.DEVNULL, text=True, env=env,
                                 start_new_session=not background.in_builder())
     except OSError as exc:
-        return f"the compiler did not run ({exc.strerror})"
+        return f"the compiler did not run ({exc.strerror})", True
     try:
         _, err = proc.communicate(timeout=COMPILE_TIMEOUT_S)
     except subprocess.TimeoutExpired:
         _kill(proc)
-        return f"the compiler ran over {COMPILE_TIMEOUT_S:.0f} s"
+        return f"the compiler ran over {COMPILE_TIMEOUT_S:.0f} s", True
     except BaseException:
         _kill(proc)
         raise
@@ -448,8 +452,10 @@ def _run_compiler(command: list[str], scratch) -> str:
                   or proc.returncode == 97)
         limit = (f" (under an address-space limit of {limit_kb >> 10} MiB, ulimit -v)"
                  if memory else "")
-        return f"the compiler failed (exit {proc.returncode}): {said.strip()[:200]}{limit}"
-    return ""
+        stopped = proc.returncode in (-signal.SIGTERM, -signal.SIGINT)  # from outside
+        return (f"the compiler failed (exit {proc.returncode}): {said.strip()[:200]}{limit}",
+                not stopped)
+    return "", False
 
 
 def _kill(proc: subprocess.Popen) -> None:

@@ -148,6 +148,10 @@ def _geometry_parser(sub) -> None:
                                           "same robot (its trajectory.csv; repeatable)")
     _common(geo, "output directory (default results/geometry, results/geometry_ROBOT for "
                  "another robot)")
+    cch = sub.add_parser("cache", help="list or clear the compiled NLP libraries "
+                                       "(docs/compiled.md)")
+    cch.add_argument("action", nargs="?", choices=("list", "clear"), default="list")
+    cch.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     swp = sub.add_parser("sweep", help="solve a family of problems (a sweep file) on Dask")
     swp.add_argument("sweep", metavar="NAME_OR_FILE",
                      help="a named sweep (problems/sweeps/NAME.toml) or a sweep file")
@@ -427,10 +431,28 @@ def _print_geometry(s: dict, result_dir: Path) -> None:
           "geometry.json)")
 
 
+def _cmd_cache(args, limits: Limits) -> int:
+    from rollerblader_ocp.app.cache import cache_listing, clear_cache
+
+    s = cache_listing() if args.action == "list" else clear_cache()
+    if args.json:
+        print(json.dumps(s))
+    elif args.action == "clear":
+        print(f"removed {s['removed']} files ({s['freed_mb']:g} MiB) from {s['directory']}")
+    else:
+        for lib in s["libraries"]:
+            print(f"{lib['key'][:12]}  {lib['size_mb']:7.1f} MiB  {lib['last_used']}  "
+                  f"{lib['compiler']}")
+        count = len(s["libraries"])
+        print(f"{count} {'library' if count == 1 else 'libraries'}, {s['total_mb']:g} of "
+              f"{s['limit_mb']} MiB ($ROLLERBLADER_CACHE_MB), in {s['directory']}")
+    return EXIT_OK
+
+
 COMMANDS = {"list": _cmd_list, "robots": _cmd_robots, "simulate": _cmd_simulate,
             "solve": _cmd_solve,
             "plot": _cmd_plot, "controllability": _cmd_controllability,
-            "geometry": _cmd_geometry, "sweep": _cmd_sweep}
+            "geometry": _cmd_geometry, "sweep": _cmd_sweep, "cache": _cmd_cache}
 
 
 def _one_line(text: str) -> str:

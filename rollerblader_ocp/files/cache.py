@@ -20,7 +20,9 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
 
 The directory is ``$ROLLERBLADER_CACHE`` if set, else ``$XDG_CACHE_HOME/rollerblader-ocp``,
 else ``~/.cache/rollerblader-ocp``. Nothing in it is ever needed: deleting it only costs
-compile time.
+compile time. Its libraries are bounded (``$ROLLERBLADER_CACHE_MB``, default
+:data:`DEFAULT_SIZE_MB`): each install evicts the least recently used ones beyond it
+(:func:`prune`); a load marks a library used (its manifest's modification time).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import stat
 import struct
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.core import interrupts
@@ -48,6 +51,12 @@ CACHE_ENV = "ROLLERBLADER_CACHE"
 
 MAX_SIGHTINGS = 1000
 """The hot counter stops growing here."""
+
+SIZE_ENV = "ROLLERBLADER_CACHE_MB"
+"""Environment variable: the most MiB of libraries the cache keeps."""
+
+DEFAULT_SIZE_MB = 2048
+"""The default bound: about 80 libraries of ``forward_gait``'s size (26 MB)."""
 
 _KEY = re.compile(r"^[0-9a-f]{64}$")
 
@@ -67,6 +76,23 @@ def cache_dir() -> Path:
         return path
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "rollerblader-ocp"
+
+
+def size_limit_mb() -> int:
+    """The cache's bound [MiB]: ``$ROLLERBLADER_CACHE_MB``, else :data:`DEFAULT_SIZE_MB`.
+
+    Raises
+    ------
+    InputError
+        ``$ROLLERBLADER_CACHE_MB`` is not a whole number from 1 to 10^7.
+    """
+    text = os.environ.get(SIZE_ENV, "").strip()
+    if not text:
+        return DEFAULT_SIZE_MB
+    if not text.isdigit() or not 1 <= int(text) <= 10**7:
+        raise InputError(f"${SIZE_ENV} must be a whole number of MiB from 1 to 10000000, "
+                         f"got {shown(text)}")
+    return int(text)
 
 
 def _entry(key: str, suffix: str) -> Path:
@@ -387,7 +413,130 @@ def install(built: Path, key: str, compiler: str) -> tuple[Path | None, str]:
     for stale in (".seen", ".failed"):
         with contextlib.suppress(OSError):
             _entry(key, stale).unlink()
+    with contextlib.suppress(OSError, InputError):
+        prune(keep=key)
     return target, ""
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One library in the cache.
+
+    Attributes
+    ----------
+    key : str
+        Its key.
+    size : int
+        Bytes of the library and its manifest.
+    used : float
+        When it was last installed or loaded (seconds since the epoch).
+    compiler : str
+        The compiler that built it, from its manifest.
+    """
+
+    key: str
+    size: int
+    used: float
+    compiler: str
+
+
+def entries() -> list[Entry]:
+    """The libraries in the cache, the most recently used first."""
+    try:
+        paths = list(cache_dir().glob("*.so"))
+    except OSError:
+        return []
+    found = []
+    for path in paths:
+        key = path.name[:-3]
+        try:
+            info = os.lstat(path)
+        except OSError:
+            continue
+        if not _KEY.match(key) or not stat.S_ISREG(info.st_mode):
+            continue
+        used, size = info.st_mtime, info.st_size
+        with contextlib.suppress(OSError):
+            manifest = os.lstat(_entry(key, ".json"))
+            used, size = manifest.st_mtime, size + manifest.st_size
+        try:
+            compiler = json.loads(_read(_entry(key, ".json")) or "{}").get("compiler", "")
+        except (ValueError, AttributeError):
+            compiler = ""
+        found.append(Entry(key, size, used, printable(" ".join(str(compiler).split()))[:120]))
+    return sorted(found, key=lambda e: e.used, reverse=True)
+
+
+def touch(key: str) -> None:
+    """Mark the library of ``key`` used now (best effort)."""
+    with contextlib.suppress(OSError):
+        os.utime(_entry(key, ".json"))
+
+
+def prune(keep: str | None = None, limit_mb: int | None = None) -> list[str]:
+    """Evict the least recently used libraries until the rest fit in ``limit_mb`` MiB
+    (default :func:`size_limit_mb`); never ``keep``. The keys evicted."""
+    limit = (size_limit_mb() if limit_mb is None else limit_mb) << 20
+    listed = entries()
+    total = sum(e.size for e in listed)
+    evicted = []
+    for entry in reversed(listed):  # the least recently used first
+        if total <= limit:
+            break
+        if entry.key == keep:
+            continue
+        discard(entry.key)
+        for suffix in (".seen", ".failed"):
+            with contextlib.suppress(OSError):
+                _entry(entry.key, suffix).unlink()
+        total -= entry.size
+        evicted.append(entry.key)
+    return evicted
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def clear() -> tuple[int, int]:
+    """Remove every library, manifest, note and counter of the cache, the locks nobody
+    holds, and the scratch directories of processes that are gone; ``(files, bytes)``
+    removed. What a running compilation holds stays."""
+    directory = cache_dir()
+    files = freed = 0
+    try:
+        listed = list(directory.iterdir())
+    except OSError:
+        return 0, 0
+    for path in listed:
+        name = path.name
+        scratch = re.match(r"^\.(?:tmp|load)-[0-9a-f]{12}-(\d+)-", name)
+        if scratch and path.is_dir() and not path.is_symlink():
+            if not _alive(int(scratch.group(1))):
+                shutil.rmtree(path, ignore_errors=True)
+                files += 1
+            continue
+        key, _, suffix = name.partition(".")
+        if not _KEY.match(key) or suffix not in ("so", "json", "failed", "seen", "lock"):
+            continue
+        if suffix == "lock" and locked(key):
+            continue
+        try:
+            info = os.lstat(path)
+            if stat.S_ISDIR(info.st_mode):
+                continue
+            path.unlink()
+        except OSError:
+            continue
+        files += 1
+        freed += info.st_size
+    return files, freed
 
 
 def discard(key: str) -> None:
@@ -399,6 +548,7 @@ def discard(key: str) -> None:
                 path.unlink()
 
 
-__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "elf_incomplete",
-           "failed", "failure", "install", "library", "lock", "locked", "private_copy",
-           "record_failure", "remove_scratch", "sighted"]
+__all__ = ["CACHE_ENV", "DEFAULT_SIZE_MB", "MAX_SIGHTINGS", "SIZE_ENV", "Entry", "cache_dir",
+           "clear", "compiling", "discard", "elf_incomplete", "entries", "failed", "failure",
+           "install", "library", "lock", "locked", "private_copy", "prune", "record_failure",
+           "remove_scratch", "sighted", "size_limit_mb", "touch"]

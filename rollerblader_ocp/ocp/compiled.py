@@ -122,6 +122,7 @@ def evaluation_for(policy: str | None) -> Evaluation:
         raise InputError(f"--{exc}") from None
     if evaluation.policy != "never":
         cache.cache_dir()
+        cache.size_limit_mb()
     return evaluation
 
 
@@ -484,7 +485,9 @@ def _load(name: str, opts: dict, key: str) -> tuple[ca.Function | None, str]:
     with cache.private_copy(key) as (copy, why):
         if copy is not None:
             try:
-                return ca.nlpsol(name, "ipopt", str(copy), opts), ""
+                solver = ca.nlpsol(name, "ipopt", str(copy), opts)
+                cache.touch(key)  # used: the last to be evicted
+                return solver, ""
             except RuntimeError:
                 why = "did not load"
     cache.discard(key)

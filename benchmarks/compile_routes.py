@@ -10,10 +10,16 @@ so an interrupted run keeps what it measured.
 Routes whose compiler is not installed are skipped (``gcc``; Debian's ``clang-16`` and
 ``tcc``; the ``ziglang`` wheel's ``zig cc``).
 
+``--libraries DIR`` skips compiling: the libraries ``DIR/<route>.so`` (kept by ``--keep DIR``
+from an earlier run) solve the problem's first guess in ``--repeat`` interleaved rounds beside
+the virtual machine, best of the rounds, so that every route sees the same load.
+
 Usage::
 
     .venv/bin/python benchmarks/compile_routes.py [--problem forward_gait ...]
-        [--route gcc-O0 ...] [--out compile_routes.jsonl] [--timeout 900]
+        [--route gcc-O0 ...] [--out compile_routes.jsonl] [--timeout 900] [--keep DIR]
+    .venv/bin/python benchmarks/compile_routes.py --problem forward_gait --libraries DIR
+        [--repeat 3]
 """
 
 from __future__ import annotations
@@ -98,13 +104,37 @@ def compiled(route: str, source: Path, timeout: float) -> dict:
             "library_mb": round(library.stat().st_size / 2**20, 1), "library": str(library)}
 
 
+def interleaved(name: str, libraries: Path, repeat: int) -> None:
+    """Best-of-``repeat`` solve times of the first guess, every route in each round."""
+    nlp, starts = built(name)
+    solvers = {"virtual machine": nlp.solver}
+    for path in sorted(libraries.glob("*.so")):
+        solvers[path.stem] = ca.nlpsol(path.stem, "ipopt", str(path), nlp.opts)
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        for route, solver in solvers.items():
+            (row,) = solved(nlp, solver, starts[:1])
+            best[route] = min(best.get(route, float("inf")), row["solve_s"])
+            print(json.dumps({"problem": name, "route": route, **row}), flush=True)
+    vm = best["virtual machine"]
+    for route, wall in best.items():
+        print(f"{name:20s} {route:16s} best {wall:7.3f} s  {vm / wall:5.2f}x the virtual machine")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", action="append")
     parser.add_argument("--route", action="append")
     parser.add_argument("--out", default="compile_routes.jsonl")
     parser.add_argument("--timeout", type=float, default=900.0)
+    parser.add_argument("--keep", type=Path, help="keep the libraries in this directory")
+    parser.add_argument("--libraries", type=Path, help="solve with these libraries only")
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
+    if args.libraries is not None:
+        for name in args.problem or ["forward_gait"]:
+            interleaved(name, args.libraries / name, args.repeat)
+        return
     work = Path(tempfile.mkdtemp(prefix="rollerblader-routes-"))
     with open(args.out, "a") as log:
         def record(row: dict) -> None:
@@ -136,6 +166,8 @@ def main() -> None:
                     row["solves"] = solved(nlp, ca.nlpsol(name, "ipopt", row.pop("library"),
                                                           nlp.opts), starts)
                 record(row)
+    if args.keep is not None:
+        shutil.copytree(work, args.keep, dirs_exist_ok=True)
     shutil.rmtree(work, ignore_errors=True)
 
 

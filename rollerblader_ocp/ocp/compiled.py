@@ -2,31 +2,32 @@
 
 CasADi evaluates the NLP's functions (objective, constraints, their Jacobian and the Hessian
 of the Lagrangian) in its virtual machine. The same functions generated as C and compiled
-run several times faster (benchmarks/README.md), but compiling the rollerblader's
-per-interval Hessian takes the C compiler tens of seconds. That only pays back when the
-same NLP is solved again, as in a sweep, a continuation or a user's next run, so the
-library is kept in a cache (:mod:`rollerblader_ocp.files.cache`) under the SHA-256 of everything
-that determines it:
+run about 5.5 times faster (docs/compiled.md). The library is kept in a cache
+(:mod:`rollerblader_ocp.files.cache`) under the SHA-256 of everything that determines it:
 
 * the NLP itself, as CasADi's serialization of ``(w, p) -> (f, g)``: the model and its
   parameters, the transcription, N, M, the objective, the path constraints. The horizon T
   is the NLP's parameter ``p``, not a constant, so every horizon shares one library;
-* the CasADi version, the machine's architecture, the compiler flags and the Hessian option
-  of Ipopt. The compiler's identity is recorded in the library's manifest, not in the key:
-  any build of the same C code computes the same numbers, and a library stays usable on a
+* the CasADi version, the machine's architecture, the compiler flags given and the Hessian
+  option of Ipopt. The compiler's identity is recorded in the library's manifest, not in the
+  key: the routes of :data:`ROUTES` compute the same numbers, and a library stays usable on a
   machine without a compiler.
 
-Policies (``--compile``, ``$ROLLERBLADER_COMPILE``):
+The compiler is the first installed of :data:`ROUTES` (tcc, clang -O0, gcc -O0, cc -O0;
+``$ROLLERBLADER_CC`` orders and restricts them). Policies (``--compile``,
+``$ROLLERBLADER_COMPILE``):
 
 ``never``
     always the virtual machine;
 ``always``
     use the library, compiling it now if it is not in the cache;
 ``auto`` (default)
-    use the library if it is in the cache; compile it on the :data:`HOT_BUILDS`-th build
-    of the same NLP (the hot counter), which the break-even measured in benchmarks/README.md
-    justifies; otherwise the virtual machine. Without a C compiler, or while another process
-    compiles the same library, it evaluates in the virtual machine.
+    use the library if it is in the cache; else with a cheap compiler (tcc: half a second
+    for the largest shipped NLP) compile it now; with a slow one solve in the virtual
+    machine while a background builder (:mod:`.background`) compiles it for the next run,
+    or, where no builder can be stopped by a signal, compile on the :data:`HOT_BUILDS`-th
+    build. A failure is remembered with its environment and tried again when that changes
+    or after :data:`RETRY_AFTER_BUILDS` builds.
 
 Both routes evaluate the same expressions in the same order, so they return the same numbers.
 """

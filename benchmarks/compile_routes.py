@@ -121,6 +121,22 @@ def interleaved(name: str, libraries: Path, repeat: int) -> None:
         print(f"{name:20s} {route:16s} best {wall:7.3f} s  {vm / wall:5.2f}x the virtual machine")
 
 
+def table(rows: list[dict]) -> str:
+    """The Markdown table of docs/compiled.md from the JSON lines of a run."""
+    vm = {r["problem"]: r["solves"] for r in rows if r["route"] == "virtual machine"}
+    out = ["| problem | route | compile [s] | peak memory [MB] | library [MB] | solve per guess "
+           "[s] | x the virtual machine |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "compile_s" not in r:
+            continue
+        solves = " / ".join(f"{s['solve_s']:.2f}" for s in r["solves"])
+        ratio = sum(s["solve_s"] for s in vm[r["problem"]]) / sum(
+            s["solve_s"] for s in r["solves"])
+        out.append(f"| {r['problem']} | {r['route']} | {r['compile_s']:.1f} | {r['peak_mb']} | "
+                   f"{r['library_mb']} | {solves} | {ratio:.1f} |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", action="append")
@@ -130,7 +146,11 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, help="keep the libraries in this directory")
     parser.add_argument("--libraries", type=Path, help="solve with these libraries only")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--table", type=Path, help="print the table of a run's JSON lines")
     args = parser.parse_args()
+    if args.table is not None:
+        print(table([json.loads(line) for line in args.table.read_text().splitlines()]))
+        return
     if args.libraries is not None:
         for name in args.problem or ["forward_gait"]:
             interleaved(name, args.libraries / name, args.repeat)

@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -92,14 +93,19 @@ def compiled(route: str, source: Path, timeout: float) -> dict:
     library = source.with_name(f"{route}.so")
     argv = ["/usr/bin/time", "-f", "%e %M", *command, "-fPIC", "-shared", "-pthread", *flags,
             str(source), "-o", str(library), "-lm"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
     try:
-        proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
-                              stdin=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired:
+        _, err = proc.communicate(timeout=timeout)
+    except BaseException:  # the time ran out, or Ctrl-C: the compiler's children too
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        if not isinstance(sys.exc_info()[1], subprocess.TimeoutExpired):
+            raise
         return {"error": f"over {timeout:.0f} s"}
     if proc.returncode != 0:
-        return {"error": proc.stderr.strip().splitlines()[-2:]}
-    wall, peak_kb = proc.stderr.strip().splitlines()[-1].split()
+        return {"error": err.strip().splitlines()[-2:]}
+    wall, peak_kb = err.strip().splitlines()[-1].split()
     return {"compile_s": float(wall), "peak_mb": int(peak_kb) // 1024,
             "library_mb": round(library.stat().st_size / 2**20, 1), "library": str(library)}
 

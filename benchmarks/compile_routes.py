@@ -115,7 +115,8 @@ def interleaved(name: str, libraries: Path, repeat: int) -> None:
     nlp, starts = built(name)
     solvers = {"virtual machine": nlp.solver}
     for path in sorted(libraries.glob("*.so")):
-        solvers[path.stem] = ca.nlpsol(path.stem, "ipopt", str(path), nlp.opts)
+        solvers[path.stem] = ca.nlpsol(path.stem.replace("-", "_"), "ipopt", str(path),
+                                      nlp.opts)
     best: dict[str, float] = {}
     for _ in range(repeat):
         for route, solver in solvers.items():

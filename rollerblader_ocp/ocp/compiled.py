@@ -2,7 +2,7 @@
 
 CasADi evaluates the NLP's functions (objective, constraints, their Jacobian and the Hessian
 of the Lagrangian) in its virtual machine. The same functions generated as C and compiled
-run 3-5.5 times faster at -O0 or with tcc (docs/compiled.md). The library is kept in a cache
+run 4-5 times faster at -O0 or with tcc (docs/compiled.md). The library is kept in a cache
 (:mod:`rollerblader_ocp.files.cache`) under the SHA-256 of everything that determines it:
 
 * the NLP itself, as CasADi's serialization of ``(w, p) -> (f, g)``: the model and its
@@ -71,8 +71,8 @@ FLAGS: tuple[str, ...] = ()
 ROUTES = (("tcc", ()), ("clang", ("-O0",)), ("gcc", ("-O0",)), ("cc", ("-O0",)))
 """The default chain of compilers, the first installed one used (docs/compiled.md, measured
 on ``forward_gait``'s 26 MB of C: tcc compiles it in 0.6 s with 43 MB, clang -O0 in 20 s with
-1.9 GB, gcc -O0 in 43 s with 3 GB; the three libraries solve within 10-25 % of each other,
-3-5.5x faster than the virtual machine)."""
+1.9 GB, gcc -O0 in 43 s with 3 GB; the three libraries solve within 1-18 % of each other,
+4.3-5.2x faster than the virtual machine)."""
 
 FLAGGED = ("gcc", "clang", "cc")
 """The compilers that take GCC-style flags, in the order tried when flags are given."""

@@ -11,9 +11,11 @@ that compiles the library while this process solves in CasADi's virtual machine
 * goes on after this process ends normally, and installs its library by an atomic rename
   (:func:`rollerblader_ocp.files.cache.install`), so the next run loads it;
 * is stopped when this process receives SIGINT or SIGTERM inside
-  :func:`rollerblader_ocp.core.interrupts.trapped`: SIGTERM to its whole group (the compiler,
-  cc1, as, ld), then SIGKILL after :data:`STOP_GRACE_S`; its temporary files are removed
-  (by itself, else by the ``cleanup`` given to :func:`start`). Nothing is half installed.
+  :func:`rollerblader_ocp.core.interrupts.trapped`: SIGTERM to its group, on which it kills
+  its compiler's process group (the compiler, cc1, as, ld) and removes its scratch directory;
+  SIGKILL after :data:`STOP_GRACE_S` if it has not ended (it had not started a compiler: it
+  answers within a CasADi call at most), and the ``cleanup`` given to :func:`start` removes
+  what it left. Nothing is half installed.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ _running: dict[int, Callable[[int], None]] = {}
 """The builders started by this process that may still run, with their cleanups."""
 
 _IN_BUILDER = {"value": False}
-"""Whether this process is a builder (its compiler then stays in its process group)."""
+"""Whether this process is a builder (it starts no builder of its own)."""
 
 
 def in_builder() -> bool:

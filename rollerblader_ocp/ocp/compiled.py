@@ -424,7 +424,7 @@ def inherited_memory_kb() -> int | None:
 
 def _run_compiler(command: list[str], scratch) -> tuple[str, bool]:
     """Run the compiler in its own process group (all of it is killed if this process is
-    interrupted or the time runs out; in a background builder, in the builder's group),
+    interrupted, a background builder included, or the time runs out),
     within :func:`compile_memory_kb` of address space, temporary files in ``scratch``.
 
     Returns ``("", False)``, or why it failed and whether to remember that (not when the
@@ -436,7 +436,7 @@ def _run_compiler(command: list[str], scratch) -> tuple[str, bool]:
     try:
         proc = subprocess.Popen(limited, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 stdin=subprocess.DEVNULL, text=True, env=env,
-                                start_new_session=not background.in_builder())
+                                start_new_session=True)
     except OSError as exc:
         return f"the compiler did not run ({exc.strerror})", True
     try:

@@ -9,7 +9,10 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
   load copies the library privately and checks the copy against the manifest and as a
   whole ELF file (a manifest can be rewritten to match a truncated library, and loading a
   truncated library kills the process with a bus error), see :func:`private_copy`;
-* ``<key>.failed`` - why compiling it failed, so that ``auto`` does not try again;
+* ``<key>.failed`` - why compiling it failed, in which environment (compiler, flags, memory
+  limit, versions) and how many builds since, so that ``auto`` tries again only when the
+  environment changes or after a stated number of builds (JSON; see
+  :mod:`rollerblader_ocp.ocp.compiled`);
 * ``<key>.seen`` - one byte per time the NLP was built without a library (the hot counter
   of the ``auto`` policy);
 * ``<key>.lock`` - held (``flock``) by the one process compiling the library; another
@@ -17,7 +20,9 @@ Each entry is named by a key, the SHA-256 of everything that determines the libr
 
 The directory is ``$ROLLERBLADER_CACHE`` if set, else ``$XDG_CACHE_HOME/rollerblader-ocp``,
 else ``~/.cache/rollerblader-ocp``. Nothing in it is ever needed: deleting it only costs
-compile time.
+compile time. Its libraries are bounded (``$ROLLERBLADER_CACHE_MB``, default
+:data:`DEFAULT_SIZE_MB`): each install evicts the least recently used ones beyond it
+(:func:`prune`); a load marks a library used (its manifest's modification time).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import stat
 import struct
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.core import interrupts
@@ -45,6 +51,12 @@ CACHE_ENV = "ROLLERBLADER_CACHE"
 
 MAX_SIGHTINGS = 1000
 """The hot counter stops growing here."""
+
+SIZE_ENV = "ROLLERBLADER_CACHE_MB"
+"""Environment variable: the most MiB of libraries the cache keeps."""
+
+DEFAULT_SIZE_MB = 2048
+"""The default bound: about 80 libraries of ``forward_gait``'s size (26 MB)."""
 
 _KEY = re.compile(r"^[0-9a-f]{64}$")
 
@@ -64,6 +76,23 @@ def cache_dir() -> Path:
         return path
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "rollerblader-ocp"
+
+
+def size_limit_mb() -> int:
+    """The cache's bound [MiB]: ``$ROLLERBLADER_CACHE_MB``, else :data:`DEFAULT_SIZE_MB`.
+
+    Raises
+    ------
+    InputError
+        ``$ROLLERBLADER_CACHE_MB`` is not a whole number from 1 to 10^7.
+    """
+    text = os.environ.get(SIZE_ENV, "").strip()
+    if not text:
+        return DEFAULT_SIZE_MB
+    if not text.isdigit() or not 1 <= int(text) <= 10**7:
+        raise InputError(f"${SIZE_ENV} must be a whole number of MiB from 1 to 10000000, "
+                         f"got {shown(text)}")
+    return int(text)
 
 
 def _entry(key: str, suffix: str) -> Path:
@@ -266,44 +295,107 @@ def sighted(key: str) -> int:
 
 
 def failed(key: str) -> str | None:
-    """Why compiling ``key`` failed before, or None."""
-    text = _read(_entry(key, ".failed"), 400)  # shown to the user: no terminal escapes
-    return printable(" ".join(text.split())) if text and text.strip() else None
+    """Why compiling ``key`` failed before, or None (:func:`failure`'s ``why``)."""
+    record = failure(key)
+    return record["why"] if record is not None else None
 
 
-def record_failure(key: str, why: str) -> None:
-    """Remember that compiling ``key`` failed (best effort)."""
+def failure(key: str) -> dict | None:
+    """The remembered failure of ``key``: ``{"why": str, "environment": dict, "runs": int}``,
+    or None.
+
+    ``why`` is sanitised (it is shown to the user: no terminal escapes). A note in the older
+    plain-text form has an empty ``environment`` (unknown) and ``runs`` 0.
+    """
+    text = _read(_entry(key, ".failed"), 4096)
+    if not text or not text.strip():
+        return None
+    try:
+        record = json.loads(text)
+    except ValueError:
+        record = {"why": text}
+    if not isinstance(record, dict):
+        record = {"why": text}
+    environment, runs = record.get("environment"), record.get("runs")
+    return {"why": printable(" ".join(str(record.get("why", "")).split()))[:300],
+            "environment": environment if isinstance(environment, dict) else {},
+            "runs": runs if isinstance(runs, int) and not isinstance(runs, bool) else 0}
+
+
+def record_failure(key: str, why: str, environment: dict | None = None, runs: int = 0) -> None:
+    """Remember that compiling ``key`` failed, in ``environment``, ``runs`` builds ago (best
+    effort)."""
+    record = {"why": why[:300], "environment": environment or {}, "runs": int(runs)}
     with contextlib.suppress(OSError):
-        write_text_atomic(_entry(key, ".failed"), why[:300] + "\n")
+        write_text_atomic(_entry(key, ".failed"), json.dumps(record) + "\n")
+
+
+def lock(key: str) -> tuple[int | None, str]:
+    """Take the compile lock of ``key`` (``flock``, not waited for): ``(descriptor, "")``, or
+    ``(None, why)`` when another process holds it or the cache cannot be written.
+
+    The lock lasts while any copy of the descriptor is open: a forked builder that inherits
+    it holds it after its parent closed its own copy.
+    """
+    try:
+        _ensure()
+        fd = _open(_entry(key, ".lock"), os.O_RDWR | os.O_CREAT)
+    except OSError as exc:
+        return None, f"the cache {cache_dir()} is not writable ({exc.strerror or exc})"
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None, "another process is compiling it"
+    return fd, ""
 
 
 @contextlib.contextmanager
-def compiling(key: str) -> Iterator[tuple[Path | None, str]]:
-    """Hold the compile lock of ``key``; yield ``(scratch directory, "")``, or ``(None, why)``
-    when another process holds the lock or the cache cannot be written.
+def compiling(key: str, held: int | None = None) -> Iterator[tuple[Path | None, str]]:
+    """Hold the compile lock of ``key`` (:func:`lock`, or the descriptor ``held`` already
+    locked, closed at the end); yield ``(scratch directory, "")``, or ``(None, why)`` when
+    another process holds the lock or the cache cannot be written.
 
     The scratch directory and its files are removed when the block ends, whatever happens.
     """
-    try:
-        directory = _ensure()
-        fd = _open(_entry(key, ".lock"), os.O_RDWR | os.O_CREAT)
-    except OSError as exc:
-        yield None, f"the cache {cache_dir()} is not writable ({exc.strerror or exc})"
+    fd, why = (held, "") if held is not None else lock(key)
+    if fd is None:
+        yield None, why
         return
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            yield None, "another process is compiling it"
-            return
         scratch = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:12]}-{os.getpid()}-",
-                                        dir=directory))
+                                        dir=cache_dir()))
         try:
             yield scratch, ""
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
     finally:
         os.close(fd)
+
+
+def locked(key: str) -> bool:
+    """Whether another process holds the compile lock of ``key`` now."""
+    try:
+        fd = _open(_entry(key, ".lock"), os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # closing releases a lock taken here
+    return False
+
+
+def remove_scratch(key: str, pid: int) -> None:
+    """Remove the scratch directories of ``key`` that process ``pid`` left (it was killed
+    before it could remove them)."""
+    if not _KEY.match(key):
+        raise InputError(f"not a cache key: {shown(key)}")
+    for path in cache_dir().glob(f".tmp-{key[:12]}-{int(pid)}-*"):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
 
 
 def install(built: Path, key: str, compiler: str) -> tuple[Path | None, str]:
@@ -321,7 +413,130 @@ def install(built: Path, key: str, compiler: str) -> tuple[Path | None, str]:
     for stale in (".seen", ".failed"):
         with contextlib.suppress(OSError):
             _entry(key, stale).unlink()
+    with contextlib.suppress(OSError, InputError):
+        prune(keep=key)
     return target, ""
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One library in the cache.
+
+    Attributes
+    ----------
+    key : str
+        Its key.
+    size : int
+        Bytes of the library and its manifest.
+    used : float
+        When it was last installed or loaded (seconds since the epoch).
+    compiler : str
+        The compiler that built it, from its manifest.
+    """
+
+    key: str
+    size: int
+    used: float
+    compiler: str
+
+
+def entries() -> list[Entry]:
+    """The libraries in the cache, the most recently used first."""
+    try:
+        paths = list(cache_dir().glob("*.so"))
+    except OSError:
+        return []
+    found = []
+    for path in paths:
+        key = path.name[:-3]
+        try:
+            info = os.lstat(path)
+        except OSError:
+            continue
+        if not _KEY.match(key) or not stat.S_ISREG(info.st_mode):
+            continue
+        used, size = info.st_mtime, info.st_size
+        with contextlib.suppress(OSError):
+            manifest = os.lstat(_entry(key, ".json"))
+            used, size = manifest.st_mtime, size + manifest.st_size
+        try:
+            compiler = json.loads(_read(_entry(key, ".json")) or "{}").get("compiler", "")
+        except (ValueError, AttributeError):
+            compiler = ""
+        found.append(Entry(key, size, used, printable(" ".join(str(compiler).split()))[:120]))
+    return sorted(found, key=lambda e: e.used, reverse=True)
+
+
+def touch(key: str) -> None:
+    """Mark the library of ``key`` used now (best effort)."""
+    with contextlib.suppress(OSError):
+        os.utime(_entry(key, ".json"))
+
+
+def prune(keep: str | None = None, limit_mb: int | None = None) -> list[str]:
+    """Evict the least recently used libraries until the rest fit in ``limit_mb`` MiB
+    (default :func:`size_limit_mb`); never ``keep``. The keys evicted."""
+    limit = (size_limit_mb() if limit_mb is None else limit_mb) << 20
+    listed = entries()
+    total = sum(e.size for e in listed)
+    evicted = []
+    for entry in reversed(listed):  # the least recently used first
+        if total <= limit:
+            break
+        if entry.key == keep:
+            continue
+        discard(entry.key)
+        for suffix in (".seen", ".failed"):
+            with contextlib.suppress(OSError):
+                _entry(entry.key, suffix).unlink()
+        total -= entry.size
+        evicted.append(entry.key)
+    return evicted
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def clear() -> tuple[int, int]:
+    """Remove every library, manifest, note and counter of the cache, the locks nobody
+    holds, and the scratch directories of processes that are gone; ``(files, bytes)``
+    removed. What a running compilation holds stays."""
+    directory = cache_dir()
+    files = freed = 0
+    try:
+        listed = list(directory.iterdir())
+    except OSError:
+        return 0, 0
+    for path in listed:
+        name = path.name
+        scratch = re.match(r"^\.(?:tmp|load)-[0-9a-f]{12}-(\d+)-", name)
+        if scratch and path.is_dir() and not path.is_symlink():
+            if not _alive(int(scratch.group(1))):
+                shutil.rmtree(path, ignore_errors=True)
+                files += 1
+            continue
+        key, _, suffix = name.partition(".")
+        if not _KEY.match(key) or suffix not in ("so", "json", "failed", "seen", "lock"):
+            continue
+        if suffix == "lock" and locked(key):
+            continue
+        try:
+            info = os.lstat(path)
+            if stat.S_ISDIR(info.st_mode):
+                continue
+            path.unlink()
+        except OSError:
+            continue
+        files += 1
+        freed += info.st_size
+    return files, freed
 
 
 def discard(key: str) -> None:
@@ -333,6 +548,7 @@ def discard(key: str) -> None:
                 path.unlink()
 
 
-__all__ = ["CACHE_ENV", "MAX_SIGHTINGS", "cache_dir", "compiling", "discard", "failed",
-           "elf_incomplete", "install", "library", "private_copy", "record_failure",
-           "sighted"]
+__all__ = ["CACHE_ENV", "DEFAULT_SIZE_MB", "MAX_SIGHTINGS", "SIZE_ENV", "Entry", "cache_dir",
+           "clear", "compiling", "discard", "elf_incomplete", "entries", "failed", "failure",
+           "install", "library", "lock", "locked", "private_copy", "prune", "record_failure",
+           "remove_scratch", "sighted", "size_limit_mb", "touch"]

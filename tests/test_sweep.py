@@ -373,7 +373,7 @@ def test_an_unreachable_scheduler_is_refused_quickly_and_writes_nothing(tmp_path
     assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:1': cannot connect" in err
     assert elapsed < 5.0 and not new.exists()
     old = tmp_path / "old"  # a finished sweep, as the tool leaves one
-    results.prepare_sweep(old, resume=False, force=False)
+    results.init_sweep(old)
     results.write_sweep_table(old, ("index", "status"), [{"index": 0, "status": "ok"}])
     (old / "points" / "p0000").mkdir()
     (old / "points" / "p0000" / "solution.json").write_text('{"cost": 1.0}\n')
@@ -382,3 +382,64 @@ def test_an_unreachable_scheduler_is_refused_quickly_and_writes_nothing(tmp_path
                  str(old)]) == 2
     assert "cannot connect" in capsys.readouterr().err
     assert {p: p.read_bytes() for p in old.rglob("*") if p.is_file()} == before
+
+
+def _finished_sweep(path: Path) -> dict:
+    """A finished sweep as the tool leaves one, and its bytes by file."""
+    from rollerblader_ocp.results import directory as results
+
+    (path / "points" / "p0000").mkdir(parents=True)
+    (path / results.SWEEP_MARKER).write_text("rollerblader-ocp sweep directory\n")
+    results.write_sweep_table(path, ("index", "status"), [{"index": 0, "status": "ok"}])
+    (path / "points" / "p0000" / "solution.json").write_text('{"cost": 1.0}\n')
+    return _bytes(path)
+
+
+def _bytes(path: Path) -> dict:
+    return {p.relative_to(path): p.read_bytes() for p in path.rglob("*") if p.is_file()}
+
+
+def _no_temporaries(parent: Path) -> bool:
+    return not [p for p in parent.iterdir() if p.name.startswith(".tmp-")]
+
+
+@pytest.mark.parametrize("failure", ["unreachable", "interrupt"])
+def test_force_keeps_the_old_sweep_when_the_engine_does_not_start(tmp_path, capsys,
+                                                                  monkeypatch, failure):
+    """Issue 22 item 4: ``sweep --force`` removed the previous sweep before its engine had
+    started, so a scheduler that took the probe's connection but never answered as Dask,
+    Dask missing, or Ctrl-C while the cluster started, lost the old sweep.  The new sweep
+    is now staged beside it and replaces it only once the engine is up."""
+    from rollerblader_ocp.app import sweep_runner
+    from rollerblader_ocp.core.errors import Interrupted
+
+    def refuse(self, scheduler=None, workers=2):
+        if failure == "interrupt":
+            raise Interrupted(signal.SIGINT)
+        raise InputError(f"--scheduler {scheduler}: cannot connect (timed out)")
+
+    monkeypatch.setattr(sweep_runner.DaskExecutor, "__init__", refuse)
+    monkeypatch.setattr(sweep_runner, "probe_scheduler", lambda address: None)
+    old = tmp_path / "old"
+    before = _finished_sweep(old)
+    argv = ["sweep", str(tiny(tmp_path)), "--force", "--scheduler", "tcp://127.0.0.1:9",
+            "--out", str(old)]
+    assert main(argv) == (130 if failure == "interrupt" else 2)
+    assert _bytes(old) == before and _no_temporaries(tmp_path)
+    new = tmp_path / "new"  # nor is a new sweep directory of pending rows left
+    assert main([*argv[:-1], str(new)]) in (2, 130)
+    assert not new.exists() and _no_temporaries(tmp_path)
+    capsys.readouterr()
+
+
+def test_force_replaces_the_old_sweep_whole_once_started(tmp_path):
+    """A started ``--force`` sweep replaces the old directory whole: no old point is left."""
+    old = tmp_path / "old"
+    _finished_sweep(old)
+    (old / "points" / "p0099").mkdir()
+    assert main(["sweep", str(tiny(tmp_path, "[0.15]")), "--serial", "--force", "--out",
+                 str(old), "--quiet"]) == 0
+    assert [r["status"] for r in _table(old)] == ["ok"]
+    assert sorted(p.name for p in (old / "points").iterdir()) == ["p0000"]
+    assert json.loads((old / "points" / "p0000" / "solution.json").read_text())["verified"]
+    assert _no_temporaries(tmp_path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -164,10 +165,10 @@ def run_sweep(
         probe_scheduler(scheduler)
     target = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
     hashes = check_points(spec, base, limits)
-    results.prepare_sweep(target, resume=resume, force=force)
+    in_place = results.prepare_sweep(target, resume=resume, force=force)
     rows = {p.index: _pending(p) for p in spec.points()}
     changed = 0
-    if resume:
+    if in_place:
         for chain in spec.chains():
             for k, p in enumerate(chain):
                 warm_from = (str(target / results.SWEEP_POINTS / chain[k - 1].label)
@@ -181,8 +182,9 @@ def run_sweep(
              if rows[p.index]["status"] != "ok"] for chain in spec.chains()]
     todo = [c for c in todo if c]
     columns = (*(a.key for a in spec.axes), *COLUMNS)
-    results.write_sweep_table(target, columns, [rows[k] for k in sorted(rows)])
-    executor = (SerialExecutor() if serial or not todo else DaskExecutor(scheduler, workers))
+    executor = _started(target, in_place, columns, [rows[k] for k in sorted(rows)],
+                        lambda: (SerialExecutor() if serial or not todo
+                                 else DaskExecutor(scheduler, workers)))
     tracker = _Progress(spec.size, spec.size - sum(len(c) for c in todo),
                         1 if serial else workers, progress)
     start = time.perf_counter()
@@ -216,6 +218,32 @@ def run_sweep(
             target, lambda d: figures(d, report))]
         results.write_sweep_summary(target, summary)
     return report
+
+
+def _started(target: Path, in_place: bool, columns: Sequence[str], rows: Sequence[dict],
+             start: Callable[[], SerialExecutor | DaskExecutor]
+             ) -> SerialExecutor | DaskExecutor:
+    """Write the sweep's first table and start its engine (``start()``).
+
+    A new sweep (``--force`` over an old one, or a new ``--out``) is staged in a temporary
+    sibling that replaces ``target`` only once the engine is up: an engine that cannot start
+    (an unreachable scheduler, Dask missing) or an interrupt before then leaves ``target``
+    as it was, byte for byte, and no temporary behind.  A resumed sweep (``in_place``)
+    continues in ``target`` itself.
+    """
+    executor = None
+    staging = (contextlib.nullcontext(target) if in_place
+               else writer.atomic_directory(target, marker=False))
+    try:
+        with staging as directory:
+            results.init_sweep(directory)
+            results.write_sweep_table(directory, columns, rows)
+            executor = start()
+    except BaseException:
+        if executor is not None:
+            executor.close()
+        raise
+    return executor
 
 
 def _pending(point: SweepPoint) -> dict:

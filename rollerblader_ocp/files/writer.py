@@ -62,7 +62,8 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
-def atomic_directory(target: Path, *, final: bool = False) -> Iterator[Path]:
+def atomic_directory(target: Path, *, final: bool = False, marker: bool = True
+                     ) -> Iterator[Path]:
     """Yield a temporary directory that replaces ``target`` only if the block succeeds.
 
     Notes
@@ -71,7 +72,8 @@ def atomic_directory(target: Path, *, final: bool = False) -> Iterator[Path]:
     at the end (the renames run with signals deferred), so an interrupted run never
     leaves a half-written ``target`` and removes its temporary directory; one killed
     outright is cleaned up by the next run into the same target.  The directory gets
-    the usual permissions (``0777`` minus the umask) and the :data:`MARKER` file.
+    the usual permissions (``0777`` minus the umask) and, with ``marker``, the
+    :data:`MARKER` file (a sweep directory has its own marker instead).
     With ``final`` the directory is the run's result: once it is in place, the run is
     finished and a later signal no longer interrupts it (:func:`interrupts.deferred`).
     """
@@ -82,7 +84,8 @@ def atomic_directory(target: Path, *, final: bool = False) -> Iterator[Path]:
     try:
         os.chmod(tmp, 0o777 & ~_umask())
         yield tmp
-        (tmp / MARKER).write_text("rollerblader-ocp result directory\n", encoding="utf-8")
+        if marker:
+            (tmp / MARKER).write_text("rollerblader-ocp result directory\n", encoding="utf-8")
         with interrupts.deferred(final=final):
             _commit(tmp, target)
     except BaseException:

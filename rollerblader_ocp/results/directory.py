@@ -694,11 +694,19 @@ def is_sweep_directory(path: Path) -> bool:
     return path.is_dir() and not path.is_symlink() and (path / SWEEP_MARKER).is_file()
 
 
-def prepare_sweep(target: Path, *, resume: bool, force: bool) -> Path:
-    """Check (before any solve) and create the sweep directory ``target``.
+def prepare_sweep(target: Path, *, resume: bool, force: bool) -> bool:
+    """Check (before any solve) whether the sweep directory ``target`` may be written.
 
     Without ``resume`` an existing sweep is refused (``--resume`` continues it); with
-    ``force`` it, or anything else at ``target``, is removed first.
+    ``force`` it, or anything else at ``target``, is to be replaced.  Nothing is made or
+    removed here: a new sweep is staged beside ``target`` and replaces it only once its run
+    has started (:func:`init_sweep`, ``app.sweep_runner``).
+
+    Returns
+    -------
+    bool
+        Whether the sweep continues in ``target`` itself (``resume`` over a sweep of this
+        tool); else a new one is staged.
 
     Raises
     ------
@@ -717,14 +725,15 @@ def prepare_sweep(target: Path, *, resume: bool, force: bool) -> Path:
             raise InputError(f"--out {target}: holds a sweep already; --resume continues "
                              "it, --force starts it over")
     check_output(target, force=True)  # writable (what is there was judged above)
-    if exists and force and not (ours and resume):
-        if target.is_dir() and not target.is_symlink():
-            shutil.rmtree(target)
-        else:
-            target.unlink()
-    (target / SWEEP_POINTS).mkdir(parents=True, exist_ok=True)
-    (target / SWEEP_MARKER).write_text("rollerblader-ocp sweep directory\n", encoding="utf-8")
-    return target
+    return exists and ours and resume
+
+
+def init_sweep(directory: Path) -> Path:
+    """Make ``directory`` a sweep directory: its ``points/`` and its marker."""
+    (Path(directory) / SWEEP_POINTS).mkdir(parents=True, exist_ok=True)
+    (Path(directory) / SWEEP_MARKER).write_text("rollerblader-ocp sweep directory\n",
+                                                encoding="utf-8")
+    return Path(directory)
 
 
 def write_sweep_table(target: Path, columns: Sequence[str], rows: Sequence[dict]) -> None:

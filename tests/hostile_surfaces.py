@@ -120,7 +120,8 @@ def mutations(value, key: str) -> list[tuple[str, object, str]]:
                 ("negative", -1.0, hi.MAYBE), ("tiny", 5e-324, hi.MAYBE),
                 ("bigint", 10**30, hi.MAYBE)]
     elif isinstance(value, str):
-        out += [("number", 1.0, hi.INVALID), ("empty", "", hi.MAYBE),
+        # a robot file's strings are often expressions that a number may replace
+        out += [("number", 1.0, hi.INVALID if key in WORDS else hi.MAYBE), ("empty", "", hi.MAYBE),
                 ("hostile", HOSTILE_TEXT, hi.MAYBE), ("long", "n" * 5000, hi.MAYBE),
                 ("list", [value], hi.INVALID), ("table", {"a": value}, hi.INVALID)]
     elif isinstance(value, list):
@@ -135,6 +136,8 @@ def mutations(value, key: str) -> list[tuple[str, object, str]]:
 
 
 DELETE = object()
+WORDS = {"name", "parent", "coordinate", "input", "joint", "kind", "robot", "route", "model",
+         "transcription", "description", "summary", "reference", "base", "key", "scale"}
 
 
 def mutate(data: dict, path: tuple, value) -> dict:
@@ -221,7 +224,8 @@ def robot_case(robot: str, label: str, data: dict, expect: str, command: str) ->
             argv = ["controllability", "--robot", path, "--degree", "2"]
         else:
             argv = ["geometry", "--robot", path, "--grid", "9", "--out", str(out)]
-        return hi.Prepared(argv, out=out if "--out" in argv else None, names=[path],
+        names = [path, str(work / "drive.toml"), "--robot"]
+        return hi.Prepared(argv, out=out if "--out" in argv else None, names=names,
                            env=dict(ENV), expect=expect)
     return hi.CliCase(f"robot {robot}: {label} [{command}]", prepare, inprocess=False)
 
@@ -739,10 +743,14 @@ def _main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scratch", type=Path, help="work directory (default: under /tmp)")
     parser.add_argument("--only", help="run only the cases whose label contains this")
     parser.add_argument("--list", action="store_true", help="print the labels and stop")
+    parser.add_argument("--labels", type=Path, help="run only the cases labelled in this file")
     args = parser.parse_args(argv)
     cases = all_cases()
     if args.only:
         cases = [c for c in cases if args.only in c.label]
+    if args.labels:
+        wanted = set(args.labels.read_text(encoding="utf-8").splitlines())
+        cases = [c for c in cases if repr(c.label) in wanted or c.label in wanted]
     if args.list:
         for c in cases:
             print(shlex.quote(c.label))

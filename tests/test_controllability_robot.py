@@ -133,3 +133,40 @@ def test_a_robot_report_is_replaced_by_a_rerun_but_a_foreign_file_is_not(tmp_pat
     assert main(["controllability", "--robot", "chaplygin_sleigh", "--out", str(foreign)]) == 2
     assert "--force" in capsys.readouterr().err
     assert foreign.read_text().endswith("my own notes\n")
+
+
+def test_the_symmetrization_groups_the_permutations_exactly():
+    """The m! permutations of a bad bracket's symmetrization are grouped by the inputs the
+    bracket uses: the grouped copies, weighted by their count, are the m! terms."""
+    import itertools
+    import math
+    from collections import Counter
+
+    from rollerblader_ocp.controllability.hall import degrees, hall_basis, relabel
+    from rollerblader_ocp.controllability.neutralization import _permuted
+
+    m = 4
+    for b in hall_basis(m + 1, 5):
+        d = degrees(b, m)
+        brute = Counter()
+        for perm in itertools.permutations(range(1, m + 1)):
+            tree = relabel(b, {0: 0, **{i + 1: perm[i] for i in range(m)}})
+            brute[(tree, tuple((perm[i], d[i + 1]) for i in range(m) if d[i + 1]))] += 1
+        grouped = Counter()
+        for perm, tree, copies in _permuted(b, d, m):
+            grouped[(tree, tuple((perm[i], d[i + 1]) for i in range(m) if d[i + 1]))] += copies
+        assert grouped == brute and sum(grouped.values()) == math.factorial(m)
+
+
+def test_eight_inputs_at_degree_two_take_seconds_not_minutes():
+    """Hostile campaign (issue 22): ``controllability --robot roller_walker_4 --degree 2``
+    (8 inputs, 45 brackets, far under the bracket limits) ran past 5 minutes: the
+    symmetrization walked all 8! permutations and the certificate was recomputed for each
+    of the 3^7 diagonal scalings.  Now it takes seconds."""
+    import time
+
+    start = time.perf_counter()
+    rep = robot_report(load_robot("roller_walker_4"), (0.0, 0.1) * 4, "full", 2)
+    assert time.perf_counter() - start < 60.0
+    assert rep["rank_by_degree"] == [7, 14]
+    assert rep["verdict"].startswith("not accessible up to degree 2")

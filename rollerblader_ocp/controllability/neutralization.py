@@ -48,6 +48,28 @@ def nnls(A: np.ndarray, b: np.ndarray, iters: int = 200) -> np.ndarray:
     return s
 
 
+def _permuted(bracket: Bracket, degs: tuple[int, ...], m: int
+              ) -> list[tuple[tuple, Bracket, int]]:
+    """The distinct copies of ``bracket`` over the permutations of the ``m`` inputs.
+
+    A permutation acts only through the inputs the bracket contains, so the ``m!`` terms
+    of the symmetrization fall into one per injective map of those inputs, each standing
+    for ``(m - k)!`` permutations (``k`` inputs used): ``(perm, tree, copies)``, ``perm[i]``
+    the image of input ``i + 1`` (``None`` when unused).  (All ``m!`` permutations one by
+    one took minutes at 8 inputs: the four-legged Roller Walker at degree 2.)
+    """
+    used = [i for i in range(m) if degs[i + 1]]
+    copies = math.factorial(m - len(used))
+    out = []
+    for images in itertools.permutations(range(1, m + 1), len(used)):
+        perm = [None] * m
+        for i, image in zip(used, images, strict=True):
+            perm[i] = image
+        tree = relabel(bracket, {0: 0, **{i + 1: perm[i] for i in used}})
+        out.append((tuple(perm), tree, copies))
+    return out
+
+
 class BracketTable:
     """The P. Hall brackets of a system up to degree K, evaluated at x0, split good / bad.
 
@@ -67,15 +89,11 @@ class BracketTable:
                         if d[0] % 2 == 1 and all(di % 2 == 0 for di in d[1:])]
         bad = set(self.bad_idx)
         self.good_idx = [k for k in range(len(self.basis)) if k not in bad]
-        self.permuted: dict[int, list[tuple[tuple, Bracket]]] = {}
+        self.permuted: dict[int, list[tuple[tuple, Bracket, int]]] = {}
         trees: list[Bracket] = []
         for k in self.bad_idx:
-            entries = []
-            for perm in itertools.permutations(range(1, m + 1)):
-                tree = relabel(self.basis[k], {0: 0, **{i + 1: perm[i] for i in range(m)}})
-                entries.append((perm, tree))
-                trees.append(tree)
-            self.permuted[k] = entries
+            self.permuted[k] = _permuted(self.basis[k], self.degs[k], m)
+            trees.extend(tree for _, tree, _ in self.permuted[k])
         self.tree_values = dict(zip(trees, ev.values(trees, x0).T, strict=True)) if trees else {}
         self.W = ev.values([(a, (0, b)) for a in range(1, m + 1) for b in range(1, m + 1)],
                            x0).T.reshape(m, m, system.n)
@@ -98,8 +116,9 @@ class BracketTable:
         for k in self.bad_idx:
             d = self.degs[k]
             beta = np.zeros(n)
-            for perm, tree in self.permuted[k]:
-                coef = math.prod(tt[perm[i]] ** d[i + 1] for i in range(m))
+            for perm, tree, copies in self.permuted[k]:
+                coef = copies * math.prod(tt[perm[i]] ** d[i + 1] for i in range(m)
+                                          if d[i + 1])
                 beta += coef * self.tree_values[tree]
             norm, bnorm = float(np.linalg.norm(self.V[:, k])), float(np.linalg.norm(beta))
             label = name(self.basis[k], self.system.field_names)
@@ -134,8 +153,8 @@ class BracketTable:
                 continue
             i = next(j for j in range(1, m + 1) if self.degs[k][j] == 2)
             cols = np.zeros((self.system.n, m))
-            for perm, tree in self.permuted[k]:
-                cols[:, perm[i - 1] - 1] += self.tree_values[tree]
+            for perm, tree, copies in self.permuted[k]:
+                cols[:, perm[i - 1] - 1] += copies * self.tree_values[tree]
             rows.append(cols - Q @ (Q.T @ cols) if Q.shape[1] else cols)
         if not rows:
             return None

@@ -151,12 +151,16 @@ def _search(table: BracketTable, homog: Homogeneity, thetas, scales,
         if solved is not None and solved[1:] not in candidates:
             candidates.insert(0, solved[1:])
     bounded, partial = None, None
+    certificates: dict[float, object] = {}  # the certificate depends on theta alone
     for t in candidates:
         for theta in thetas:
             bad = table.attempt(float(theta), t)
             if all(b.neutralized for b in bad):
-                cert = certificate(float(theta), table.degs, table.V, table.good_idx, homog,
-                                   table.max_degree, m, table.atol)
+                if float(theta) not in certificates:
+                    certificates[float(theta)] = certificate(
+                        float(theta), table.degs, table.V, table.good_idx, homog,
+                        table.max_degree, m, table.atol)
+                cert = certificates[float(theta)]
                 att = Attempt(float(theta), (1.0, *t), transformation, bad, True, cert)
                 if cert.complete:
                     return att

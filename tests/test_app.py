@@ -75,3 +75,32 @@ def test_simulate_problem_matches_the_closed_form(tmp_path):
     assert s["closed_form_error"] < 1e-8
     assert s["x"] == pytest.approx(report.result.trajectory.final()["x"], rel=1e-15)
     assert (report.result_dir / "simulation.json").is_file()
+
+
+def _robot_copy(tmp_path, name: str, old: str, new: str):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "robots" / f"{name}.toml").read_text()
+    assert old in text
+    path = tmp_path / "my_robot.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_a_refusal_of_a_robot_files_model_names_the_file(tmp_path, capsys):
+    """Issue 28 item 8 (hostile campaign): ``controllability --robot FILE`` over a robot
+    whose free motion moves no mass said "robot 'my_robot': the mass matrix ... is singular",
+    naming no file; ``geometry --robot FILE`` over a renamed snakeboard named neither file
+    nor key of its ``[geometry] gaits``."""
+    from rollerblader_ocp.cli import main
+
+    massless = _robot_copy(tmp_path, "sleigh_rotor", "m = 10.0", "m = 5e-324")
+    assert main(["controllability", "--robot", str(massless), "--degree", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(massless) in err and "mass matrix" in err, err
+    renamed = _robot_copy(tmp_path, "snakeboard", "summary", "summary")
+    assert main(["geometry", "--robot", str(renamed), "--grid", "9", "--out",
+                 str(tmp_path / "g")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(renamed) in err and "key 'geometry.gaits'" in err, err
+    assert not (tmp_path / "g").exists()

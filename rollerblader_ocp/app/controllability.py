@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import check_shape
+from rollerblader_ocp.app.run import check_shape, naming_robot
 from rollerblader_ocp.controllability.hall import check_brackets
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
@@ -63,13 +63,15 @@ def controllability_report(
             check_shape(described, shape, "--shape")
         inputs = len(described.inputs) if model != "kinematic" else \
             len(described.coordinates) - max(len(described.contacts) - 3, 0)
-        state_dim = (3 + len(described.coordinates) if model == "kinematic"  # q alone
-                     else control_sizes(described)[0])
+        with naming_robot(described):
+            state_dim = (3 + len(described.coordinates) if model == "kinematic"  # q alone
+                         else control_sizes(described)[0])
         check_brackets(1 + inputs, degree, limits, state_dim=state_dim)
         if out is not None:
             results.check_output(Path(out), force=force, directory=False)
-        return _reports(lambda shape: robot_report(described, shape, model, degree, velocity),
-                        shapes, out)
+        with naming_robot(described):
+            return _reports(lambda shape: robot_report(described, shape, model, degree,
+                                                       velocity), shapes, out)
 
 
 def check_request(model: str, shapes, degree: int,

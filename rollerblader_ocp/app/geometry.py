@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import output_dir
+from rollerblader_ocp.app.run import naming_robot, output_dir
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.limits import Limits, check_grid
@@ -192,8 +192,8 @@ def _gait_paths(robot: RobotDescription, space: ShapeSpace, limits: Limits) -> l
             problem = problem_file.load_simulation(source, limits)
         owner = getattr(getattr(problem, "robot", None), "name", DEFAULT_ROBOT)
         if owner != robot.name:
-            raise InputError(f"robot {robot.name!r}: [geometry] gaits: {name} is a problem of "
-                             f"robot {owner!r}")
+            raise InputError(f"robot {robot.name!r}: key 'geometry.gaits': {name} is a "
+                             f"problem of robot {owner!r}")
         t = np.linspace(0.0, problem.duration, GAIT_SAMPLES)
         r = problem.gait.evaluate(t)[0]
         names = getattr(problem.gait, "names", space.names)
@@ -314,15 +314,17 @@ def geometry_report(
     limits = limits or Limits()
     with interrupts.trapped():
         description = load_robot(DEFAULT_ROBOT if robot is None else robot, limits)
-        reduced = geometry_model(description, limits)
+        with naming_robot(description):
+            reduced = geometry_model(description, limits)
         space = shape_space(reduced)
         shape_slice = geometry_slice(space, axes, fixed, ranges, grid, mask_radius)
         check_grid(shape_slice.grid, limits)
         free = tuple(a not in (ranges or {}) for a in shape_slice.axes)
         shape_slice = show_singular_set(reduced, shape_slice, free)
         small_loop = _default_loop(shape_slice, loop)
-        paths = [*_gait_paths(description, space, limits),
-                 *_result_paths(result_dirs, space)]
+        with naming_robot(description):
+            gaits = _gait_paths(description, space, limits)
+        paths = [*gaits, *_result_paths(result_dirs, space)]
         name = "geometry" if description.name == DEFAULT_ROBOT else f"geometry_{description.name}"
         target = output_dir(out, name, force, results.GEOMETRY_SUMMARY)
         with console.captured() as messages:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rollerblader_ocp.app.run import naming_robot
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.files import locations
@@ -43,12 +44,8 @@ def robot_capabilities(name_or_file: str, limits: Limits | None = None):
     from rollerblader_ocp.model.capabilities import capabilities
 
     robot = registry.load_robot(name_or_file, limits)
-    try:
+    with naming_robot(robot):  # the model's refusal: name the file it comes from
         return capabilities(robot)
-    except InputError as exc:  # the model's refusal: name the file it comes from
-        message = str(exc)
-        raise InputError(message if robot.source in message else f"{robot.source}: {message}"
-                         ) from None
 
 
 __all__ = ["list_problems", "list_robots", "robot_capabilities"]

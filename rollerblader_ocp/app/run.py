@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,21 @@ def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
     target = Path(out) if out is not None else Path("results") / name
     return results.check_output(target, force=force, summary=summary,
                                 flag="--out" if out else "result directory")
+
+
+@contextlib.contextmanager
+def naming_robot(robot: RobotDescription) -> Iterator[None]:
+    """Re-raise a refusal from the robot's model naming the robot file it comes from.
+
+    A refusal that already names the file, or a flag (``--shape: ...``), is left as it is.
+    """
+    try:
+        yield
+    except InputError as exc:
+        message = str(exc)
+        if not robot.source or robot.source in message or message.startswith("--"):
+            raise
+        raise InputError(f"{robot.source}: {message}") from None
 
 
 def check_shape(robot: RobotDescription, shape: Sequence[float], flag: str) -> None:

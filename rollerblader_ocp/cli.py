@@ -317,6 +317,10 @@ def _cmd_sweep(args, limits: Limits) -> int:
             print(f"  {f['label']}: {f['status']}: {f['reason']}")
         print(f"  wrote {report.target}/ (sweep.csv, sweep.json, "
               f"{', '.join(s.get('figures', []))}, points/)")
+    if report.failed:  # the one line on stderr every failed computation gives
+        print(f"{PROG}: failed: {args.sweep}: {report.failed} of {s['points']} points not "
+              f"solved and verified (table kept in {report.target}/sweep.csv)",
+              file=sys.stderr)
     return EXIT_OK if report.failed == 0 else EXIT_FAILED
 
 

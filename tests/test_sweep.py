@@ -264,7 +264,11 @@ def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
     assert code == 1
     rows = _table(out)
     assert [r["status"] for r in rows] == ["ok", "failed"] and rows[1]["reason"]
-    assert "p0001: failed" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "p0001: failed" in captured.out
+    # exit 1 says so in one line on stderr, as solve does (empty with --quiet before)
+    assert captured.err.count("\n") == 1, captured.err
+    assert captured.err.startswith("rollerblader-ocp: failed: ") and "1 of 2 points" in captured.err
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

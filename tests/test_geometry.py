@@ -566,3 +566,18 @@ def test_a_result_of_another_robot_is_refused(tmp_path, capsys):
         err = capsys.readouterr().err
         assert f"a result of robot {both}" in err and err.count("\n") == 1
         assert not (tmp_path / "g").exists()
+
+
+@pytest.mark.parametrize("mask", ["1e308", "1.7"])
+def test_a_mask_too_large_is_refused_naming_the_mask(tmp_path, capsys, mask):
+    """Hostile campaign (issue 28 item 8): ``--mask 1e308`` (or any radius that keeps the
+    default loop from the singular set) was refused as "--loop 0.5,-0.3,...: encloses or
+    comes within 1.64 of the singular set", naming a flag the user had not given."""
+    from rollerblader_ocp.cli import main
+
+    out = tmp_path / "g"
+    assert main(["geometry", "--robot", "snakeboard", "--grid", "9", "--mask", mask,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--mask" in err, err
+    assert not out.exists()

@@ -524,8 +524,10 @@ class ShapeSlice:
         if isinstance(grid, bool) or not isinstance(grid, int | np.integer) or grid < MIN_GRID:
             raise InputError(f"grid {shown(grid)}: expected an integer >= {MIN_GRID}")
         radius = _number(self.mask_radius, "mask")
-        if radius < 0.0:
-            raise InputError(f"mask {radius:g}: expected a radius >= 0")
+        diagonal = math.hypot(*(hi - lo for lo, hi in ranges))
+        if not 0.0 <= radius <= diagonal:  # a larger one masks every point of the slice
+            raise InputError(f"mask {radius:g}: expected a radius from 0 to the slice's "
+                             f"diagonal {diagonal:.3g}")
         for key, value in (("axes", axes), ("fixed", fixed), ("ranges", ranges),
                            ("grid", int(grid)), ("mask_radius", radius)):
             object.__setattr__(self, key, value)

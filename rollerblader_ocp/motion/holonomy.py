@@ -92,7 +92,7 @@ class ShapeLoop:
         object.__setattr__(self, "period", float(self.period))
         where = f"loop {self.centre[0]:g},{self.centre[1]:g},{self.radii[0]:g},{self.radii[1]:g}"
         try:
-            replace(self.shape_slice, ranges=self._bounding_box(), grid=MIN_GRID)
+            replace(self.shape_slice, ranges=self._bounding_box(), grid=MIN_GRID, mask_radius=0.0)
         except InputError as exc:
             raise InputError(f"{where}: leaves the physical shapes ({exc})") from None
         s = np.linspace(0.0, 2.0 * math.pi, 721)
@@ -102,7 +102,9 @@ class ShapeLoop:
             a0 + f * (a - a0), b0 + f * (b - b0)))) for f in np.linspace(0.0, 1.0, 41))
         if near < max(self.shape_slice.mask_radius, 1e-3):  # the disc, not only its rim
             sl = self.shape_slice
-            raise InputError(f"{where}: encloses or comes within {near:.3g} of the "
+            masked = (f" (closer than --mask {sl.mask_radius:g})"
+                      if near >= 1e-3 else "")
+            raise InputError(f"{where}: encloses or comes within {near:.3g}{masked} of the "
                              f"{sl.space.robot}'s singular set "
                              f"{sl.singular.describe(sl.axes)}, where the connection is "
                              "undefined; choose another centre or smaller radii")

@@ -104,3 +104,17 @@ def test_a_refusal_of_a_robot_files_model_names_the_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(renamed) in err and "key 'geometry.gaits'" in err, err
     assert not (tmp_path / "g").exists()
+
+
+@pytest.mark.parametrize("command", [["controllability", "--degree", "1"],
+                                     ["geometry", "--grid", "9"]])
+@pytest.mark.parametrize("robot", ["zz_nope", ""])
+def test_a_bad_robot_flag_is_refused_naming_the_flag(tmp_path, capsys, command, robot):
+    """Hostile campaign (issue 28 item 8): ``--robot zz_nope`` said "unknown robot 'zz_nope'",
+    naming no flag; ``controllability --robot ''`` reported on the paper's robot."""
+    from rollerblader_ocp.cli import main
+
+    assert main([*command, "--robot", robot, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--robot" in err, err
+    assert not (tmp_path / "o").exists()

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import check_shape, naming_robot
+from rollerblader_ocp.app.run import check_shape, flag_robot, naming_robot
 from rollerblader_ocp.controllability.hall import check_brackets
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
@@ -53,7 +53,7 @@ def controllability_report(
     from rollerblader_ocp.controllability.robot import robot_report
 
     limits = limits or Limits()
-    described = registry.load_robot(robot or registry.DEFAULT_ROBOT, limits)
+    described = flag_robot(registry.DEFAULT_ROBOT if robot is None else robot, limits)
     with interrupts.trapped():
         if shapes is None:  # each joint coordinate nearest 0 within its bounds
             shapes = [[min(max(0.0, lk.joint.bounds[0]), lk.joint.bounds[1])

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import naming_robot, output_dir
+from rollerblader_ocp.app.run import flag_robot, naming_robot, output_dir
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.limits import Limits, check_grid
@@ -313,7 +313,7 @@ def geometry_report(
     """
     limits = limits or Limits()
     with interrupts.trapped():
-        description = load_robot(DEFAULT_ROBOT if robot is None else robot, limits)
+        description = flag_robot(DEFAULT_ROBOT if robot is None else robot, limits)
         with naming_robot(description):
             reduced = geometry_model(description, limits)
         space = shape_space(reduced)

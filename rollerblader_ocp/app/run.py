@@ -20,6 +20,22 @@ def output_dir(out: Path | None, name: str, force: bool, summary: str) -> Path:
                                 flag="--out" if out else "result directory")
 
 
+def flag_robot(name_or_file: str, limits=None, flag: str = "--robot") -> RobotDescription:
+    """The robot a flag names (:func:`~rollerblader_ocp.robot.registry.load_robot`).
+
+    Raises
+    ------
+    InputError
+        As ``load_robot``, the message led by ``flag`` (``unknown robot 'x'`` named no flag).
+    """
+    from rollerblader_ocp.robot.registry import load_robot
+
+    try:
+        return load_robot(name_or_file, limits)
+    except InputError as exc:
+        raise InputError(f"{flag}: {exc}") from None
+
+
 @contextlib.contextmanager
 def naming_robot(robot: RobotDescription) -> Iterator[None]:
     """Re-raise a refusal from the robot's model naming the robot file it comes from.

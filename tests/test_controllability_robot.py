@@ -170,3 +170,14 @@ def test_eight_inputs_at_degree_two_take_seconds_not_minutes():
     assert time.perf_counter() - start < 60.0
     assert rep["rank_by_degree"] == [7, 14]
     assert rep["verdict"].startswith("not accessible up to degree 2")
+
+
+@pytest.mark.parametrize("velocity", [(1.0,) * 14, (0.5, 0.0)])
+def test_a_robot_without_inputs_still_checks_the_velocity(velocity):
+    """Hostile campaign: ``controllability --robot chaplygin_sleigh --velocity`` with 14
+    numbers (it has 2 velocities), or a non-zero one (no equilibrium), reported "not
+    accessible" as if at rest."""
+    with pytest.raises(InputError, match="--velocity"):
+        robot_report(load_robot("chaplygin_sleigh"), (), "full", 1, velocity)
+    assert robot_report(load_robot("chaplygin_sleigh"), (), "full", 1,
+                        (0.0, 0.0))["verdict"] == "not accessible"

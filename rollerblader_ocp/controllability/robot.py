@@ -77,6 +77,15 @@ def kinematic_robot_system(model: MechanicalModel) -> ControlAffineSystem:
                                              tuple(f"{c}dot" for c in kin.free))
 
 
+def _check_velocity(robot: RobotDescription, full: MechanicalModel, velocity) -> list[float]:
+    """``--velocity`` as numbers, one per independent velocity of the full model."""
+    velocity = [float(v) for v in velocity]
+    if len(velocity) != full.v.numel():
+        raise InputError(f"--velocity: robot {robot.name!r} needs {full.v.numel()} numbers "
+                         f"({', '.join(full.velocity_layout.names)}), got {len(velocity)}")
+    return velocity
+
+
 def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree: int = 5,
                  velocity=None) -> dict:
     """Controllability of a described robot at rest at ``shape``, as a JSON-ready dictionary.
@@ -112,6 +121,11 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     elif model == "kinematic":
         KinematicModel(full)
     if not robot.inputs:
+        if velocity is not None and model == "full":
+            _check_velocity(robot, full, velocity)
+        if velocity is not None and any(float(v) != 0.0 for v in velocity):
+            raise InputError(f"--velocity: robot {robot.name!r} has no inputs: at a non-zero "
+                             "velocity it is not at an equilibrium, where STLC is defined")
         return {**base, "state_dim": 0, "verdict": "not accessible",
                 "reason": "the robot has no inputs: at rest its drift vanishes and nothing "
                           "can move it, so no configuration but the start is reachable"}
@@ -125,12 +139,7 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
         system = full_robot_system(full)
         x0 = np.concatenate([np.zeros(3), shape, np.zeros(full.v.numel())])
         if velocity is not None:
-            velocity = [float(v) for v in velocity]
-            if len(velocity) != full.v.numel():
-                raise InputError(f"--velocity: robot {robot.name!r} needs {full.v.numel()} "
-                                 f"numbers ({', '.join(full.velocity_layout.names)}), got "
-                                 f"{len(velocity)}")
-            x0[3 + len(shape):] = velocity
+            x0[3 + len(shape):] = _check_velocity(robot, full, velocity)
     elif model == "kinematic":
         if velocity is not None:
             raise InputError("--velocity: the kinematic model has no velocity in its state")

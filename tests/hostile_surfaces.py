@@ -244,7 +244,7 @@ def problem_case(name: str, label: str, data: dict, expect: str) -> hi.CliCase:
     def prepare(work: Path) -> hi.Prepared:
         new = copy.deepcopy(data)
         robot = new.get("robot")
-        if isinstance(robot, str) and (ROBOTS / f"{robot}.toml").is_file():
+        if isinstance(robot, str) and robot in {p.stem for p in ROBOTS.glob("*.toml")}:
             new["robot"] = str(ROBOTS / f"{robot}.toml")
         path = _write(work / "problem.toml", new)
         out = work / "outparent" / "out"
@@ -280,7 +280,7 @@ def _sweep_base(work: Path) -> str:
 SWEEP = {"description": "hostile sweep", "base": "BASE",
          "set": {"ocp.intervals": 8, "ocp.baseline": ""},
          "axis": [{"key": "end.dx", "values": [0.15]}],
-         "mark": {"label": "x", "value": 1.0}}
+         "mark": {"label": "x", "end.dx": 0.15}}
 
 
 def _finished_sweep(target: Path) -> dict[Path, bytes]:
@@ -410,7 +410,8 @@ def _flag_case(label: str, argv: Sequence[str], expect: str = hi.INVALID, out: b
             full += ["--out", str(target)]
         if "solve" in full:
             full += ["--quiet", "--no-animation"]
-        return hi.Prepared(full, out=target if out else None, names=flags, env=extra_env,
+        names = [*flags, *(k for k in extra_env if k.startswith("ROLLERBLADER_"))]
+        return hi.Prepared(full, out=target if out else None, names=names, env=extra_env,
                            survive=survive, expect=expect, timeout=timeout)
     return hi.CliCase(label, prepare, inprocess=False)
 

@@ -190,3 +190,38 @@ _ALL_CLI = hi.cli_cases()
 @pytest.mark.parametrize("case", _ALL_CLI, ids=[c.label for c in _ALL_CLI])
 def test_hostile_command_line_subprocess_long(case):
     _check_cli_case(case, subprocess_run=True)
+
+
+# ------------------------------------------------------------------------------------------
+# The newest surfaces (tests/hostile_surfaces.py): robot files, described-robot problems,
+# sweep files and engines, geometry, controllability --robot, the cache, command flags
+# ------------------------------------------------------------------------------------------
+
+import hostile_surfaces as hs  # noqa: E402
+
+_SURFACES = hs.all_cases()
+_SURFACES_FAST = [c for c in _SURFACES if c.label.endswith("[robots]")][::12]
+
+
+def _check_surface_case(case: hi.CliCase) -> None:
+    hi.MEMORY_LIMIT = hs.MEMORY_LIMIT
+    work = _scratch()
+    try:
+        outcome, problems, named = hs.run_one(case, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    assert not problems, (f"{case.label}\n  command: {outcome.argv}\n  exit {outcome.code}; "
+                          f"{'; '.join(problems)}\n  stderr: {outcome.stderr[:600]!r}")
+    assert named, f"{case.label}: the refusal names no key: {outcome.stderr[:300]!r}"
+
+
+@pytest.mark.parametrize("case", _SURFACES_FAST, ids=[c.label for c in _SURFACES_FAST])
+def test_hostile_surface_sample(case):
+    _check_surface_case(case)
+
+
+@pytest.mark.hostile
+@pytest.mark.slow
+@pytest.mark.parametrize("case", _SURFACES, ids=[c.label for c in _SURFACES])
+def test_hostile_surface_long(case):
+    _check_surface_case(case)

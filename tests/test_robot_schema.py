@@ -40,7 +40,8 @@ def build(text: str, name: str = "probe"):
     ("[velocities]\nslaved = ['x']\n", "slaved velocity 'x' is not a coordinate"),
     (LEG.replace('joint = "revolute"', 'joint = "ball"'), "key 'links\\[0\\].joint'"),
     (LEG.replace('coordinate = "alpha"', 'coordinate = "theta"'), "'theta' is reserved"),
-    (LEG.replace('coordinate = "alpha"', 'coordinate = "skate"'), "used twice"),
+    (LEG.replace('coordinate = "alpha"', 'coordinate = "skate"'),
+     "key 'contacts\\[0\\].name': name 'skate' is used already \\(key 'links\\[0\\].coordinate'"),
     (LEG + 'parent = "nowhere"\n', "unknown parent 'nowhere'"),
     (LEG.replace("inertia = 0.1", 'inertia = "Jx"'), "unknown parameter 'Jx'"),
     (LEG.replace("inertia = 0.1", "inertia = -0.1"), "inertia must be >= 0"),
@@ -50,7 +51,8 @@ def build(text: str, name: str = "probe"):
     (LEG.replace('name = "leg"', 'name = "bad name"'), "identifier"),
     (LEG.replace('"revolute"', '"prismatic"'), "a prismatic joint has no default range"),
     (LEG + LEG.replace('"leg"', '"arm"').replace('"tau"', '"tau2"'),
-     "'alpha' is used twice .*coordinate of link 'leg'.*coordinate of link 'arm'"),
+     "key 'links\\[1\\].coordinate': name 'alpha' is used already "
+     "\\(key 'links\\[0\\].coordinate'\\)"),
 ])
 def test_a_bad_description_gets_one_line_naming_the_key(extra, match):
     with pytest.raises(ProblemFileError, match=match) as info:
@@ -406,3 +408,26 @@ def test_a_problem_parameter_that_leaves_a_passive_link_without_mass_is_refused(
         problem_robot(root, lambda name: robot)
     root = Table(Path("p.toml"), {"robot": "probe", "parameters": {"mc": 0.2}})
     assert problem_robot(root, lambda name: robot).value("mc") == 0.2
+
+
+_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+
+
+@pytest.mark.parametrize(("robot", "old", "new", "key"), [
+    ("rollerblader", 'name = "extension2"', 'name = "q2"', "contacts[1].parent"),
+    ("rollerblader", 'name = "skate2"', 'name = "skate1"', "contacts[1].name"),
+    ("snakeboard", 'name = "rotor"', 'name = "front_axle"', "links[1].name"),
+    ("roller_racer", "m1 = 3.0", "m1 = 0.0", "body.mass"),
+    ("trailer", "direction = [0.0, 1.0]", "direction = [1.0, 1.0]", "links[0].direction"),
+])
+def test_a_refused_description_names_the_key(tmp_path, capsys, robot, old, new, key):
+    """Issue 28 item 8 (hostile campaign): the description's own refusals named an element
+    but no key ("contact 'skate2': unknown parent 'extension2'", "the body mass must be >
+    0", "name 'skate1' is used twice (contact and contact)")."""
+    text = (_ROBOTS / f"{robot}.toml").read_text()
+    assert old in text
+    path = tmp_path / "my_robot.toml"
+    path.write_text(text.replace(old, new, 1))
+    assert main(["robots", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err and f"key '{key}'" in err, err

@@ -6,10 +6,11 @@ the key (:class:`~rollerblader_ocp.inputs.schema.ProblemFileError`, exit code 2)
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
-from rollerblader_ocp.core.errors import InputError, ProblemFileError
+from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
 from rollerblader_ocp.files.table import Table, bounded, is_number
 from rollerblader_ocp.robot.description import (
     CONTACTS,
@@ -107,9 +108,14 @@ def _check_names(links: list[Table], contacts: list[Table],
     problem-file key or a derived column
     (:func:`~rollerblader_ocp.robot.description.name_clash`)."""
     keyed = [(t, k) for t in links for k in ("name", "coordinate", "input") if t.has(k)]
-    keyed += [(t, "name") for t in contacts]
+    keyed += [(t, "name") for t in contacts if t.has("name")]
+    seen: dict[str, str] = {}
     for table, key in keyed:
         value = table.data[key]
+        if isinstance(value, str) and value in seen:
+            raise ProblemFileError(f"{table.source}: key '{table.prefix}{key}': name "
+                                   f"{shown(value)} is used already (key '{seen[value]}')")
+        seen[value] = f"{table.prefix}{key}"
         try:
             check_name(value, "a name")
         except InputError as exc:
@@ -118,6 +124,33 @@ def _check_names(links: list[Table], contacts: list[Table],
         clash = name_clash(value, coordinates)
         if clash:
             raise ProblemFileError(f"{table.source}: key '{table.prefix}{key}': {clash}")
+
+
+_ELEMENT_KEY = re.compile(r"^(link|contact) '([^']*)':? (mass|inertia|com\[\d\]|anchor\[\d\]|"
+                          r"point\[\d\]|direction|bounds|joint|kind|unknown parent)")
+_ROBOT_KEY = {"body mass": "body.mass", "body inertia": "body.inertia", "box": "body.box",
+              "the body mass": "body.mass", "parameter names": "parameters",
+              "slaved velocit": "velocities.slaved", "name one slaved": "velocities.slaved",
+              "[geometry] axes": "geometry.axes", "[geometry]": "geometry",
+              "needs at least one contact": "contacts", "at most": "links"}
+
+
+def _key_of(message: str, links, link_tables, contacts, contact_tables) -> str | None:
+    """The robot-file key a refusal of :class:`RobotDescription` is about, if one is."""
+    found = _ELEMENT_KEY.match(message)
+    if found:
+        kind, name, what = found.groups()
+        elements, tables = (links, link_tables) if kind == "link" else (contacts,
+                                                                        contact_tables)
+        index = next((k for k, e in enumerate(elements) if e.name == name), None)
+        if index is not None:
+            key = "parent" if what == "unknown parent" else what
+            return f"{tables[index].prefix}{key}"
+    body = re.sub(r"^robot '[^']*':? ", "", message)
+    body = re.sub(r"^body (com\[\d\])", r"body.\1", body)
+    if body.startswith("body.com["):
+        return body.split(" ")[0]
+    return next((key for start, key in _ROBOT_KEY.items() if body.startswith(start)), None)
 
 
 def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
@@ -165,7 +198,8 @@ def robot_description(name: str, path: Path, data: dict) -> RobotDescription:
         robot = RobotDescription(name, inertial, links, contacts, params, slaved, box,
                                  summary, reference, str(Path(path).resolve()), geometry)
     except InputError as exc:
-        raise ProblemFileError(f"{path}: {exc}") from None
+        key = _key_of(str(exc), links, link_tables, contacts, contact_tables)
+        raise ProblemFileError(f"{path}: {f'key {key!r}: ' if key else ''}{exc}") from None
     _check_passive_links(path, robot)
     return robot
 

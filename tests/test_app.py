@@ -118,3 +118,19 @@ def test_a_bad_robot_flag_is_refused_naming_the_flag(tmp_path, capsys, command, 
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--robot" in err, err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("flags", "named"), [
+    (["--duration", "1e308"], "--duration 1e+308"),
+    (["--duration", "1e-9"], "--duration 1e-09"),
+    (["--steps-per-second", "1000000000"], "--steps-per-second 1000000000"),
+])
+def test_a_simulation_too_long_names_the_flag_that_made_it(tmp_path, capsys, flags, named):
+    """Hostile campaign (issue 28 item 8): ``simulate snakeboard_drive --duration 1e308``
+    was refused as the file's "key 'simulation.duration'", which says 4.0."""
+    from rollerblader_ocp.cli import main
+
+    assert main(["simulate", "snakeboard_drive", *flags, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err, err
+    assert not (tmp_path / "o").exists()

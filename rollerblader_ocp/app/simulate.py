@@ -101,8 +101,11 @@ def simulate_problem(
                 or steps_per_second < 1:
             raise InputError(f"--steps-per-second: expected an integer >= 1, "
                              f"got {steps_per_second!r}")
-        with problem_file.attributed(source):
-            check_simulation(gait_problem, steps_per_second, limits, source.path)
+        try:
+            with problem_file.attributed(source):
+                check_simulation(gait_problem, steps_per_second, limits, source.path)
+        except InputError as exc:
+            raise _flagged(exc, duration, steps_per_second) from None
         target = output_dir(out, gait_problem.name, force, "simulation.json")
         if isinstance(gait_problem, RobotSimulationProblem):
             with problem_file.attributed(source):  # a refusal by the model names the file
@@ -147,6 +150,18 @@ def _simulate_robot(problem: RobotSimulationProblem, source: problem_file.Proble
         results.write_robot_simulation(target, result, summary,
                                        lambda d: write_robot_simulation_figures(result, d))
     return SimulationReport(result, summary, target)
+
+
+def _flagged(exc: InputError, duration: float | None, steps_per_second: int) -> InputError:
+    """A refusal of the simulation's length that names the flags it came from: ``--duration``
+    overrides the key the message names, and ``--steps-per-second`` sets its step count."""
+    message = str(exc)
+    key = "key 'simulation.duration'"
+    if duration is not None and key in message:
+        message = message.replace(key, f"--duration {duration:g} (overriding {key})", 1)
+    if steps_per_second != STEPS_PER_SECOND and "steps/s" in message:
+        message += f" (--steps-per-second {steps_per_second})"
+    return InputError(message)
 
 
 def _with_duration(problem, duration: float):

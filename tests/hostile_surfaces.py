@@ -57,6 +57,7 @@ DRIVES = {
 }
 SOLVES = ["snakeboard_forward", "wheeled_skater_forward", "trailer_forward"]
 REDUCED = ["snakeboard", "rollerblader", "wheeled_skater"]
+NO_LINKS = {"chaplygin_sleigh"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -411,6 +412,8 @@ def _flag_case(label: str, argv: Sequence[str], expect: str = hi.INVALID, out: b
         if "solve" in full:
             full += ["--quiet", "--no-animation"]
         names = [*flags, *(k for k in extra_env if k.startswith("ROLLERBLADER_"))]
+        if "--guess" in flags:  # the guess's own words: "guess 'result:DIR': ..."
+            names.append("guess '")
         return hi.Prepared(full, out=target if out else None, names=names, env=extra_env,
                            survive=survive, expect=expect, timeout=timeout)
     return hi.CliCase(label, prepare, inprocess=False)
@@ -464,6 +467,8 @@ def controllability_cases() -> list[hi.CliCase]:
                 if flag != "--degree":
                     argv += ["--degree", "1"]
                 expect = hi.MAYBE if flag == "--model" and v != "bogus" else hi.INVALID
+                if robot in NO_LINKS and (flag, v) in (("--shape", ""), ("--degree", "100")):
+                    expect = hi.MAYBE  # no coordinates, so no shape; no inputs, no brackets
                 out.append(_flag_case(f"controllability --robot {robot} {flag} {v!r}", argv,
                                       expect=expect, out=False))
     for v in ("zz_nope", "/dev/zero", "$W", "", HOSTILE_TEXT, "../robots/snakeboard"):
@@ -657,8 +662,11 @@ def run_one(case: hi.CliCase, work: Path) -> tuple[hi.Outcome, list[str], bool]:
     before_dirs = {d: {x.name for x in d.iterdir()} for d in p.unchanged_dirs}
     before = _snapshot(work, skip)
     outcome = hi.run_subprocess(p.argv, work, p.env, timeout=p.timeout)
-    problems = hi.violations(outcome, p.expect, p.argv[0] if p.argv else "", p.names, p.out,
-                             p.survive, before_dirs, timeout=p.timeout)
+    command = p.argv[0] if p.argv else ""
+    if command == "sweep":  # a failed sweep (exit 1) keeps its table, as a failed solve does
+        command = "solve"
+    problems = hi.violations(outcome, p.expect, command, p.names, p.out, p.survive,
+                             before_dirs, timeout=p.timeout)
     problems += extra_violations(outcome)
     after = _snapshot(work, skip)
     changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))

@@ -95,6 +95,8 @@ def test_values_round_trip_through_set(value):
     ({"base": "b", "axis": [{"key": "a", "range": [0, 1, 60]},
                             {"key": "c", "range": [0, 1, 60]}]}, "more than the limit"),
     ({"base": "b", "set": {"a": 1}, "axis": [{"key": "a", "values": [1]}]}, "also an axis"),
+    # hostile campaign: the same point twice was solved twice, one row each
+    ({"base": "b", "axis": [{"key": "a", "values": [0.1, 0.2, 0.1]}]}, "values repeat 0.1"),
 ])
 def test_bad_sweeps_are_refused(data, fragment):
     with pytest.raises(InputError, match=fragment):
@@ -277,6 +279,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "sweep point p0000 (ocp.intervals = -3)" in err and err.count("\n") == 1
+    assert err.startswith(f"rollerblader-ocp: error: {bad}: ")  # the value's file (issue 28)
     assert not (tmp_path / "o").exists()  # refused before anything was written
     assert main(["sweep", "no_such_sweep"]) == 2
     assert main(["sweep", str(tiny(tmp_path)), "--scheduler", "tcp://x:1", "--serial"]) == 2

@@ -164,7 +164,10 @@ def run_sweep(
     if scheduler is not None and not serial:  # before anything is made or removed
         probe_scheduler(scheduler)
     target = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
-    hashes = check_points(spec, base, limits)
+    try:
+        hashes = check_points(spec, base, limits)
+    except InputError as exc:  # a point's value comes from the sweep file: name it too
+        raise InputError(f"{path}: {exc}") from None
     in_place = results.prepare_sweep(target, resume=resume, force=force)
     rows = {p.index: _pending(p) for p in spec.points()}
     changed = 0

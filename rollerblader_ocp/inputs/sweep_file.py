@@ -194,6 +194,11 @@ def parse_axis(item: object, k: int, max_points: int) -> Axis:
         for v in values:
             if isinstance(v, float) and not math.isfinite(v):
                 raise InputError(f"{what} ({key}): values must be finite, got {v!r}")
+        seen: set = set()
+        for v in values:  # the same point twice would be solved twice, one row each
+            if (type(v), v) in seen:
+                raise InputError(f"{what} ({key}): values repeat {shown(v)}")
+            seen.add((type(v), v))
         return Axis(key, tuple(values), None, scale)
     rng = item["range"]
     if not isinstance(rng, list) or len(rng) != 3:

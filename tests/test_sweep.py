@@ -450,3 +450,36 @@ def test_force_replaces_the_old_sweep_whole_once_started(tmp_path):
     assert sorted(p.name for p in (old / "points").iterdir()) == ["p0000"]
     assert json.loads((old / "points" / "p0000" / "solution.json").read_text())["verified"]
     assert _no_temporaries(tmp_path)
+
+
+def test_a_scheduler_that_never_speaks_is_refused_and_the_old_sweep_kept(tmp_path, capsys):
+    """Hostile campaign (issue 22): a port that takes the TCP connection but never speaks
+    Dask passed the probe, and Dask's client then waited for its handshake for ever (the
+    sweep was killed after 45 s).  The probe now waits for the scheduler's handshake."""
+    import socket
+
+    from rollerblader_ocp.app.sweep_engine import probe_scheduler
+
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen(4)  # the kernel completes the connection; nobody ever answers
+    address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+    old = tmp_path / "old"
+    before = _finished_sweep(old)
+    start = time.perf_counter()
+    try:
+        code = main(["sweep", str(tiny(tmp_path)), "--force", "--scheduler", address,
+                     "--out", str(old)])
+    finally:
+        silent.close()
+    err = capsys.readouterr().err
+    assert code == 2 and time.perf_counter() - start < 10.0
+    assert err.count("\n") == 1 and "no Dask scheduler answered" in err, err
+    assert _bytes(old) == before and _no_temporaries(tmp_path)
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=":0",
+                                  silence_logs=logging.ERROR) as cluster:
+        probe_scheduler(cluster.scheduler_address)  # a real scheduler passes

@@ -194,13 +194,18 @@ def probe_scheduler(address: str, timeout: float = SCHEDULER_PROBE_S) -> None:
     """
     import socket
 
-    _, host, port = scheduler_address(address)
+    scheme, host, port = scheduler_address(address)
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            # a Dask scheduler sends its handshake at once; Dask's own client waits for it
+            # without a time-out, so a port that takes the connection and stays silent hung
+            # the sweep (tls: the handshake follows the TLS one, which the client opens)
+            if not scheme.startswith("tls") and not sock.recv(1):
+                raise InputError(f"--scheduler {shown(address)}: closed the connection "
+                                 "without a Dask handshake; nothing written")
     except TimeoutError:
-        raise InputError(f"--scheduler {shown(address)}: no answer within {timeout:g} s; "
-                         "nothing written") from None
+        raise InputError(f"--scheduler {shown(address)}: no Dask scheduler answered within "
+                         f"{timeout:g} s; nothing written") from None
     except OSError as exc:
         raise InputError(f"--scheduler {shown(address)}: cannot connect "
                          f"({exc.strerror or exc}); nothing written") from None

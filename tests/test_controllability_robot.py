@@ -181,3 +181,18 @@ def test_a_robot_without_inputs_still_checks_the_velocity(velocity):
         robot_report(load_robot("chaplygin_sleigh"), (), "full", 1, velocity)
     assert robot_report(load_robot("chaplygin_sleigh"), (), "full", 1,
                         (0.0, 0.0))["verdict"] == "not accessible"
+
+
+@pytest.mark.parametrize(("argv", "flag"), [
+    (["--robot", "trailer", "--model", "reduced"], "--model reduced"),
+    (["--robot", "snakeboard", "--model", "kinematic"], "--model kinematic"),
+    (["--robot", "rollerblader", "--model", "reduced"], "--shape 0,0.1,0,0.1"),
+])
+def test_a_model_the_robot_lacks_is_refused_naming_flag_and_file(capsys, argv, flag):
+    """Hostile campaign (issue 28 item 8): "the reduced model needs a constrained fiber of
+    dimension 1 ..." named the robot file but not ``--model``; a default shape on the
+    singular set did not name ``--shape`` (and said ``(|xi_Q| = 0)`` twice)."""
+    assert main(["controllability", *argv, "--degree", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and flag in err and f"robots/{argv[1]}.toml" in err, err
+    assert err.count("|xi_Q|") <= 1

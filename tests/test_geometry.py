@@ -267,7 +267,7 @@ def test_sigma_is_indefinite_over_the_default_slice_and_null_along_the_paper_gai
         ({"ranges": ((1.0, -1.0), (-1.0, 1.0))}, "expected lo < hi"),
         ({"grid": 2}, "expected an integer >= 5"),
         ({"fixed": (0.0, -0.1, 0.0, 0.125)}, "a prismatic coordinate must be in (0, 1] m"),
-        ({"mask_radius": -1.0}, "expected a radius >= 0"),
+        ({"mask_radius": -1.0}, "expected a radius from 0 to 1e+06"),
     ],
 )
 def test_slice_refuses_bad_input(space, kwargs, fragment):

@@ -40,13 +40,14 @@ def flag_robot(name_or_file: str, limits=None, flag: str = "--robot") -> RobotDe
 def naming_robot(robot: RobotDescription) -> Iterator[None]:
     """Re-raise a refusal from the robot's model naming the robot file it comes from.
 
-    A refusal that already names the file, or a flag (``--shape: ...``), is left as it is.
+    A refusal that already names the file is left as it is; one that names a flag
+    (``--model reduced: ...``) gets the file too.
     """
     try:
         yield
     except InputError as exc:
         message = str(exc)
-        if not robot.source or robot.source in message or message.startswith("--"):
+        if not robot.source or robot.source in message:
             raise
         raise InputError(f"{robot.source}: {message}") from None
 

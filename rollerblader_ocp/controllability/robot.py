@@ -116,10 +116,13 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
                          f"numbers ({', '.join(robot.coordinates) or 'none'}), got {len(shape)}")
     base = {"robot": robot.name, "model": model,
             "configuration": dict(zip(robot.coordinates, shape, strict=True))}
-    if model == "reduced":
-        ReducedModel(full)  # refuses a robot without a reduced model, with the reason
-    elif model == "kinematic":
-        KinematicModel(full)
+    try:
+        if model == "reduced":
+            ReducedModel(full)  # refuses a robot without a reduced model, with the reason
+        elif model == "kinematic":
+            KinematicModel(full)
+    except InputError as exc:
+        raise InputError(f"--model {model}: {exc}") from None
     if not robot.inputs:
         if velocity is not None and model == "full":
             _check_velocity(robot, full, velocity)
@@ -132,7 +135,10 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     if model == "reduced":
         if velocity is not None:
             raise InputError("--velocity: the reduced posing is checked at rest only")
-        ReducedModel(full).check_regular(shape)
+        try:
+            ReducedModel(full).check_regular(shape)
+        except InputError as exc:
+            raise InputError(f"--shape {','.join(f'{v:g}' for v in shape)}: {exc}") from None
         system = reduced_robot_system(full)
         x0 = np.concatenate([np.zeros(3), shape, np.zeros(len(shape) + 1)])
     elif model == "full":

@@ -43,6 +43,10 @@ MASK_RADIUS = 0.08
 """Default radius of the masked neighbourhood of the singular set, in the slice's own
 coordinates (rad for angles; docs/geometry.md)."""
 
+MAX_MASK = 1e6
+"""Largest ``--mask`` radius (the magnitude bound of every number; a radius beyond the
+slice masks all of it, and the small loop is then refused naming ``--mask``)."""
+
 MIN_MASK = 1e-6
 """Points this close to the singular set are masked whatever the mask radius (there
 eq. 15 reads 0/0)."""
@@ -524,10 +528,8 @@ class ShapeSlice:
         if isinstance(grid, bool) or not isinstance(grid, int | np.integer) or grid < MIN_GRID:
             raise InputError(f"grid {shown(grid)}: expected an integer >= {MIN_GRID}")
         radius = _number(self.mask_radius, "mask")
-        diagonal = math.hypot(*(hi - lo for lo, hi in ranges))
-        if not 0.0 <= radius <= diagonal:  # a larger one masks every point of the slice
-            raise InputError(f"mask {radius:g}: expected a radius from 0 to the slice's "
-                             f"diagonal {diagonal:.3g}")
+        if not 0.0 <= radius <= MAX_MASK:
+            raise InputError(f"mask {radius:g}: expected a radius from 0 to {MAX_MASK:g}")
         for key, value in (("axes", axes), ("fixed", fixed), ("ranges", ranges),
                            ("grid", int(grid)), ("mask_radius", radius)):
             object.__setattr__(self, key, value)

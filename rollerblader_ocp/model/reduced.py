@@ -388,7 +388,9 @@ class ReducedModel:
         if measure < tol:
             raise SingularConfigurationError(
                 f"shape {tuple(float(v) for v in r)} is on the reduced model's singular set "
-                f"{self.full.singular_set} (|xi_Q| = {measure:.3g}); use the full model"
+                f"{self.full.singular_set}"
+                f"{'' if '|xi_Q|' in self.full.singular_set else f' (|xi_Q| = {measure:.3g})'}"
+                "; use the full model"
             )
 
     @cached_property

@@ -305,7 +305,7 @@ def sweep_case(label: str, data: dict, expect: str, flags: Sequence[str] = (),
         argv = ["sweep", path, *flags, "--out", str(out), "--quiet"]
         if "--scheduler" not in flags and "--workers" not in flags:
             argv.insert(2, "--serial")
-        return hi.Prepared(argv, out=None if over_old else out, names=[path, *flags],
+        return hi.Prepared(argv, out=None if over_old else out, names=[path, *flags, "--out"],
                            env=dict(ENV), survive=survive, expect=expect, timeout=timeout)
     return hi.CliCase(f"sweep: {label}", prepare, inprocess=False)
 

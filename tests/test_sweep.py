@@ -483,3 +483,16 @@ def test_a_scheduler_that_never_speaks_is_refused_and_the_old_sweep_kept(tmp_pat
                                   host="127.0.0.1", dashboard_address=":0",
                                   silence_logs=logging.ERROR) as cluster:
         probe_scheduler(cluster.scheduler_address)  # a real scheduler passes
+
+
+@pytest.mark.parametrize("base", ["zz_nope", "/dev/zero", "/tmp"])
+def test_a_bad_base_is_refused_naming_the_sweep_file_and_key(tmp_path, capsys, base):
+    """Hostile campaign (issue 28 item 8): a base that is no problem file was refused as
+    "sweep point p0000 (end.dx = 0.15): /dev/zero: ...", naming neither the sweep file nor
+    its key."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'base = "{base}"\n[[axis]]\nkey = "end.dx"\nvalues = [0.1]\n')
+    assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{bad}: key 'base': " in err, err
+    assert not (tmp_path / "o").exists()

@@ -165,6 +165,10 @@ def run_sweep(
         probe_scheduler(scheduler)
     target = Path(out) if out is not None else Path("results") / "sweeps" / spec.name
     try:
+        problem_file.resolve(base, limits)
+    except InputError as exc:
+        raise InputError(f"{path}: key 'base': {exc}") from None
+    try:
         hashes = check_points(spec, base, limits)
     except InputError as exc:  # a point's value comes from the sweep file: name it too
         raise InputError(f"{path}: {exc}") from None

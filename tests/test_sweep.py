@@ -95,6 +95,8 @@ def test_values_round_trip_through_set(value):
     ({"base": "b", "axis": [{"key": "a", "range": [0, 1, 60]},
                             {"key": "c", "range": [0, 1, 60]}]}, "more than the limit"),
     ({"base": "b", "set": {"a": 1}, "axis": [{"key": "a", "values": [1]}]}, "also an axis"),
+    # hostile campaign: the same point twice was solved twice, one row each
+    ({"base": "b", "axis": [{"key": "a", "values": [0.1, 0.2, 0.1]}]}, "values repeat 0.1"),
 ])
 def test_bad_sweeps_are_refused(data, fragment):
     with pytest.raises(InputError, match=fragment):
@@ -264,7 +266,11 @@ def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
     assert code == 1
     rows = _table(out)
     assert [r["status"] for r in rows] == ["ok", "failed"] and rows[1]["reason"]
-    assert "p0001: failed" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "p0001: failed" in captured.out
+    # exit 1 says so in one line on stderr, as solve does (empty with --quiet before)
+    assert captured.err.count("\n") == 1, captured.err
+    assert captured.err.startswith("rollerblader-ocp: failed: ") and "1 of 2 points" in captured.err
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):
@@ -273,6 +279,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "sweep point p0000 (ocp.intervals = -3)" in err and err.count("\n") == 1
+    assert err.startswith(f"rollerblader-ocp: error: {bad}: ")  # the value's file (issue 28)
     assert not (tmp_path / "o").exists()  # refused before anything was written
     assert main(["sweep", "no_such_sweep"]) == 2
     assert main(["sweep", str(tiny(tmp_path)), "--scheduler", "tcp://x:1", "--serial"]) == 2
@@ -373,7 +380,7 @@ def test_an_unreachable_scheduler_is_refused_quickly_and_writes_nothing(tmp_path
     assert err.count("\n") == 1 and "--scheduler 'tcp://127.0.0.1:1': cannot connect" in err
     assert elapsed < 5.0 and not new.exists()
     old = tmp_path / "old"  # a finished sweep, as the tool leaves one
-    results.prepare_sweep(old, resume=False, force=False)
+    results.init_sweep(old)
     results.write_sweep_table(old, ("index", "status"), [{"index": 0, "status": "ok"}])
     (old / "points" / "p0000").mkdir()
     (old / "points" / "p0000" / "solution.json").write_text('{"cost": 1.0}\n')
@@ -382,3 +389,110 @@ def test_an_unreachable_scheduler_is_refused_quickly_and_writes_nothing(tmp_path
                  str(old)]) == 2
     assert "cannot connect" in capsys.readouterr().err
     assert {p: p.read_bytes() for p in old.rglob("*") if p.is_file()} == before
+
+
+def _finished_sweep(path: Path) -> dict:
+    """A finished sweep as the tool leaves one, and its bytes by file."""
+    from rollerblader_ocp.results import directory as results
+
+    (path / "points" / "p0000").mkdir(parents=True)
+    (path / results.SWEEP_MARKER).write_text("rollerblader-ocp sweep directory\n")
+    results.write_sweep_table(path, ("index", "status"), [{"index": 0, "status": "ok"}])
+    (path / "points" / "p0000" / "solution.json").write_text('{"cost": 1.0}\n')
+    return _bytes(path)
+
+
+def _bytes(path: Path) -> dict:
+    return {p.relative_to(path): p.read_bytes() for p in path.rglob("*") if p.is_file()}
+
+
+def _no_temporaries(parent: Path) -> bool:
+    return not [p for p in parent.iterdir() if p.name.startswith(".tmp-")]
+
+
+@pytest.mark.parametrize("failure", ["unreachable", "interrupt"])
+def test_force_keeps_the_old_sweep_when_the_engine_does_not_start(tmp_path, capsys,
+                                                                  monkeypatch, failure):
+    """Issue 22 item 4: ``sweep --force`` removed the previous sweep before its engine had
+    started, so a scheduler that took the probe's connection but never answered as Dask,
+    Dask missing, or Ctrl-C while the cluster started, lost the old sweep.  The new sweep
+    is now staged beside it and replaces it only once the engine is up."""
+    from rollerblader_ocp.app import sweep_runner
+    from rollerblader_ocp.core.errors import Interrupted
+
+    def refuse(self, scheduler=None, workers=2):
+        if failure == "interrupt":
+            raise Interrupted(signal.SIGINT)
+        raise InputError(f"--scheduler {scheduler}: cannot connect (timed out)")
+
+    monkeypatch.setattr(sweep_runner.DaskExecutor, "__init__", refuse)
+    monkeypatch.setattr(sweep_runner, "probe_scheduler", lambda address: None)
+    old = tmp_path / "old"
+    before = _finished_sweep(old)
+    argv = ["sweep", str(tiny(tmp_path)), "--force", "--scheduler", "tcp://127.0.0.1:9",
+            "--out", str(old)]
+    assert main(argv) == (130 if failure == "interrupt" else 2)
+    assert _bytes(old) == before and _no_temporaries(tmp_path)
+    new = tmp_path / "new"  # nor is a new sweep directory of pending rows left
+    assert main([*argv[:-1], str(new)]) in (2, 130)
+    assert not new.exists() and _no_temporaries(tmp_path)
+    capsys.readouterr()
+
+
+def test_force_replaces_the_old_sweep_whole_once_started(tmp_path):
+    """A started ``--force`` sweep replaces the old directory whole: no old point is left."""
+    old = tmp_path / "old"
+    _finished_sweep(old)
+    (old / "points" / "p0099").mkdir()
+    assert main(["sweep", str(tiny(tmp_path, "[0.15]")), "--serial", "--force", "--out",
+                 str(old), "--quiet"]) == 0
+    assert [r["status"] for r in _table(old)] == ["ok"]
+    assert sorted(p.name for p in (old / "points").iterdir()) == ["p0000"]
+    assert json.loads((old / "points" / "p0000" / "solution.json").read_text())["verified"]
+    assert _no_temporaries(tmp_path)
+
+
+def test_a_scheduler_that_never_speaks_is_refused_and_the_old_sweep_kept(tmp_path, capsys):
+    """Hostile campaign (issue 22): a port that takes the TCP connection but never speaks
+    Dask passed the probe, and Dask's client then waited for its handshake for ever (the
+    sweep was killed after 45 s).  The probe now waits for the scheduler's handshake."""
+    import socket
+
+    from rollerblader_ocp.app.sweep_engine import probe_scheduler
+
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", 0))
+    silent.listen(4)  # the kernel completes the connection; nobody ever answers
+    address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+    old = tmp_path / "old"
+    before = _finished_sweep(old)
+    start = time.perf_counter()
+    try:
+        code = main(["sweep", str(tiny(tmp_path)), "--force", "--scheduler", address,
+                     "--out", str(old)])
+    finally:
+        silent.close()
+    err = capsys.readouterr().err
+    assert code == 2 and time.perf_counter() - start < 10.0
+    assert err.count("\n") == 1 and "no Dask scheduler answered" in err, err
+    assert _bytes(old) == before and _no_temporaries(tmp_path)
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=":0",
+                                  silence_logs=logging.ERROR) as cluster:
+        probe_scheduler(cluster.scheduler_address)  # a real scheduler passes
+
+
+@pytest.mark.parametrize("base", ["zz_nope", "/dev/zero", "/tmp"])
+def test_a_bad_base_is_refused_naming_the_sweep_file_and_key(tmp_path, capsys, base):
+    """Hostile campaign (issue 28 item 8): a base that is no problem file was refused as
+    "sweep point p0000 (end.dx = 0.15): /dev/zero: ...", naming neither the sweep file nor
+    its key."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'base = "{base}"\n[[axis]]\nkey = "end.dx"\nvalues = [0.1]\n')
+    assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{bad}: key 'base': " in err, err
+    assert not (tmp_path / "o").exists()

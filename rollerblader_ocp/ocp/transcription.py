@@ -408,7 +408,7 @@ class IpoptNlp:
         opts["iteration_callback"] = self.monitor
         self.nlp, self.opts = {"x": w, "p": parts.p, "f": parts.f, "g": parts.g}, opts
         self.evaluation = evaluation or Evaluation("never")
-        self.solver, self.evaluated = self.evaluation.solver("rollerblader", self.nlp, opts,
+        self.solver, self.evaluated = self.evaluation.solver("ocp", self.nlp, opts,
                                                              counted, progress)
         self._warm_solver = None
 

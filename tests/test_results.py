@@ -190,3 +190,30 @@ def test_bad_history_is_refused(tmp_path):
     good = {k: [1.0, 0.5] for k in ("objective", "inf_pr", "inf_du", "alpha_pr", "mu")}
     res = saved_solution(tmp_path / "good", history=good)
     assert results.read_solution(res).history.objective == (1.0, 0.5)
+
+
+@pytest.mark.parametrize(("edit", "fragment"), [
+    (lambda r: r.__setitem__(3, "big"), "row 3, column 'theta': expected a number, got 'big'"),
+    (lambda r: r.__setitem__(5, "nan"), "row 3, column 'd1': expected a finite number, got nan"),
+    (lambda r: r.__setitem__(0, "0.0"), "row 3, column 't': expected a time after"),
+    (lambda r: r.pop(), "row 3: expected 19 numbers (the columns of the header), got 18"),
+])
+def test_a_corrupt_trajectory_csv_is_refused_naming_row_and_column(tmp_path, capsys, edit,
+                                                                   fragment):
+    # issue 28 item 8: plot's refusals of a result's CSV name the row and the column
+    import shutil
+
+    from rollerblader_ocp.cli import main
+
+    result = tmp_path / "forward_gait"
+    shutil.copytree(Path(__file__).resolve().parent.parent / "results" / "forward_gait", result)
+    lines = (result / "trajectory.csv").read_text().splitlines()
+    row = lines[3].split(",")
+    edit(row)
+    lines[3] = ",".join(row)
+    (result / "trajectory.csv").write_text("\n".join(lines) + "\n")
+    before = {p.name: p.read_bytes() for p in result.iterdir()}
+    assert main(["plot", str(result), "--no-animation"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "trajectory.csv: " + fragment in err
+    assert {p.name: p.read_bytes() for p in result.iterdir()} == before  # nothing redrawn

@@ -393,12 +393,24 @@ def _read_rows(path: Path, nodes: int, why: str | None = None,
     if len(lines) - 1 != nodes:
         why = why or f"solution.json says {nodes} nodes"
         raise InputError(f"{path}: {len(lines) - 1} rows, but {why}")
-    try:
-        data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
-    except ValueError:
-        raise InputError(f"{path}: a row does not hold {len(columns)} numbers") from None
-    if data.shape != (nodes, len(columns)):
-        raise InputError(f"{path}: every row must hold {len(columns)} numbers")
+    return parse_rows(path, lines[1:], columns)
+
+
+def parse_rows(path: Path, lines: Sequence[str], columns: Sequence[str]) -> np.ndarray:
+    """The numbers of CSV ``lines`` under the header ``columns``; the first bad value is
+    refused naming its row (1 = the first after the header) and its column."""
+    data = np.empty((len(lines), len(columns)))
+    for i, line in enumerate(lines):
+        values = line.split(",")
+        if len(values) != len(columns):
+            raise InputError(f"{path}: row {i + 1}: expected {len(columns)} numbers (the "
+                             f"columns of the header), got {len(values)}")
+        for j, value in enumerate(values):
+            try:
+                data[i, j] = float(value)
+            except ValueError:
+                raise InputError(f"{path}: row {i + 1}, column '{columns[j]}': expected a "
+                                 f"number, got {shown(value)}") from None
     return data
 
 
@@ -407,8 +419,16 @@ def _trajectory(path: Path, data: np.ndarray, model) -> Trajectory:
     layout = solution_layout(model)
     t, q, qdot, u = (layout.take(data, k) for k in ("t", "q", "qdot", "u"))
     t = t.ravel()
-    if not (np.isfinite(q).all() and np.isfinite(qdot).all() and np.all(np.diff(t) > 0.0)):
-        raise InputError(f"{path}: t, q and qdot must be finite, with t increasing")
+    state = np.column_stack([t, q, qdot])
+    bad = np.argwhere(~np.isfinite(state))
+    if len(bad):
+        row, k = (int(i) for i in bad[0])
+        raise InputError(f"{path}: row {row + 1}, column '{layout.names[k]}': expected a "
+                         f"finite number, got {float(state[row, k])!r}")
+    back = np.flatnonzero(~(np.diff(t) > 0.0))
+    if back.size:
+        raise InputError(f"{path}: row {int(back[0]) + 2}, column 't': expected a time after "
+                         f"the row before's {t[back[0]]:g}, got {t[back[0] + 1]:g}")
     return Trajectory(t, q, qdot, u[:-1], model)
 
 
@@ -553,13 +573,10 @@ def read_shape_path(result_dir: Path, names: Sequence[str] = R.names) -> ShapePa
     if missing:
         raise InputError(f"{path}: no shape column {', '.join(missing)} (expected the columns "
                          f"{', '.join(names)} in its header)")
-    try:
-        rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
-    except ValueError:
-        raise InputError(f"{path}: a row does not hold {len(header)} numbers") from None
-    if not rows or any(len(row) != len(header) for row in rows):
+    if len(lines) < 2:
         raise InputError(f"{path}: expected rows of {len(header)} numbers after the header")
-    shape = np.asarray(rows)[:, [header.index(n) for n in names]]
+    rows = parse_rows(path, lines[1:], header)
+    shape = rows[:, [header.index(n) for n in names]]
     name = printable(result_dir.resolve().name, 60)
     return ShapePath(name, shape, str(path))
 

@@ -36,9 +36,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import hostile_inputs as hi  # noqa: E402
+import hostile_inputs as hi
 
 ROOT = hi.ROOT
 ROBOTS = ROOT / "robots"

@@ -19,9 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from test_interrupt_commands import CASES, baseline, interrupt  # noqa: E402
+from test_interrupt_commands import CASES, baseline, interrupt
 
 DEFAULT = ["simulate-full", "simulate-kinematic", "simulate-reduced", "solve", "sweep-serial",
            "geometry", "controllability"]

@@ -368,9 +368,16 @@ def test_environment_changed(change, changed):
 HUNGRY = "#!/bin/sh\n{python} -c 'bytearray(3500 * 2**20)' 2>/dev/null || {{ echo " \
          "'fakecc: out of memory allocating 3670016000 bytes' >&2; exit 1; }}\nexec {cc} \"$@\"\n"
 
+def child_env(fresh_cache) -> dict:
+    """A child interpreter's environment: the fresh cache, and this directory importable
+    (the child imports this module's helpers)."""
+    path = os.pathsep.join(p for p in (os.path.dirname(__file__), os.environ.get("PYTHONPATH"))
+                           if p)
+    return {**os.environ, cache.CACHE_ENV: str(fresh_cache), "PYTHONPATH": path}
+
+
 UNDER_A_LIMIT = (
     "import sys\n"
-    "sys.path.insert(0, {tests!r})\n"
     "from rollerblader_ocp.ocp import compiled\n"
     "compiled.compiler = lambda *_: compiled.Route('fake', {fake!r}, 'fake cc', (), True)\n"
     "from rollerblader_ocp.ocp import compiled\n"
@@ -395,10 +402,10 @@ def test_under_ulimit_v_the_compiler_says_why_and_compiles_once_it_is_lifted(
     fake = tmp_path / "hungrycc"
     fake.write_text(HUNGRY.format(python=sys.executable, cc=compiled.compiler().path))
     fake.chmod(0o755)
-    code = UNDER_A_LIMIT.format(tests=os.path.dirname(__file__), fake=str(fake))
+    code = UNDER_A_LIMIT.format(fake=str(fake))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, preexec_fn=limited(3_000_000),
-                         env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+                         env=child_env(fresh_cache))
     assert out.returncode == 0, out.stderr[-800:]
     limit, evaluated = out.stdout.strip().splitlines()[-2:]
     assert limit == "3000000"
@@ -413,11 +420,11 @@ def test_under_ulimit_v_the_compiler_says_why_and_compiles_once_it_is_lifted(
 
 def test_under_ulimit_v_the_real_compiler_compiles(fresh_cache):
     """The wrapper's own limit no longer exceeds a hard one: the real compiler runs."""
-    code = SOLVE_IN_A_CHILD.format(tests=os.path.dirname(__file__)).replace(
+    code = SOLVE_IN_A_CHILD.format().replace(
         "'auto')", "'always')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, preexec_fn=limited(3_000_000),
-                         env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+                         env=child_env(fresh_cache))
     assert out.returncode == 0, out.stderr[-800:]
     evaluated, success = out.stdout.strip().splitlines()[-2:]
     assert evaluated.startswith("compiled now") and success == "True"
@@ -471,7 +478,6 @@ def forge_truncation(library, size: int) -> None:
 
 SOLVE_IN_A_CHILD = (
     "import sys\n"
-    "sys.path.insert(0, {tests!r})\n"
     "from rollerblader_ocp.ocp import compiled\n"
     "compiled.CHEAP = frozenset()  # a slow compiler: the bad library is only discarded\n"
     "from test_compiled import solved, unicycle\n"
@@ -490,9 +496,9 @@ def test_a_truncated_library_with_a_forged_manifest_does_not_crash_the_solve(fre
     library = fresh_cache / f"{key_of(unicycle())}.so"
     size = library.stat().st_size
     forge_truncation(library, {"4 KiB": 4096, "half": size // 2, "90 %": size * 9 // 10}[cut])
-    code = SOLVE_IN_A_CHILD.format(tests=os.path.dirname(__file__))
+    code = SOLVE_IN_A_CHILD.format()
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+                         timeout=120, env=child_env(fresh_cache))
     assert out.returncode == 0, (out.returncode, out.stderr[-500:])
     evaluated, success = out.stdout.strip().splitlines()[-2:]
     assert evaluated.startswith("virtual machine (the cached library is cut short")
@@ -505,7 +511,6 @@ def test_a_library_truncated_while_loaded_does_not_crash_the_process(fresh_cache
     (and forging its manifest) cannot fault the pages it runs."""
     code = (
         "import os, sys\n"
-        f"sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from test_compiled import solved, unicycle, key_of, forge_truncation, fresh_cache\n"
         "from pathlib import Path\n"
         "import numpy as np\n"
@@ -515,7 +520,7 @@ def test_a_library_truncated_while_loaded_does_not_crash_the_process(fresh_cache
         "again = nlp.solve(np.full((21, 3), 0.01), np.full((20, 2), 0.1))\n"
         "print(nlp.evaluated.split(' (')[0], again.cost == res.cost)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, env={**os.environ, cache.CACHE_ENV: str(fresh_cache)})
+                         timeout=120, env=child_env(fresh_cache))
     assert out.returncode == 0, (out.returncode, out.stderr[-500:])
     assert out.stdout.strip().splitlines()[-1] == "compiled now True"
 

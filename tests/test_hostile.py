@@ -15,18 +15,15 @@ from __future__ import annotations
 
 import math
 import shutil
-import sys
 import tempfile
 import tomllib
 from pathlib import Path
 
+import hostile_inputs as hi
+import hostile_surfaces as hs
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import hostile_inputs as hi  # noqa: E402
 
 FAST = settings(derandomize=True, deadline=None, max_examples=120, database=None,
                 suppress_health_check=list(HealthCheck))
@@ -196,8 +193,6 @@ def test_hostile_command_line_subprocess_long(case):
 # The newest surfaces (tests/hostile_surfaces.py): robot files, described-robot problems,
 # sweep files and engines, geometry, controllability --robot, the cache, command flags
 # ------------------------------------------------------------------------------------------
-
-import hostile_surfaces as hs  # noqa: E402
 
 _SURFACES = hs.all_cases()
 _SURFACES_FAST = [c for c in _SURFACES if c.label.endswith("[robots]")][::12]

@@ -143,7 +143,7 @@ def test_result_without_fine_motion_reads_back(solution, tmp_path):
         ("truncate", "rows, but 10 \\* \\(11 nodes - 1\\) \\+ 1 = 101 expected"),
         ("refine", "rows, but 5 \\* "),
         ("no_refine", "key 'fine_refine'"),
-        ("nan", "must be finite"),
+        ("nan", "expected a finite number, got nan"),
         ("columns", "expected the columns"),
         ("off_nodes", "node time"),
     ],

@@ -131,7 +131,7 @@ def test_read_solution_round_trip(tmp_path):
     [
         ("truncate", "rows, but solution.json says 5 nodes"),
         ("columns", "expected the columns"),
-        ("nan", "must be finite"),
+        ("nan", "expected a finite number, got nan"),
         ("baseline", "key 'baseline'"),
         ("nested", "nest"),
         ("fifo", "not a regular file"),

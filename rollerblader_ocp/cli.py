@@ -14,6 +14,7 @@ import argparse
 import errno
 import json
 import math
+import os
 import sys
 import traceback
 from collections.abc import Sequence
@@ -488,6 +489,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (Interrupted, KeyboardInterrupt) as exc:
         code = exc.exit_code if isinstance(exc, Interrupted) else 130
         print(f"{PROG}: interrupted; nothing written", file=sys.stderr)
+        if program:  # the run is over and cleaned up: end without the interpreter's
+            _end_now(code)  # finalization, where a library's threads have aborted it
         return code
     except OSError as exc:  # the file system refused: a full disk fails, a bad path is input
         where = shown(str(exc.filename), 120) if exc.filename else "a file"
@@ -505,6 +508,27 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{_one_line(shown(str(exc), 200))} (run with --debug for the traceback)",
               file=sys.stderr)
         return EXIT_BUG
+
+
+def _end_now(code: int) -> None:
+    """End the process with ``code`` after flushing its streams, skipping the interpreter's
+    finalization (``os._exit``).
+
+    Notes
+    -----
+    After a SIGINT or SIGTERM the interpreter's shutdown has aborted the process (SIGABRT,
+    "PyThreadState_Get: the function must be called with the GIL held") in a few runs of the
+    interrupt campaign: a library thread (CasADi's, Dask's) still running while the runtime
+    finalizes.  Everything the run owns is already committed or removed when this is called
+    (atomic directories, Dask clusters and background builds are closed on the way out), so
+    nothing is lost by skipping it, and the documented exit code is kept.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can be said
+            pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
+from rollerblader_ocp.core.errors import InputError, ProblemFileError
 from rollerblader_ocp.core.limits import MIN_DURATION_S
 from rollerblader_ocp.files.table import Table
-from rollerblader_ocp.inputs.robot_tables import robot_bounds, robot_end, robot_start
+from rollerblader_ocp.inputs.robot_tables import (
+    robot_bounds,
+    robot_end,
+    robot_gait,
+    robot_start,
+)
 from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
@@ -37,21 +42,6 @@ GaitLoader = Callable[[str], SimulationProblem]
 RobotLoader = Callable[[str], RobotDescription]
 Boundary = BoundaryState | GaitBoundary
 
-
-
-def _gait(table: Table, key: str, name: str, load_gait: GaitLoader,
-          robot: RobotDescription | None = None) -> SimulationProblem:
-    """The gait ``name`` that ``key`` refers to, a gait file of the problem's own robot
-    (``robot``; not checked when None); a failure names the file and the key."""
-    try:
-        gait = load_gait(name)
-    except InputError as exc:
-        raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
-            from None
-    if robot is not None and gait.robot.name != robot.name:
-        raise table.fail(key, f"a gait file of robot {robot.name!r}; gait {shown(name)} drives "
-                         f"robot {gait.robot.name!r}", name)
-    return gait
 
 
 def _check_period(table: Table, key: str, gait: SimulationProblem, period: float) -> None:
@@ -161,7 +151,7 @@ def _guesses(root: Table) -> tuple[str, ...]:
 
 def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...],
                  periodic: bool, load_gait: GaitLoader,
-                 robot: RobotDescription | None = None) -> None:
+                 robot: RobotDescription) -> None:
     """Fail early on an unknown gait in ``[guess]`` or ``[ocp] baseline``; for a periodic
     problem (fixed period only), on a gait whose shape does not repeat after the period."""
     ocp_table = Table(path, data["ocp"], "ocp.")
@@ -171,11 +161,11 @@ def _check_gaits(path: Path, data: dict, settings: dict, guesses: tuple[str, ...
     guess_table = Table(path, data.get("guess", {}), "guess.")
     for g in guesses:
         if g.startswith(("gait:", "shape:")):
-            gait = _gait(guess_table, "candidates", g.split(":", 1)[1], load_gait, robot)
+            gait = robot_gait(guess_table, "candidates", g.split(":", 1)[1], load_gait, robot)
             if periodic and g.startswith("gait:") and gait.route == "reduced":  # steady cycle
                 _check_period(guess_table, "candidates", gait, settings["horizon"])
     if settings["baseline"] is not None:
-        gait = _gait(ocp_table, "baseline", settings["baseline"], load_gait, robot)
+        gait = robot_gait(ocp_table, "baseline", settings["baseline"], load_gait, robot)
         if gait.route != "reduced" or robot.actuated != robot.coordinates:
             raise ocp_table.fail("baseline", "a gait on the reduced route of a robot whose "
                                  "joints are all actuated (a baseline is the steady cycle of "

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from rollerblader_ocp.core.errors import ProblemFileError
+from rollerblader_ocp.core.errors import InputError, ProblemFileError, shown
 from rollerblader_ocp.core.se2 import compose
 from rollerblader_ocp.files.table import Table
 from rollerblader_ocp.ocp.problem import (
@@ -145,20 +145,27 @@ def _need_absolute_end(table: Table, robot: RobotDescription, relative: bool) ->
             raise table.fail(key, f"a number (missing: {why})")
 
 
+def robot_gait(table: Table, key: str, name: str, load_gait, robot: RobotDescription):
+    """The gait ``name`` that ``key`` refers to, a gait file of ``robot``; a failure names the
+    file and the key."""
+    if load_gait is None:
+        raise table.fail(key, "a gait here (no gait files can be read)", name)
+    try:
+        gait = load_gait(name)
+    except InputError as exc:
+        raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
+            from None
+    if gait.robot.name != robot.name:
+        raise table.fail(key, f"a gait file of robot {robot.name!r}; gait {shown(name)} drives "
+                         f"robot {gait.robot.name!r}", name)
+    return gait
+
+
 def gait_boundary(table: Table, load_gait, robot: RobotDescription) -> GaitBoundary:
     """``kind = "gait"``: the gait and the time, not integrated (no numerics while reading)."""
     name = table.string("gait")
     time = table.number("time", lo=0.0)
-    if load_gait is None:
-        raise table.fail("gait", "a gait here (no gait files can be read)", name)
-    try:
-        gait = load_gait(name)
-    except ProblemFileError as exc:
-        raise table.fail("gait", f"a gait (simulation) problem; gait {name!r}: {exc}") \
-            from None
-    if gait.robot.name != robot.name:
-        raise table.fail("gait", f"a gait file of robot {robot.name!r}; gait {name!r} drives "
-                         f"robot {gait.robot.name!r}", name)
+    gait = robot_gait(table, "gait", name, load_gait, robot)
     return GaitBoundary(gait, time, f"gait {name} at t = {time:g} s")
 
 
@@ -210,5 +217,5 @@ def _domain_error(joint, box) -> str | None:
     return None
 
 
-__all__ = ["frictionless_periodic", "gait_boundary", "robot_bounds", "robot_end",
+__all__ = ["frictionless_periodic", "gait_boundary", "robot_bounds", "robot_end", "robot_gait",
            "robot_periodic_end", "robot_start"]

@@ -271,6 +271,8 @@ def _cmd_solve(args, limits: Limits) -> int:
     print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
           f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
           f"guess {solution.guess!r}; {printable(solution.evaluation)}")
+    if solution.refinement is not None and solution.refinement.line():
+        print(f"  {solution.refinement.line()}")
     x, y, theta = v.final_pose
     print(f"  re-simulated final pose x = {x:.6g} m, y = {y:.6g} m, theta = {theta:.6g} rad;"
           f" pose error {v.final_pose_error:.2e}, state error {v.final_state_error:.2e}")

@@ -431,3 +431,57 @@ def test_a_refused_description_names_the_key(tmp_path, capsys, robot, old, new, 
     assert main(["robots", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(path) in err and f"key '{key}'" in err, err
+
+
+SNAKEBOARD = (_ROBOTS / "snakeboard.toml").read_text()
+
+
+def test_a_reversed_joint_sense_is_the_same_robot_with_that_coordinate_negated():
+    """``sense = -1`` on the front axle: the Lagrangian and the constraints at ``phi_f`` are
+    the original's at ``-phi_f`` (q' = P q, qdot' = P qdot with P flipping phi_f), and each
+    constraint row picks up that sign on its phi_f column: W'(q) = W(P q) P."""
+    import casadi as ca
+
+    flipped = SNAKEBOARD.replace('coordinate = "phi_f"\n', 'coordinate = "phi_f"\nsense = -1\n')
+    a, b = MechanicalModel(build(SNAKEBOARD)), MechanicalModel(build(flipped))
+    assert b.robot.links[1].joint.sense == -1 and a.robot.links[1].joint.sense == 1
+    P = np.diag([1.0, 1.0, 1.0, 1.0, -1.0, 1.0])
+    rng = np.random.default_rng(7)
+    L_a = ca.Function("La", [a.q, a.qdot], [a.L])
+    L_b = ca.Function("Lb", [b.q, b.qdot], [b.L])
+    W_a, W_b = ca.Function("Wa", [a.q], [a.W]), ca.Function("Wb", [b.q], [b.W])
+    for _ in range(5):
+        q, qdot = rng.uniform(-0.7, 0.7, 6), rng.normal(size=6)
+        assert float(L_b(q, qdot)) == pytest.approx(float(L_a(P @ q, P @ qdot)), rel=1e-14)
+        np.testing.assert_allclose(np.asarray(W_b(q)), np.asarray(W_a(P @ q)) @ P,
+                                   atol=1e-14)
+    from rollerblader_ocp.model.capabilities import capabilities
+
+    assert "front_axle: revolute phi_f on body at (0.4, 0), direction (1, 0), sense -1, input" \
+        in capabilities(b.robot).geometry[2]
+
+
+@pytest.mark.parametrize("value", ["0", "2", "-1.0", "true", '"ccw"'])
+def test_a_sense_other_than_plus_or_minus_one_is_refused_naming_the_key(value):
+    text = SNAKEBOARD.replace('coordinate = "phi_f"\n', f'coordinate = "phi_f"\nsense = {value}\n')
+    with pytest.raises(ProblemFileError, match=r"links\[1\]\.sense.*1 or -1"):
+        build(text)
+
+
+def test_joint_bounds_in_a_problem_file_replace_the_descriptions_bounds():
+    from rollerblader_ocp.files.table import Table
+    from rollerblader_ocp.robot.schema import problem_robot
+
+    robot = build(SNAKEBOARD)
+    root = Table(Path("p.toml"), {"robot": "probe", "joint_bounds": {"phi_b": [-0.5, 0.4]}})
+    bent = problem_robot(root, lambda name: robot)
+    assert bent.links[2].joint.bounds == (-0.5, 0.4)
+    assert bent.links[1].joint.bounds == robot.links[1].joint.bounds == (-1.0, 1.0)
+    assert MechanicalModel(bent).identity()["joint_bounds"]["phi_b"] == [-0.5, 0.4]
+    for bad, match in [({"phi_x": [0, 1]}, r"joint_bounds.phi_x.*a joint coordinate of robot"),
+                       ({"phi_b": [0.5, 0.5]}, r"joint_bounds.phi_b.*finite lo < hi"),
+                       ({"phi_b": [-4.0, 1.0]}, r"joint_bounds.phi_b.*domain"),
+                       ({"phi_b": "wide"}, r"joint_bounds.phi_b")]:
+        root = Table(Path("p.toml"), {"robot": "probe", "joint_bounds": bad})
+        with pytest.raises(ProblemFileError, match=r"p.toml.*" + match):
+            problem_robot(root, lambda name: robot)

@@ -39,8 +39,8 @@ def simulation_summary(result: SimulationResult, source: problem_file.ProblemSou
     prob = result.problem
     traj = result.trajectory
     summary = {
-        "name": prob.name, "kind": "simulation", "robot": prob.robot.name,
-        "robot_file": prob.robot.source, "problem_file": problem_file.display_path(source.path),
+        "name": prob.name, "kind": "simulation", **traj.model.identity(),
+        "problem_file": problem_file.display_path(source.path),
         **provenance(source), **result.final(), "route": prob.route,
         "gait_symmetry": prob.gait.symmetry(),
         "xi_initial": [float(v) for v in result.xi[0]],

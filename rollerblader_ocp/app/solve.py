@@ -15,6 +15,7 @@ from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
+from rollerblader_ocp.ocp.refinement import grid_text
 from rollerblader_ocp.ocp.size import check_ocp
 from rollerblader_ocp.ocp.solution import OcpSolution
 from rollerblader_ocp.ocp.verify import INPUT_TOL, KEEP_OUT_TOL
@@ -103,8 +104,12 @@ def failure_reason(solution: OcpSolution, problem=None) -> str:
                 "between the nodes")
     if v.max_input_violation > INPUT_TOL:
         return f"the inputs leave their bounds by {v.max_input_violation:.3g} (relative)"
+    rounds = len(solution.refinement.rounds) - 1 if solution.refinement is not None else 0
+    refined = (f" after {rounds} refinement round(s), on {grid_text(solution.refinement.final)}"
+               if rounds else "")
     return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
-            f"state error {v.final_state_error:.3g})")
+            f"state error {v.final_state_error:.3g}){refined}")
+
 
 
 def solve_problem(
@@ -176,7 +181,9 @@ def solve_problem(
         warm = _warm_starts(ocp_problem.guesses)
         with problem_file.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm,
-                                         jobs=jobs, evaluation=evaluator)
+                                         jobs=jobs, evaluation=evaluator, limits=limits)
+        if solution.refinement is not None:  # the grid of the optimum kept
+            ocp_problem = replace(ocp_problem, method=solution.refinement.final)
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
             motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                       if ocp_problem.periodic else None)

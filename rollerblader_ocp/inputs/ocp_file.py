@@ -22,7 +22,7 @@ from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
-from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
+from rollerblader_ocp.ocp.method import MAX_REFINEMENTS, TRANSCRIPTIONS, MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
 from rollerblader_ocp.ocp.problem import (
     MODELS,
@@ -64,10 +64,20 @@ def _ocp_settings(root: Table) -> dict:
         transcription=ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS),
         intervals=intervals, steps_per_interval=steps,
         collocation_degree=ocp.integer("collocation_degree", 3),
+        refinements=_refinements(ocp),
     )
     ocp.finish()
     return {"model": model, "horizon": horizon, "horizon_bounds": bounds, "baseline": baseline,
             "method": method}
+
+
+def _refinements(ocp: Table) -> int:
+    """``refinements``: the most mesh-refinement rounds, 0 (off) to ``MAX_REFINEMENTS``."""
+    value = ocp.integer("refinements", 3, minimum=0)
+    if value > MAX_REFINEMENTS:
+        raise ocp.fail("refinements", f"an integer in [0, {MAX_REFINEMENTS}] (each round "
+                       "doubles the grid)", value)
+    return value
 
 
 def _horizon(ocp: Table) -> tuple[float, tuple[float, float] | None]:

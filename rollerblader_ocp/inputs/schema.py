@@ -99,6 +99,7 @@ def simulation_problem(name: str, path: Path, data: dict, robot: RobotDescriptio
     gait, undriven = _gait(root, init, robot, route)
     init.finish()
     root.table("parameters", required=False)  # applied to the robot by the I/O layer
+    root.table("joint_bounds", required=False)  # likewise
     root.finish()
     try:
         return SimulationProblem(name, gait, duration, g0, p0, robot, route, xi0, undriven)

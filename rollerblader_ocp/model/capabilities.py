@@ -116,6 +116,7 @@ def _geometry(robot: RobotDescription) -> tuple[str, ...]:
         j = lk.joint
         lines.append(f"{lk.name}: {j.kind} {j.coordinate} on {lk.parent} at {pair(j.anchor)}, "
                      f"direction ({j.direction[0]:.4g}, {j.direction[1]:.4g}), "
+                     f"{'sense -1, ' if j.sense == -1 else ''}"
                      f"{'input ' + j.input if j.input else 'passive'}; {mass(lk.inertial)}")
     for c in robot.contacts:
         lines.append(f"{c.name}: {c.kind} on {c.parent} at {pair(c.point)}, rolling along "

@@ -174,6 +174,7 @@ class MechanicalModel(ConstrainedLagrangian):
                 pending.append((k, link))
                 continue
             parent, joint, s = frames[link.parent], link.joint, q[3 + k]
+            s = -s if joint.sense == -1 else s  # the coordinate's sense (docs/robots.md)
             anchor = robot.pair(joint.anchor, f"link {link.name!r} anchor")
             direction = _unit(joint.direction)
             if joint.kind == "revolute":
@@ -283,8 +284,11 @@ class MechanicalModel(ConstrainedLagrangian):
         return dict(self.robot.parameters)
 
     def identity(self) -> dict:
-        """Summary keys naming the robot: its name and the file it was read from."""
-        return {"robot": self.robot.name, "robot_file": self.robot.source}
+        """Summary keys naming the robot: its name, the file it was read from, and its joint
+        coordinates' bounds (a problem's ``[joint_bounds]`` may have changed them)."""
+        return {"robot": self.robot.name, "robot_file": self.robot.source,
+                "joint_bounds": {lk.joint.coordinate: [float(v) for v in lk.joint.bounds]
+                                 for lk in self.robot.links}}
 
     # ------------------------------------------------------------------ Functions
     def angular_momentum_about(self, c: ca.SX) -> ca.SX:

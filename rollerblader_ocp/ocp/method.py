@@ -13,6 +13,8 @@ from rollerblader_ocp.ocp.transcription import MultipleShooting
 MAP_THREADS_ENV = "ROLLERBLADER_MAP_THREADS"
 
 TRANSCRIPTIONS = ("multiple_shooting", "collocation")
+MAX_REFINEMENTS = 6
+"""At most this many refinement rounds: each doubles N or M, so 2**6 = 64 times the grid."""
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,10 @@ class MethodSpec:
         Explicit RK4 steps per interval M (multiple shooting).
     collocation_degree : int
         Collocation points per interval (collocation).
+    refinements : int
+        The most rounds of mesh refinement after an optimum whose re-simulation misses
+        (0 to :data:`MAX_REFINEMENTS`; 0 switches refinement off;
+        :mod:`rollerblader_ocp.ocp.refinement`).
 
     Raises
     ------
@@ -41,6 +47,7 @@ class MethodSpec:
     intervals: int = 50
     steps_per_interval: int = 2
     collocation_degree: int = 3
+    refinements: int = 3
 
     def __post_init__(self) -> None:
         if self.transcription not in TRANSCRIPTIONS:
@@ -50,6 +57,11 @@ class MethodSpec:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InputError(f"{key} must be an integer >= 1, got {shown(value)}")
+        value = self.refinements
+        if (isinstance(value, bool) or not isinstance(value, int)
+                or not 0 <= value <= MAX_REFINEMENTS):
+            raise InputError(f"refinements must be an integer from 0 to {MAX_REFINEMENTS}, "
+                             f"got {shown(value)}")
 
     def build(self, threads: int | None = None, evaluation=None):
         """The transcription strategy object (``MultipleShooting`` or ``DirectCollocation``).
@@ -75,4 +87,4 @@ def map_threads() -> int:
     return int(text) if text.isdigit() and 1 <= int(text) <= 64 else 2
 
 
-__all__ = ["MAP_THREADS_ENV", "TRANSCRIPTIONS", "MethodSpec", "map_threads"]
+__all__ = ["MAP_THREADS_ENV", "MAX_REFINEMENTS", "TRANSCRIPTIONS", "MethodSpec", "map_threads"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -10,6 +11,9 @@ from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.history import IterationHistory
 from rollerblader_ocp.ocp.transcription import NlpResult
 from rollerblader_ocp.ocp.verify import Verification
+
+if TYPE_CHECKING:
+    from rollerblader_ocp.ocp.refinement import Refinement
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,6 +97,10 @@ class OcpSolution:
         :mod:`rollerblader_ocp.ocp.compiled`).
     jobs : int
         Candidate guesses solved at once (:mod:`rollerblader_ocp.ocp.pool`).
+    refinement : Refinement, optional
+        The grids tried until the winner verified (:mod:`rollerblader_ocp.ocp.refinement`):
+        the first is the grid as posed, the last solved one is the grid of
+        :attr:`trajectory`.
     """
 
     name: str
@@ -107,6 +115,7 @@ class OcpSolution:
     obstacles: tuple[tuple[tuple[float, float], float], ...] = ()
     evaluation: str = "virtual machine"
     jobs: int = 1
+    refinement: Refinement | None = None
 
     @property
     def cost(self) -> float:
@@ -135,8 +144,9 @@ class OcpSolution:
 
     @property
     def wall_time_s(self) -> float:
-        """Solver time summed over every attempt [s]."""
-        return sum(a.result.wall_time_s for a in self.attempts)
+        """Solver time summed over every attempt and refinement round [s]."""
+        refined = self.refinement.wall_time_s if self.refinement is not None else 0.0
+        return sum(a.result.wall_time_s for a in self.attempts) + refined
 
     @property
     def ok(self) -> bool:
@@ -209,6 +219,7 @@ class OcpSolution:
             "nodes": self.trajectory.n,
             "keep_out": [{"center": list(c), "radius": r} for c, r in self.obstacles],
             "history": history.as_dict() if history is not None else None,
+            **({"refinement": self.refinement.as_dict()} if self.refinement else {}),
         }
 
 

@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.motion.trajectory import Trajectory
@@ -22,6 +23,8 @@ from rollerblader_ocp.ocp.guess import gait_guess, shape_guess, straight_guess, 
 from rollerblader_ocp.ocp.method import map_threads
 from rollerblader_ocp.ocp.pool import resolve_jobs, run_attempts
 from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.ocp.refinement import Refinement, Round, refine
+from rollerblader_ocp.ocp.size import check_ocp
 from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
 from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
@@ -236,6 +239,7 @@ def solve(
     warm: Mapping[str, WarmStart] | None = None,
     jobs: int | None = None,
     evaluation: Evaluation | None = None,
+    limits: Limits | None = None,
 ) -> OcpSolution:
     """Solve ``problem`` from each of its initial guesses and keep the best verified optimum.
 
@@ -262,6 +266,8 @@ def solve(
     evaluation : Evaluation, optional
         Virtual machine or compiled library for the default method (default: the policy
         of ``$ROLLERBLADER_COMPILE``, else ``auto``; :mod:`rollerblader_ocp.ocp.compiled`).
+    limits : Limits, optional
+        Size limits that a refined grid must keep (default :class:`Limits`()).
 
     Returns
     -------
@@ -281,6 +287,11 @@ def solve(
     attempts are reported; ``OcpSolution.guess`` names the winner.  Each attempt is the
     same computation in a child process as in this one, so ``jobs`` does not change the
     winner or any of its numbers.
+
+    A winner that Ipopt solved but whose re-simulation misses is solved again on finer
+    grids, up to ``problem.method.refinements`` rounds (:mod:`.refinement`), when the
+    method is the problem's own (``method`` not given); the solution records every round
+    and the grid kept.
     """
     gaits = dict(gaits or {})
     report = progress or (lambda _line: None)
@@ -288,9 +299,10 @@ def solve(
     model = control_model(problem.model, problem.robot)
     ocp = build_ocp(problem, model)
     jobs = resolve_jobs(jobs, len(problem.guesses), map_threads())
-    if method is None:
-        method = problem.method.build(threads=max(1, map_threads() // jobs),
-                                      evaluation=evaluation)
+    threads = max(1, map_threads() // jobs)
+    own_method = method is None
+    if own_method:
+        method = problem.method.build(threads=threads, evaluation=evaluation)
     start = time.perf_counter()
     nlp = method.build(ocp, dict(problem.ipopt), progress)
     build_time = time.perf_counter() - start
@@ -306,6 +318,18 @@ def solve(
     attempts = [_attached(a, model) for a in
                 run_attempts([name for name, _, _ in starts], attempt, jobs)]
     best = _winner(attempts)
+    evaluated = nlp.evaluated
+    if own_method:  # refinement rebuilds the problem's own method on finer grids
+        evaluations = [evaluated]
+        solver = _refined_solver(model, threads, evaluation, progress, evaluations)
+        limits = limits or Limits()
+        problem, best, refinement = refine(
+            problem, best, solver, lambda p: check_ocp(p, limits, problem.name), report)
+        method = problem.method.build(threads=threads, evaluation=evaluation)
+        kept = [r.method for r in refinement.rounds if r.attempt is not None]
+        evaluated = evaluations[kept.index(refinement.final)]
+    else:
+        refinement = Refinement((Round(problem.method, "as posed", best),), 0, problem.method)
     res = best.result
     ver = best.verification
     if ver is None:
@@ -317,5 +341,25 @@ def solve(
         verification=ver, attempts=tuple(attempts), build_time_s=build_time,
         baseline=_baseline(problem, gaits, model, method, progress, best.result.success),
         obstacles=tuple((disk.center, disk.radius) for disk in problem.keep_out),
-        evaluation=nlp.evaluated, jobs=jobs,
+        evaluation=evaluated, jobs=jobs, refinement=refinement,
     )
+
+
+def _refined_solver(model: ControlModel, threads: int, evaluation: Evaluation | None,
+                    progress, evaluations: list[str]):
+    """Solve a problem on a finer grid from the previous attempt (:func:`.refinement.refine`):
+    from its whole primal-dual point when the NLP keeps its size, else from ``nodes``.
+    Each NLP's evaluation (virtual machine or library) is appended to ``evaluations``."""
+    def solver(problem: OcpProblem, previous: Attempt, nodes) -> Attempt:
+        strategy = problem.method.build(threads=threads, evaluation=evaluation)
+        nlp = strategy.build(build_ocp(problem, model), dict(problem.ipopt), progress)
+        evaluations.append(nlp.evaluated)
+        r = previous.result
+        X0, U0 = (r.X, r.U) if nodes is None else nodes
+        res = nlp.solve(X0, U0, warm=r if nodes is None else None)
+        finite = np.isfinite(res.X).all() and np.isfinite(res.U).all()
+        ver = verify(problem, model, res.X, res.U, t=res.t) if finite else None
+        return Attempt(previous.guess, res, ver)
+
+    return solver
+

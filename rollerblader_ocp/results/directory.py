@@ -658,10 +658,21 @@ def _model(summary: dict, path: Path):
             and v >= 0 for v in values.values()):
         raise InputError(f"{path}: key 'parameters': expected a table of finite numbers "
                          f">= 0, got {shown(values)}")
+    bounds = summary.get("joint_bounds", {})
+    if not isinstance(bounds, dict) or not all(
+            isinstance(b, list) and len(b) == 2 and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in b) and b[0] < b[1] for b in bounds.values()):
+        raise InputError(f"{path}: key 'joint_bounds': expected a table of [lo, hi] pairs "
+                         f"of finite numbers with lo < hi, got {shown(bounds)}")
     try:
-        return model_of(load_robot(where).with_parameters(values))
+        robot = load_robot(where).with_parameters(values)
     except InputError as exc:
         raise InputError(f"{path}: key 'robot': {exc}") from None
+    try:
+        return model_of(robot.with_bounds({k: tuple(b) for k, b in bounds.items()}))
+    except InputError as exc:
+        raise InputError(f"{path}: key 'joint_bounds': {exc}") from None
 
 
 __all__ = [

@@ -149,6 +149,11 @@ class Joint:
         Name of the actuator's input (a torque [N m] or a force [N]), None if passive.
     bounds : tuple of float
         Default bounds on the coordinate (problems and the reduced model's region).
+    sense : int
+        ``1`` (default): a positive revolute coordinate turns the link counter-clockwise
+        (about +z), a positive prismatic one slides it along ``direction``; ``-1``: the
+        opposite sense (rotation about -z, or sliding along ``-direction``).  The input is
+        the generalised force of the coordinate, so its sense follows.
     """
 
     kind: str
@@ -157,6 +162,7 @@ class Joint:
     direction: tuple[float, float] = (1.0, 0.0)
     input: str | None = None
     bounds: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    sense: int = 1
 
 
 @dataclass(frozen=True)
@@ -368,6 +374,9 @@ class RobotDescription:
             lo, hi = (_number(v, f"link {lk.name!r} bounds") for v in j.bounds)
             if not lo < hi:
                 raise InputError(f"link {lk.name!r}: bounds need lo < hi, got {shown(j.bounds)}")
+            if isinstance(j.sense, bool) or j.sense not in (1, -1):
+                raise InputError(f"link {lk.name!r}: sense must be 1 or -1, got "
+                                 f"{shown(j.sense)}")
         for c in self.contacts:
             checks.append((f"contact {c.name!r} mass", c.mass, 0.0))
             checks += [(f"contact {c.name!r} point[{i}]", v, -MAX_MAGNITUDE)
@@ -441,6 +450,23 @@ class RobotDescription:
                              f"(parameters: {', '.join(params)})")
         params.update({k: float(v) for k, v in values.items()})
         return replace(self, parameters=tuple(params.items()))
+
+    def with_bounds(self, bounds: dict[str, tuple[float, float]]) -> RobotDescription:
+        """The same robot with the default bounds of some joint coordinates replaced.
+
+        Raises
+        ------
+        InputError
+            A name that is not a joint coordinate, or bounds that are not ``lo < hi``.
+        """
+        unknown = sorted(set(bounds) - set(self.coordinates))
+        if unknown:
+            raise InputError(f"robot {self.name!r} has no joint coordinate "
+                             f"{shown(unknown[0])} (coordinates: {', '.join(self.coordinates)})")
+        links = tuple(replace(lk, joint=replace(lk.joint, bounds=tuple(
+            float(v) for v in bounds[lk.joint.coordinate])))
+            if lk.joint.coordinate in bounds else lk for lk in self.links)
+        return replace(self, links=links)
 
 
 def _unit(direction: tuple[float, float], what: str) -> None:

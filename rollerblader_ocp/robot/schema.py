@@ -6,6 +6,7 @@ the key (:class:`~rollerblader_ocp.inputs.schema.ProblemFileError`, exit code 2)
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -26,6 +27,7 @@ from rollerblader_ocp.robot.description import (
     RobotDescription,
     Value,
     check_name,
+    coordinate_domain,
     name_clash,
 )
 
@@ -81,6 +83,16 @@ def _inertial(table: Table) -> Inertial:
                     quantity_pair(table, "com", (0.0, 0.0)))
 
 
+def _sense(table: Table) -> int:
+    """``sense = 1`` (default) or ``-1``: the joint coordinate's positive sense."""
+    table.used.add("sense")
+    value = table.data.get("sense", 1)
+    if isinstance(value, bool) or not isinstance(value, int) or value not in (1, -1):
+        raise table.fail("sense", "1 or -1 (the coordinate's positive sense: -1 turns the "
+                         "link clockwise, or slides it along -direction)", value)
+    return int(value)
+
+
 def _link(table: Table) -> Link:
     kind = table.string("joint", choices=JOINTS)
     if kind == "prismatic" and not table.has("bounds"):
@@ -91,7 +103,7 @@ def _link(table: Table) -> Link:
         raise table.fail("input", "an input name (leave the key out for a passive joint)", "")
     joint = Joint(kind, table.string("coordinate"), quantity_pair(table, "anchor", (0.0, 0.0)),
                   table.numbers("direction", 2, (1.0, 0.0)),
-                  table.string("input", "") or None, bounds)
+                  table.string("input", "") or None, bounds, _sense(table))
     link = Link(table.string("name"), table.string("parent", "body"), joint, _inertial(table))
     table.finish()
     return link
@@ -252,6 +264,31 @@ def _geometry(root: Table) -> GeometryDefaults:
     return GeometryDefaults(axes, shape, gaits)
 
 
+def _joint_bounds(root: Table, robot: RobotDescription) -> RobotDescription:
+    """``[joint_bounds]``: ``coordinate = [lo, hi]`` replaces the description's default
+    bounds of that joint coordinate (the models' sampled region, and a problem's default
+    ``[bounds]``)."""
+    table = root.table("joint_bounds", required=False)
+    if table is None:
+        return robot
+    values = {}
+    for key in list(table.data):
+        if key not in robot.coordinates:
+            raise table.fail(key, f"a joint coordinate of robot {robot.name!r} "
+                             f"({', '.join(robot.coordinates)})")
+        lo, hi = table.interval(key, (0.0, 0.0))
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise table.fail(key, "[lo, hi] with finite lo < hi", [lo, hi])
+        kind = robot.links[robot.coordinates.index(key)].joint.kind
+        d_lo, d_hi = coordinate_domain(kind, lo)
+        if lo < d_lo or hi > d_hi:
+            raise table.fail(key, f"bounds inside the coordinate's domain [{d_lo:g}, {d_hi:g}]",
+                             [lo, hi])
+        values[key] = (lo, hi)
+    table.finish()
+    return robot.with_bounds(values)
+
+
 def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
                   ) -> RobotDescription:
     """``robot = "<name or file>"`` (by default :data:`DEFAULT_ROBOT`): the description with
@@ -265,8 +302,10 @@ def problem_robot(root: Table, load_robot: Callable[[str], RobotDescription]
     """
     name = root.string("robot", DEFAULT_ROBOT)
     try:
-        robot = load_robot(name)
+        robot = _joint_bounds(root, load_robot(name))
     except InputError as exc:
+        if isinstance(exc, ProblemFileError):
+            raise
         raise root.fail("robot", f"a robot name or file ({exc})", name) from None
     table = root.table("parameters", required=False)
     if table is None:

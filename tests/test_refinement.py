@@ -166,3 +166,28 @@ def test_the_refinements_key_reads_from_the_file_and_refuses_out_of_range_values
         source = rio.resolve("snakeboard_forward", Limits(), overrides=[f"ocp.refinements={bad}"])
         with pytest.raises(InputError, match=r"snakeboard_forward.toml.*ocp.refinements"):
             rio.load_ocp_problem(source)
+
+
+def test_verification_tolerances_are_keys_of_the_problem_file_and_decide_verified(coarse):
+    from rollerblader_ocp.core.limits import Limits
+    from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.ocp.tolerance import Tolerances
+    from rollerblader_ocp.ocp.verify import verify
+
+    source = rio.resolve("snakeboard_forward", Limits(),
+                         overrides=["verification.pose=1e-2", "verification.state=5e-2"])
+    problem, _ = rio.load_ocp_problem(source)
+    assert problem.tolerances == Tolerances(pose=1e-2, state=5e-2, integrator=1e-10)
+    assert rio.load_ocp_problem(rio.resolve("snakeboard_forward"))[0].tolerances == Tolerances()
+    coarse_problem, solution = coarse
+    first = solution.refinement.rounds[0].attempt  # misses by 5.8e-3 m: verified at 1e-2 only
+    model = control_model(coarse_problem.model, coarse_problem.robot)
+    r = first.result
+    loose = verify(replace(coarse_problem, tolerances=Tolerances(pose=1e-2, state=5e-2)),
+                   model, r.X, r.U, t=r.t)
+    assert loose.verified and 5e-3 < loose.final_pose_error < 1e-2
+    assert not verify(coarse_problem, model, r.X, r.U, t=r.t).verified
+    for bad in ("verification.pose=1", "verification.integrator=1e-16",
+                "verification.state=-1", "verification.colour=1"):
+        with pytest.raises(InputError, match=r"snakeboard_forward.toml.*verification\."):
+            rio.load_ocp_problem(rio.resolve("snakeboard_forward", Limits(), overrides=[bad]))

@@ -211,6 +211,7 @@ def _solve_summary(solution: OcpSolution, problem, source: problem_file.ProblemS
         "versions": results.software_versions(),
         "result_dir": str(target),
         "reason": "solved and verified" if solution.ok else failure_reason(solution, problem),
+        "tolerances": problem.tolerances.as_dict(),
         "solver_messages": list(messages),
     }
     if motion is not None:

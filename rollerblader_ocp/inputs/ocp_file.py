@@ -32,6 +32,7 @@ from rollerblader_ocp.ocp.problem import (
     PeriodicStart,
     is_guess,
 )
+from rollerblader_ocp.ocp.tolerance import RANGES, Tolerances
 from rollerblader_ocp.robot import registry
 from rollerblader_ocp.robot.description import (
     RobotDescription,
@@ -144,6 +145,19 @@ def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
     return tuple(disks)
 
 
+def _tolerances(root: Table) -> Tolerances:
+    """``[verification]``: ``pose``, ``state`` and ``integrator`` tolerances (each optional,
+    in its range of :data:`~rollerblader_ocp.ocp.tolerance.RANGES`)."""
+    table = root.table("verification", required=False)
+    if table is None:
+        return Tolerances()
+    defaults = Tolerances()
+    values = {key: table.number(key, getattr(defaults, key), lo=lo, hi=hi)
+              for key, (lo, hi) in RANGES.items()}
+    table.finish()
+    return Tolerances(**values)
+
+
 def _guesses(root: Table) -> tuple[str, ...]:
     """``[guess] candidates``: ``"straight"``, ``"gait:<name>"``, ``"shape:<name>"`` or
     ``"result:<dir>"``."""
@@ -236,6 +250,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     weights, terms = _cost(root, len(bounds.input_names))
     keep_out = _keep_out(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
     guesses = _guesses(root)
+    tolerances = _tolerances(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
     try:
@@ -248,7 +263,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
-            terms=terms, keep_out=keep_out, robot=robot,
+            terms=terms, keep_out=keep_out, robot=robot, tolerances=tolerances,
             ipopt=ipopt, description=description, **settings,
         )
     except InputError as exc:  # from the dataclasses' own checks

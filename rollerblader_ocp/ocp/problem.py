@@ -13,6 +13,7 @@ from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, Term, Time
+from rollerblader_ocp.ocp.tolerance import Tolerances
 from rollerblader_ocp.robot.description import RobotDescription
 from rollerblader_ocp.robot.registry import default_robot
 
@@ -318,6 +319,8 @@ class OcpProblem:
     robot : RobotDescription
         The robot, its parameters applied (by default the default robot's description,
         ``robots/rollerblader.toml``): its coordinates and inputs name the bounds.
+    tolerances : Tolerances
+        When the re-simulated optimum counts as verified (:mod:`.tolerance`).
     """
 
     name: str
@@ -336,6 +339,7 @@ class OcpProblem:
     horizon_bounds: tuple[float, float] | None = None
     keep_out: tuple[KeepOut, ...] = ()
     robot: RobotDescription = field(default_factory=default_robot)
+    tolerances: Tolerances = field(default_factory=Tolerances)
 
     @property
     def intervals(self) -> int:
@@ -393,6 +397,8 @@ class OcpProblem:
                              f"got {shown(h)}")
         if not isinstance(self.method, MethodSpec):
             raise InputError(f"method must be a MethodSpec, got {shown(self.method)}")
+        if not isinstance(self.tolerances, Tolerances):
+            raise InputError(f"tolerances must be Tolerances, got {shown(self.tolerances)}")
         w = _finite("weights", self.weights)
         nu = len(self.bounds.input_names)
         if len(w) != nu or min(w, default=0.0) < 0 or max(w, default=0.0) == 0:

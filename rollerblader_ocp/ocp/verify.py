@@ -12,9 +12,8 @@ from rollerblader_ocp.motion.simulation import simulate_ode
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem
+from rollerblader_ocp.ocp.tolerance import RESIM_TOL
 
-POSE_TOL = 1e-4
-STATE_TOL = 1e-3
 BOUND_TOL = 1e-4
 KEEP_OUT_TOL = 1e-3
 INPUT_TOL = 1e-7
@@ -22,13 +21,6 @@ REFINE = 10
 """Fine re-simulation intervals per shooting interval."""
 MAX_STEPS = 20000
 """CVODES steps allowed per fine interval (a diverging motion stops there, unverified)."""
-RESIM_TOL = 1e-10
-"""CVODES tolerances of the re-simulation."""
-STRICT_TOL = 1e-12
-"""Tolerances of the second re-simulation, run when the first misses the target.  The
-integrator's own error is its local error times the motion's amplification: the three-skate
-platform's optimum (issue 12) grows perturbations 6e4-fold in 4 s, so 1e-10 leaves 2.6e-4 in
-its final pose, more than :data:`POSE_TOL`, while 1e-12 leaves 1e-6 (1e-13 agrees to 1e-6)."""
 
 
 def refined_grid(t: np.ndarray, refine: int = REFINE) -> np.ndarray:
@@ -75,8 +67,9 @@ class Verification:
     final_pose : tuple of float
         Where the re-simulation ends, ``(x, y, theta)`` at ``t = T``.
     verified : bool
-        The re-simulation reaches the target: ``final_pose_error <= 1e-4`` and
-        ``final_state_error <= 1e-3``.
+        The re-simulation reaches the target: ``final_pose_error`` and
+        ``final_state_error`` within the problem's tolerances (by default 1e-4 and 1e-3,
+        :class:`~rollerblader_ocp.ocp.tolerance.Tolerances`).
     min_keep_out_clearance : float
         Smallest distance [m] of a kept point outside its keep-out disk on the fine grid
         (negative inside; None without disks); ``verified`` needs at least
@@ -148,15 +141,17 @@ def verify(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarra
     Notes
     -----
     The re-simulation uses CVODES (variable order, variable step, tolerances
-    :data:`RESIM_TOL`), which shares nothing with the transcription's fixed-step RK4.  When
-    it misses the target it is repeated at :data:`STRICT_TOL`, so that the integrator's own
-    error, amplified along an unstable motion, is not taken for the optimum's; the
-    stricter result is the one reported (with its ``resimulation_tolerance``).
+    ``problem.tolerances.integrator``, by default 1e-10), which shares nothing with the
+    transcription's fixed-step RK4.  When it misses the target it is repeated at
+    ``problem.tolerances.strict`` (1e-12; :mod:`rollerblader_ocp.ocp.tolerance`), so that
+    the integrator's own error, amplified along an unstable motion, is not taken for the
+    optimum's; the stricter result is the one reported (with its ``resimulation_tolerance``).
     """
-    first = _verify_at(problem, model, X, U, t, RESIM_TOL)
+    tols = problem.tolerances
+    first = _verify_at(problem, model, X, U, t, tols.integrator)
     if first.verified or not math.isfinite(first.final_state_error):
         return first
-    return _verify_at(problem, model, X, U, t, STRICT_TOL)
+    return _verify_at(problem, model, X, U, t, tols.strict)
 
 
 def _verify_at(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.ndarray,
@@ -196,7 +191,7 @@ def _verify_at(problem: OcpProblem, model: ControlModel, X: np.ndarray, U: np.nd
     scale = np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(u_lo), u_lo, 0.0)),
                                        np.abs(np.where(np.isfinite(u_hi), u_hi, 0.0))))
     u_violation = float(np.max(np.maximum(np.maximum(u_lo - U, U - u_hi), 0.0) / scale))
-    verified = (pose_err <= POSE_TOL and state_err <= STATE_TOL
+    verified = (pose_err <= problem.tolerances.pose and state_err <= problem.tolerances.state
                 and (clearance is None or clearance >= -KEEP_OUT_TOL)
                 and u_violation <= INPUT_TOL)
     return Verification(
@@ -245,7 +240,8 @@ def _periodicity(problem: OcpProblem, model: ControlModel, Z: np.ndarray, U_fine
     pose = model.layout.index("pose")
     S1 = np.asarray(inv(Z.T), dtype=float).T
     try:
-        Z2 = simulate_ode(model.ode, Z[-1], U_fine, duration, tol=RESIM_TOL, max_steps=MAX_STEPS)
+        Z2 = simulate_ode(model.ode, Z[-1], U_fine, duration, tol=problem.tolerances.integrator,
+                          max_steps=MAX_STEPS)
     except RuntimeError:
         Z2 = np.full_like(Z, np.nan)
     S2 = np.asarray(inv(Z2.T), dtype=float).T

@@ -149,6 +149,23 @@ def _geometry_parser(sub) -> None:
                                           "same robot (its trajectory.csv; repeatable)")
     _common(geo, "output directory (default results/geometry, results/geometry_ROBOT for "
                  "another robot)")
+    lib = sub.add_parser("library", help="solve and verify a robot's motion primitives "
+                                         "(a library file, docs/plan.md)")
+    lib.add_argument("library", metavar="NAME_OR_FILE",
+                     help="a named library (problems/libraries/NAME.toml) or a library file")
+    lib.add_argument("--scheduler", metavar="ADDRESS",
+                     help="solve the primitives on an existing Dask cluster")
+    lib.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _compile_option(lib)
+    _common(lib, "library directory (default results/libraries/<name>)")
+    pln = sub.add_parser("plan", help="plan a route by composing a library's primitives, "
+                                      "then refine it by one OCP (docs/plan.md)")
+    pln.add_argument("plan", metavar="NAME_OR_FILE",
+                     help="a named plan (problems/plans/NAME.toml) or a plan file")
+    pln.add_argument("--no-animation", action="store_true", help="skip the refined GIF")
+    pln.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _compile_option(pln)
+    _common(pln, "plan directory (default results/plans/<name>)")
     cch = sub.add_parser("cache", help="list or clear the compiled NLP libraries "
                                        "(docs/compiled.md)")
     cch.add_argument("action", nargs="?", choices=("list", "clear"), default="list")
@@ -456,8 +473,57 @@ def _cmd_cache(args, limits: Limits) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"list": _cmd_list, "robots": _cmd_robots, "simulate": _cmd_simulate,
-            "solve": _cmd_solve,
+def _cmd_library(args, limits: Limits) -> int:
+    from rollerblader_ocp.app.library import build_library
+
+    report = build_library(args.library, out=args.out, scheduler=args.scheduler,
+                           force=args.force, progress=_progress(args.quiet), limits=limits,
+                           compile_policy=args.compile_policy)
+    summary = report.library.as_dict()
+    if args.json:
+        print(json.dumps(summary))
+        return EXIT_OK
+    print(f"{report.spec.name}: {len(report.library.primitives)} primitives verified "
+          f"({len(report.rows)} solved now), {len(report.library.rejected)} left out")
+    for p in report.library.primitives:
+        d = p.as_dict()
+        print(f"  {printable(p.name, 60)}: dx {d['dx']:.4g} m, dy {d['dy']:.4g} m, dtheta "
+              f"{d['dtheta']:.4g} rad in {d['duration_s']:.3g} s, effort {d['effort']:.5g}")
+    for r in report.library.rejected:
+        print(f"  left out {printable(r['name'], 60)}: {printable(r['reason'], 200)}")
+    print(f"  wrote {report.target}/")
+    return EXIT_OK
+
+
+def _cmd_plan(args, limits: Limits) -> int:
+    from rollerblader_ocp.app.plan import run_plan
+
+    report = run_plan(args.plan, out=args.out, force=args.force,
+                      progress=_progress(args.quiet), limits=limits,
+                      animation=not args.no_animation, compile_policy=args.compile_policy)
+    s = report.summary
+    if args.json:
+        print(json.dumps(s))
+        return EXIT_OK if report.ok else EXIT_FAILED
+    c, r = s["composed"], s["refined"]
+    seq = " -> ".join(p["name"] for p in s["primitives"])
+    print(f"{s['name']}: {len(s['primitives'])} primitives ({seq}); "
+          f"{s['search']['expanded']} nodes expanded in {s['search']['seconds']:.2f} s")
+    print(f"  composed: effort {c['effort']:.6g} over {c['duration_s']:.3g} s, end "
+          f"{max(abs(v) for v in c['displacement_error']):.3g} from the goal, re-simulated "
+          + ("verified" if c["verified"] else f"off by {c['final_pose_error']:.3g}"))
+    if r is not None:
+        print(f"  refined: effort {r['effort']:.6g}, "
+              + ("solved and verified" if r["verified"] else f"FAILED: {r['reason']}"))
+    print(f"  wrote {report.target}/")
+    if not report.ok:
+        print(f"{PROG}: failed: {args.plan}: the refinement is not solved and verified "
+              f"(plan kept in {report.target}/)", file=sys.stderr)
+    return EXIT_OK if report.ok else EXIT_FAILED
+
+
+COMMANDS = {"list": _cmd_list, "library": _cmd_library, "plan": _cmd_plan,
+            "robots": _cmd_robots, "simulate": _cmd_simulate, "solve": _cmd_solve,
             "plot": _cmd_plot, "controllability": _cmd_controllability,
             "geometry": _cmd_geometry, "sweep": _cmd_sweep, "cache": _cmd_cache}
 

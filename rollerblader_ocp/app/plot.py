@@ -37,6 +37,15 @@ def plot_result(result_dir: Path, animation: bool = True,
 
     if results.is_sweep_directory(Path(result_dir)):
         return plot_sweep(Path(result_dir))
+    if (Path(result_dir) / "plan.json").is_file():  # a plan: its plan.png, its two results
+        from rollerblader_ocp.app.plan import plan_figures
+
+        with interrupts.trapped():
+            paths = plan_figures(Path(result_dir))
+            for sub in ("composed", "refined"):
+                if (Path(result_dir) / sub / "solution.json").is_file():
+                    paths += plot_result(Path(result_dir) / sub, animation, limits)[1]
+            return Path(result_dir).name, paths
     with interrupts.trapped():
         record = results.read_solution(result_dir)
         summary = results.read_summary(Path(result_dir))

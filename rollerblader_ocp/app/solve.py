@@ -178,7 +178,7 @@ def solve_problem(
         evaluator, jobs = evaluation(compile_policy, jobs)
         from rollerblader_ocp.ocp.solve import solve
 
-        warm = _warm_starts(ocp_problem.guesses)
+        warm = _warm_starts(ocp_problem.guesses, source.path.parent)
         with problem_file.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm,
                                          jobs=jobs, evaluation=evaluator, limits=limits)
@@ -187,17 +187,30 @@ def solve_problem(
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
             motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                       if ocp_problem.periodic else None)
-        summary = _solve_summary(solution, ocp_problem, source, target, messages, motion)
-        with console.captured():
-            r = solution.winner.result
-            results.write_solution(target, solution.trajectory, summary,
-                                   solution_figures(solution, animation, motion,
-                                                     periods is not None),
-                                   None if solution.ok else summary["reason"],
-                                   fine=solution.fine,
-                                   point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
-                                   periods=motion.optimum if periods and motion else None)
+        summary = write_solved(solution, ocp_problem, source, target, messages, animation,
+                               motion, periods)
         return SolveReport(solution, summary, target)
+
+
+def write_solved(solution: OcpSolution, problem, source: problem_file.ProblemSource,
+                 target: Path, messages=(), animation: bool = True, motion=None,
+                 periods: int | None = None) -> dict:
+    """Write a solution's result directory (``solution.json``, the CSVs, the figures, and
+    ``FAILED`` unless it is solved and verified); returns the summary written.
+
+    ``source`` is the problem file the solution was posed by (its provenance); ``motion``
+    and ``periods`` the several-period re-simulation of a periodic problem."""
+    summary = _solve_summary(solution, problem, source, target, messages, motion)
+    with console.captured():
+        r = solution.winner.result
+        results.write_solution(target, solution.trajectory, summary,
+                               solution_figures(solution, animation, motion,
+                                                 periods is not None),
+                               None if solution.ok else summary["reason"],
+                               fine=solution.fine,
+                               point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
+                               periods=motion.optimum if periods and motion else None)
+    return summary
 
 
 def _solve_summary(solution: OcpSolution, problem, source: problem_file.ProblemSource, target: Path,
@@ -284,14 +297,18 @@ def periodic_motion_of(problem, gaits: dict, z0: np.ndarray, U: np.ndarray,
         return None
 
 
-def _warm_starts(guesses: Sequence[str]) -> dict:
-    """The saved results of the ``result:<dir>`` guesses (read and validated now)."""
+def _warm_starts(guesses: Sequence[str], base: Path) -> dict:
+    """The saved results of the ``result:<dir>`` guesses (read and validated now): a relative
+    ``<dir>`` beside the problem file (``base``) when one is there, else from the working
+    directory."""
     from rollerblader_ocp.ocp.warm_start import WarmStart
 
     warm = {}
     for spec in guesses:
         if spec.startswith("result:"):
             where = Path(spec.removeprefix("result:"))
+            if not where.is_absolute() and (base / where).is_dir():
+                where = base / where
             try:
                 warm[spec] = WarmStart(results.read_solution(where, warm_start=True),
                                        results.read_warm_start(where))
@@ -330,5 +347,5 @@ def _solved(
 
 __all__ = [
     "COMPARISON_PERIODS", "SolveReport", "evaluation", "failure_reason", "periodic_motion_of",
-    "solution_figures", "solve_problem", "stiffness_hint",
+    "solution_figures", "solve_problem", "stiffness_hint", "write_solved",
 ]

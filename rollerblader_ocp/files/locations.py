@@ -84,6 +84,16 @@ def sweeps_dir() -> Path:
     return problems_dir() / "sweeps"
 
 
+def libraries_dir() -> Path:
+    """Directory of named motion-primitive libraries: ``libraries/`` in :func:`problems_dir`."""
+    return problems_dir() / "libraries"
+
+
+def plans_dir() -> Path:
+    """Directory of named plans: ``plans/`` inside :func:`problems_dir`."""
+    return problems_dir() / "plans"
+
+
 ROBOTS_ENV = "ROLLERBLADER_ROBOTS"
 
 
@@ -108,4 +118,5 @@ def robots_dir() -> Path:
 
 
 __all__ = ["MAX_NAME_CHARS", "NAME_PATTERN", "check_problem_name", "cut", "named_files",
-           "named_problems", "problems_dir", "robots_dir", "sweeps_dir"]
+           "libraries_dir", "named_problems", "plans_dir", "problems_dir", "robots_dir",
+           "sweeps_dir"]

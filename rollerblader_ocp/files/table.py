@@ -111,6 +111,14 @@ class Table:
             raise self.fail(key, f"an integer in [{minimum}, {MAX_INTEGER}]", value)
         return value
 
+    def boolean(self, key: str, default: bool) -> bool:
+        """``true`` or ``false``."""
+        self.used.add(key)
+        value = self.data.get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(key, "true or false", value)
+        return value
+
     def string(self, key: str, default: str | None = None, choices=None) -> str:
         """A string, optionally one of ``choices``."""
         self.used.add(key)

@@ -583,6 +583,41 @@ def describe(path: Path) -> str:
     return text if isinstance(text, str) else ""
 
 
+def read_named(name_or_file: str, directory: Path, what: str, limits: Limits
+               ) -> tuple[Path, dict]:
+    """A ``what`` file (sweep, library, plan) given by name (``directory/<name>.toml``) or by
+    path, read bounded and parsed.
+
+    Raises
+    ------
+    ProblemFileError
+        Unknown name, unreadable, oversized, too deeply nested or invalid TOML.
+    """
+    if not name_or_file or len(name_or_file) > 4096 or "\0" in name_or_file:
+        raise ProblemFileError(f"{cut(name_or_file)}: not a {what} name or file")
+    named = directory / f"{name_or_file}.toml"
+    is_name = len(name_or_file) <= MAX_NAME_CHARS and NAME_PATTERN.fullmatch(name_or_file)
+    path = named if is_name and named.is_file() else Path(name_or_file)
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in directory.glob("*.toml"))) or "none"
+        raise ProblemFileError(f"{cut(name_or_file)}: no such {what} file (named {what}s: "
+                               f"{known})")
+    text = read_bounded_text(path, limits.file_bytes, f"{what} file")
+    check_nesting(text, limits.nesting, path)
+    try:
+        return path, tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{path}: not valid TOML ({exc})") from None
+
+
+def problem_named_in(base: str, path: Path) -> str:
+    """``base`` as :func:`resolve` takes it: a problem name, or a path made absolute against
+    the directory of the file ``path`` that names it."""
+    if NAME_PATTERN.fullmatch(base) and base in named_problems():
+        return base
+    return str((path.parent / base).resolve())
+
+
 def load_sweep(name_or_file: str, limits: Limits | None = None):
     """Read and parse a sweep file given by name (in :func:`sweeps_dir`) or by path.
 
@@ -600,27 +635,11 @@ def load_sweep(name_or_file: str, limits: Limits | None = None):
         A bad sweep (naming the file and the key).
     """
     limits = limits or Limits()
-    if not name_or_file or len(name_or_file) > 4096 or "\0" in name_or_file:
-        raise ProblemFileError(f"{cut(name_or_file)}: not a sweep name or file")
-    named = sweeps_dir() / f"{name_or_file}.toml"
-    is_name = len(name_or_file) <= MAX_NAME_CHARS and NAME_PATTERN.fullmatch(name_or_file)
-    path = named if is_name and named.is_file() else Path(name_or_file)
-    if not path.exists():
-        raise ProblemFileError(f"{cut(name_or_file)}: no such sweep file (named sweeps: "
-                               f"{', '.join(sorted(p.stem for p in sweeps_dir().glob('*.toml')))})")
-    text = read_bounded_text(path, limits.file_bytes, "sweep file")
-    check_nesting(text, limits.nesting, path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemFileError(f"{path}: not valid TOML ({exc})") from None
+    path, data = read_named(name_or_file, sweeps_dir(), "sweep", limits)
     try:
         spec = parse_sweep(data, path.stem, limits.sweep_points)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
-    base = spec.base
-    if not (NAME_PATTERN.fullmatch(base) and base in named_problems()):
-        base = str((path.parent / base).resolve())
-    return spec, path, base
+    return spec, path, problem_named_in(spec.base, path)
 
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rollerblader_ocp.core.errors import InputError, shown
+from rollerblader_ocp.files.toml_text import toml_value
 
 SCALES = ("linear", "log")
 TOP_KEYS = {"description", "base", "set", "axis", "samples", "seed", "continuation", "mark",
@@ -127,19 +128,6 @@ class SweepSpec:
             return [[p] for p in points]
         n_last = len(self.axes[-1].values)
         return [points[k:k + n_last] for k in range(0, len(points), n_last)]
-
-
-def toml_value(value: object) -> str:
-    """``value`` as a TOML literal for ``--set`` (floats round-trip through ``repr``)."""
-    if isinstance(value, list):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _number(value, what: str) -> float:

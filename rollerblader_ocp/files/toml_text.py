@@ -1,0 +1,51 @@
+"""TOML text from plain data: literals for ``--set`` and whole documents (generated problem
+files), the inverse of :mod:`tomllib` for the types the project writes."""
+
+from __future__ import annotations
+
+from rollerblader_ocp.core.errors import InputError
+
+
+def toml_value(value: object) -> str:
+    """``value`` as a TOML literal (floats round-trip through ``repr``; tables inline)."""
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{toml_key(k)} = {toml_value(v)}" for k, v in value.items()) \
+            + " }"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value) if value == value and abs(value) != float("inf") else \
+            ("nan" if value != value else ("inf" if value > 0 else "-inf"))
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    raise InputError(f"cannot write {type(value).__name__} as TOML")
+
+
+def toml_key(key: str) -> str:
+    """A bare key when it is one, else a quoted one."""
+    bare = key and all(c.isalnum() or c in "_-" for c in key) and key.isascii()
+    return key if bare else toml_value(key)
+
+
+def toml_document(data: dict) -> str:
+    """A TOML document: top-level values, then ``[table]`` sections, then ``[[array]]``
+    tables (nested tables inside a section are written inline)."""
+    lines, sections = [], []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            sections.append(f"\n[{toml_key(key)}]")
+            sections += [f"{toml_key(k)} = {toml_value(v)}" for k, v in value.items()]
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            for item in value:
+                sections.append(f"\n[[{toml_key(key)}]]")
+                sections += [f"{toml_key(k)} = {toml_value(v)}" for k, v in item.items()]
+        else:
+            lines.append(f"{toml_key(key)} = {toml_value(value)}")
+    return "\n".join(lines + sections) + "\n"
+
+
+__all__ = ["toml_document", "toml_key", "toml_value"]

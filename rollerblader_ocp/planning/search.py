@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
-from rollerblader_ocp.core.se2 import compose, rotate
+from rollerblader_ocp.core.se2 import rotate
 from rollerblader_ocp.planning.primitive import Primitive, wrap
 
 
@@ -157,6 +157,8 @@ def search(primitives: tuple[Primitive, ...], query: Query) -> SearchResult:
         return (round(pose[0] / res_p), round(pose[1] / res_p), round(wrap(pose[2]) / res_th))
 
     start = tuple(float(v) for v in query.start)
+    D = np.array([p.displacement for p in primitives])  # (m, 3), in the body frame
+    C = np.array(costs)
     parents: dict = {cell(start): (None, None, start, 0.0)}
     frontier = [(h(start), 0.0, 0, cell(start))]
     closed, expanded, generated, tie = set(), 0, 0, 1
@@ -168,25 +170,31 @@ def search(primitives: tuple[Primitive, ...], query: Query) -> SearchResult:
         closed.add(key)
         pose = parents[key][2]
         dp, dth = _gap(pose, query.goal)
-        score = dp + dth * max(res_p / res_th, 0.0)
+        score = dp + dth * res_p / res_th
         if score < closest:
             closest, closest_key = score, key
         if dp <= tol_p and dth <= tol_th:
             return _result(True, key, parents, g_cost, expanded, generated, started, pose)
         expanded += 1
-        for i, p in enumerate(primitives):
-            new = compose(pose, p.displacement)
-            new_key = cell(new)
+        c, s = math.cos(pose[2]), math.sin(pose[2])  # g d_i for every i at once
+        news = np.column_stack([pose[0] + c * D[:, 0] - s * D[:, 1],
+                                pose[1] + s * D[:, 0] + c * D[:, 1], pose[2] + D[:, 2]])
+        wrapped = np.pi - np.mod(np.pi - news[:, 2], 2.0 * np.pi)
+        cells = np.column_stack([np.round(news[:, 0] / res_p), np.round(news[:, 1] / res_p),
+                                 np.round(wrapped / res_th)]).astype(np.int64)
+        for i in range(len(primitives)):
+            new_key = (int(cells[i, 0]), int(cells[i, 1]), int(cells[i, 2]))
             if new_key in closed:
                 continue
-            new_cost = g_cost + costs[i]
+            new_cost = g_cost + C[i]
             if new_key in parents and parents[new_key][3] <= new_cost:
                 continue
-            if query.disks and clearance(p, pose, query.disks) < 0.0:
+            if query.disks and clearance(primitives[i], pose, query.disks) < 0.0:
                 continue
+            new = (float(news[i, 0]), float(news[i, 1]), float(news[i, 2]))
             generated += 1
-            parents[new_key] = (key, i, new, new_cost)
-            heapq.heappush(frontier, (new_cost + h(new), new_cost, tie, new_key))
+            parents[new_key] = (key, i, new, float(new_cost))
+            heapq.heappush(frontier, (new_cost + h(new), float(new_cost), tie, new_key))
             tie += 1
     pose = parents[closest_key][2]
     return _result(False, closest_key, parents, parents[closest_key][3], expanded, generated,

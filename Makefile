@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test results controllability sweeps bench clean
+.PHONY: run test results controllability sweeps plans bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -74,6 +74,15 @@ controllability: $(STAMP)
 	cat $$tmp/1.md $$tmp/2.md $$tmp/3.md $$tmp/4.md $$tmp/5.md $$tmp/6.md $$tmp/7.md \
 	  $$tmp/8.md $$tmp/9.md > results/controllability.md && \
 	rm -r $$tmp
+
+# Motion planning (docs/plan.md): the primitive libraries, then the named plans over them.
+LIBRARIES := snakeboard rollerblader
+PLANS := snakeboard_parallel_park snakeboard_u_turn snakeboard_slalom snakeboard_corridor \
+         rollerblader_parallel_park rollerblader_u_turn rollerblader_slalom rollerblader_corridor
+
+plans: $(STAMP)
+	for l in $(LIBRARIES); do $(VENV)/bin/rollerblader-ocp library $$l || exit 1; done
+	for p in $(PLANS); do $(VENV)/bin/rollerblader-ocp plan $$p --force || exit 1; done
 
 sweeps: $(STAMP)
 	$(VENV)/bin/rollerblader-ocp sweep stride_period --force

@@ -200,20 +200,20 @@ def _cmd_robots(args, limits: Limits) -> int:
             print(f"{item[0]:18s} (unusable: {printable(_one_line(item[1]))})")
             continue
         print(f"{item.name:18s} {item.dof:2d} dof {len(item.inputs):2d} inputs "
-              f"{len(item.contacts):2d} contacts  fiber {item.fiber[0]}  "
+              f"{len(item.contacts):2d} contacts  fiber {printable(item.fiber_text)}  "
               f"{', '.join(item.models):26s} {printable(item.summary)}")  # from a file
     return EXIT_OK
 
 
 def _print_robot(c) -> None:
     print(f"{c.name}: {printable(c.summary)}")  # read from a file
-    fiber = f"{c.fiber[0]} over the joint bounds"
-    if len(c.fiber) > 1:
-        fiber += f" ({', '.join(str(d) for d in c.fiber[1:])} on a singular set met by the samples)"
     rows = [("coordinates q", ", ".join(c.coordinates)),
             ("inputs u", ", ".join(c.inputs) or "(none)"), ("contacts", ", ".join(c.contacts)),
             ("velocities v", f"{', '.join(c.velocities)} (slaved: {', '.join(c.slaved)})"),
-            ("fiber dimension", fiber), ("models", ", ".join(c.models))]
+            ("fiber dimension", c.fiber_statement(" over the joint bounds"))]
+    if c.singular_text:
+        rows.append(("singular set", c.singular_text))
+    rows.append(("models", ", ".join(c.models)))
     if c.bounds:
         rows.insert(1, ("joint bounds", ", ".join(
             f"{n} [{lo:g}, {hi:g}]" for n, (lo, hi) in zip(c.coordinates[3:], c.bounds,
@@ -245,6 +245,10 @@ def _cmd_simulate(args, limits: Limits) -> int:
           f"theta = {s['theta']:.9g} rad{momentum}")
     if "closed_form_error" in s:
         print(f"  closed-form quadrature agrees to {s['closed_form_error']:.2e}")
+    if s["singular_crossings"]:
+        times = ", ".join(f"{c['t']:.6g}" for c in s["singular_crossings"])
+        print(f"  crossed the constraints' singular set at t = {times} s (removable: the body "
+              "velocity has a finite limit there; integrated through)")
     print(f"  wrote {report.result_dir}/ ({', '.join(s['figures'])}, trajectory.csv)")
     return EXIT_OK
 

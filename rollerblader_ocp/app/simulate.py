@@ -51,6 +51,9 @@ def simulation_summary(result: SimulationResult, source: problem_file.ProblemSou
     }
     if result.p is not None:
         summary["max_abs_p"] = float(np.max(np.abs(result.p)))
+    summary["singular_crossings"] = [
+        {"t": t, "shape": dict(zip(prob.robot.coordinates, r, strict=True))}
+        for t, r in result.crossings]
     if prob.gait.symmetry() is not None and prob.p0 == 0.0:
         b = float(np.hypot(*prob.robot.pair(prob.robot.links[0].joint.anchor)))  # joint offset
         ref = closed_form_pose(prob.gait, prob.duration, b, prob.g0)

@@ -127,6 +127,14 @@ def _mean_line(ax: Axes, mean: float, colour: str, label: str) -> None:
         ax.axhline(mean, color=colour, linestyle=":", linewidth=1.0, label=label)
 
 
+def _mark_crossings(ax: Axes, result: SimulationResult) -> None:
+    """Grey dotted vertical lines (gid ``"crossing"``) at the instants where the shape path
+    crossed the constraints' singular set, one legend entry for all."""
+    for k, (t, _) in enumerate(result.crossings):
+        ax.axvline(t, color="0.45", linestyle=(0, (1, 2)), linewidth=1.0, gid="crossing",
+                   label="singular set crossed (removable)" if k == 0 else None)
+
+
 def _fmt(value: float, floor: float = 1e-12) -> str:
     """Format a value, flagging round-off level values as such."""
     if abs(value) < floor:
@@ -200,6 +208,10 @@ def plot_path(result: SimulationResult, path: str | Path | None = None) -> Figur
             markeredgewidth=2.0, label=f"start, t = {result.t[0]:g} s")
     ax.plot([x[-1]], [y[-1]], "s", color="C3", markersize=7,
             label=f"end, t = {result.t[-1]:g} s")
+    if result.crossings:
+        at = Q.take(result.trajectory.sample([t for t, _ in result.crossings]), "position")
+        ax.plot(at[:, 0], at[:, 1], "x", color="0.3", markersize=7, gid="crossing",
+                label="singular set crossed (removable)")
     ax.set_aspect("equal", adjustable="datalim")
     (x0, x1), (y0, y1) = finite_range(x, (0.0, 0.0)), finite_range(y, (0.0, 0.0))
     if max(x1 - x0, y1 - y0) < 1e-3:
@@ -244,6 +256,10 @@ def plot_shape(result: SimulationResult, path: str | Path | None = None) -> Figu
     what = "joint coordinates (driven, eq. 23)" if not undriven else (
         f"joint coordinates ({', '.join(undriven)} by the {result.problem.route} route)")
     axes[0].set_title(f"{result.problem.name}: {what}")
+    if result.crossings:
+        for ax in axes:
+            _mark_crossings(ax, result)
+            ax.legend(fontsize="small", loc="best")
     return save(fig, path)
 
 
@@ -266,6 +282,9 @@ def plot_theta(result: SimulationResult, path: str | Path | None = None) -> Figu
     fig, (ax,) = new_figure((6.4, 3.8))
     ax.plot(t, theta, "-", color="C0")
     ax.plot([t[-1]], [theta[-1]], "s", color="C3", markersize=6)
+    if result.crossings:
+        _mark_crossings(ax, result)
+        ax.legend(fontsize="small", loc="best")
     _min_span(ax, theta, 0.2)
     ax.set_ylabel(r"$\theta$ [rad]")
     time_axis(ax, t)
@@ -316,6 +335,7 @@ def plot_body_velocity(result: SimulationResult, path: str | Path | None = None)
         _min_span(axes[2], p, 1.0)
         axes[2].set_ylabel(r"$p$ [kg m$^2$/s]")
     for ax in axes:
+        _mark_crossings(ax, result)
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.legend(fontsize="small", loc="best")
     time_axis(axes[-1], t)

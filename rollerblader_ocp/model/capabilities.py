@@ -3,8 +3,11 @@
 :func:`capabilities` builds the full model of a description and reports, as a frozen
 :class:`Capabilities`, what ``rollerblader-ocp robots`` prints: degrees of freedom, inputs,
 contacts, the independent velocities, the constrained fiber's dimension over the joint
-bounds, and which models exist (full and minimal always; reduced for a fiber of
-dimension 1 with two contacts; kinematic for dimension 0 with three).
+bounds and its singular set, and which models exist (full and minimal always; reduced for
+a generic fiber of dimension 1 with two contacts; kinematic for generic dimension 0 with
+three or more contacts).  Both hold for robots whose samples meet a singular set, where the
+dimension rises (the paper's robot at ``gamma1 = gamma2 = 0``, the kinematic snake on
+``b1 + b2 = 0``): the routes integrate through a removable crossing of it.
 """
 
 from __future__ import annotations
@@ -14,7 +17,12 @@ from dataclasses import dataclass
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.reduced import ReducedModel, fiber_dimensions
+from rollerblader_ocp.model.reduced import (
+    ReducedModel,
+    fiber_samples,
+    fiber_statement,
+    singular_relations,
+)
 from rollerblader_ocp.robot.description import RobotDescription
 
 
@@ -49,6 +57,14 @@ class Capabilities:
     geometry : tuple of str
         One line per body, link and contact: where it sits and what it weighs, numbers
         with the parameters applied.
+    singular_relations : tuple of str
+        Simple relations of joint coordinates on the singular set (``"b1 + b2 = 0"``;
+        :func:`~rollerblader_ocp.model.reduced.singular_relations`).
+    singular_samples : tuple of tuple of float
+        The samples of the bounds that lie on the singular set (where the fiber dimension
+        exceeds its generic value).
+    samples : int
+        How many shapes of the bounds were sampled.
     """
 
     name: str
@@ -65,11 +81,45 @@ class Capabilities:
     bounds: tuple[tuple[float, float], ...] = ()
     kinematic_slaved: tuple[str, ...] = ()
     geometry: tuple[str, ...] = ()
+    singular_relations: tuple[str, ...] = ()
+    singular_samples: tuple[tuple[float, ...], ...] = ()
+    samples: int = 0
 
     @property
     def dof(self) -> int:
         """Degrees of freedom of the configuration (``len(q)``)."""
         return len(self.coordinates)
+
+    @property
+    def fiber_text(self) -> str:
+        """The fiber dimension in one phrase, the same in every listing: the generic value,
+        then the value on the singular set if the samples met one (``"0 (1 on the singular
+        set b1 + b2 = 0)"``)."""
+        return self.fiber_statement()
+
+    def fiber_statement(self, where: str = "") -> str:
+        """:attr:`fiber_text` with ``where`` after the generic value (``" over the joint
+        bounds"``; :func:`~rollerblader_ocp.model.reduced.fiber_statement`)."""
+        return fiber_statement(self.fiber, self.singular_relations, where)
+
+    @property
+    def singular_text(self) -> str:
+        """Where the singular set is and what happens there, for ``robots NAME``."""
+        if len(self.fiber) == 1:
+            return ""
+        joints = self.coordinates[3:]
+        shown = "; ".join("(" + ", ".join(f"{n} = {v:.4g}" for n, v in zip(joints, r,
+                                                                           strict=True)) + ")"
+                          for r in self.singular_samples[:3])
+        more = len(self.singular_samples) - 3
+        relation = (f"{' or '.join(self.singular_relations)}: " if self.singular_relations
+                    else "")
+        return (f"{relation}where the contacts' constraints on the body lose rank (three "
+                "contacts: the lines across their rolling directions meet in one point or are "
+                f"parallel); {len(self.singular_samples)} of {self.samples} samples lie on it, "
+                f"{shown}{f' and {more} more' if more > 0 else ''}; a driven path may cross "
+                "it where the body velocity has a finite limit (simulate integrates through "
+                "and lists the crossings), not stay on it")
 
 
 def capabilities(robot: RobotDescription) -> Capabilities:
@@ -91,14 +141,18 @@ def capabilities(robot: RobotDescription) -> Capabilities:
             models.append(name)
             if name == "kinematic":
                 kinematic_slaved = built.slaved
-    dims = sorted(fiber_dimensions(full))
+    samples = fiber_samples(full)
+    generic = min(d for _, d in samples)
+    dims = [generic, *sorted({d for _, d in samples} - {generic})]
+    on_set = tuple(tuple(float(v) for v in r) for r, d in samples if d > generic)
+    relations = singular_relations(full) if on_set else ()
     geometry = _geometry(robot)
     return Capabilities(robot.name, robot.summary, full.layout.names, robot.inputs,
                         tuple(c.name for c in robot.contacts), full.choice.free_names,
                         full.choice.slaved_names, tuple(dims), tuple(models), tuple(refusals),
                         tuple(c for c in robot.coordinates if c not in robot.actuated),
                         tuple(tuple(lk.joint.bounds) for lk in robot.links), kinematic_slaved,
-                        geometry)
+                        geometry, relations, on_set, len(samples))
 
 
 def _geometry(robot: RobotDescription) -> tuple[str, ...]:

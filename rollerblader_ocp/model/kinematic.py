@@ -1,4 +1,4 @@
-"""The purely kinematic model of a robot whose constrained fiber has dimension 0.
+"""The purely kinematic model of a robot whose constrained fiber has generic dimension 0.
 
 When the contacts constrain the body's three velocities independently (``rank W_g = 3``),
 ``S_q = {0}``: there is no momentum, and the body velocity is fixed by the shape velocity
@@ -15,6 +15,12 @@ alone, ``xi = -A(r) rdot`` (eq. 15 without its momentum term).
   over the joint bounds (the smallest ``|det|`` over a sample, as for the velocities of the
   full model).  The free shape rates are the model's inputs; a gait prescribes them and the
   slaved shape coordinates are integrated with the pose.
+
+The model exists when the fiber's dimension is 0 over the joint bounds but for a singular
+set, where it rises and ``A(r)`` is unbounded (the kinematic snake's three axles meeting in
+one point, ``b1 + b2 = 0``; ``robots NAME`` names the set).  A driven path that crosses it
+with compatible shape rates has a finite limit of ``xi`` there, and the simulation routes
+integrate through (:mod:`rollerblader_ocp.motion.routes`).
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import body_to_world
-from rollerblader_ocp.model.reduced import fiber_dimensions
+from rollerblader_ocp.model.reduced import fiber_dimensions, fiber_phrase
 from rollerblader_ocp.model.velocities import (
     REGULAR_DET,
     body_constraints,
@@ -55,8 +61,10 @@ class KinematicModel:
     Raises
     ------
     InputError
-        Fewer than three contacts, a fiber of dimension other than 0 somewhere in the bounds,
-        or no (or a named but singular) regular choice of slaved shape rates.
+        Fewer than three contacts, a generic fiber of dimension other than 0 over the bounds
+        (the smallest dimension sampled: a singular set where it rises, the kinematic snake's
+        ``b1 + b2 = 0``, is allowed, and ``A(r)`` is singular there), or no (or a named but
+        singular) regular choice of slaved shape rates.
 
     Notes
     -----
@@ -68,11 +76,14 @@ class KinematicModel:
 
     def __init__(self, full: MechanicalModel, slaved: tuple[str, ...] = ()) -> None:
         dims = fiber_dimensions(full)
-        if full.nk < 3 or dims != {0}:
-            raise InputError(f"the kinematic model needs contacts that fix the body's "
-                             f"velocity everywhere in the joint bounds (fiber dimension 0); "
-                             f"this robot has {full.nk} contact(s) and fiber dimension(s) "
-                             f"{', '.join(str(d) for d in sorted(dims))}")
+        if full.nk < 3 or min(dims) != 0:
+            other = ("the reduced model (or the full one)" if full.nk == 2 and min(dims) == 1
+                     else "the full model")
+            raise InputError(f"the kinematic model needs three or more contacts that fix the "
+                             f"body's velocity (fiber dimension 0 over the joint bounds, "
+                             f"higher only on a singular set); this robot has {full.nk} "
+                             f"contact(s) and {fiber_phrase(full, dims)}: its contacts leave "
+                             f"the body a free motion; use {other}")
         self.full = full
         self.coordinates = full.robot.coordinates
         nr = len(self.coordinates)

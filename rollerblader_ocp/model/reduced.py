@@ -421,19 +421,92 @@ def check_fiber(full: ConstrainedLagrangian) -> None:
     InputError
         Naming the dimension found and what the robot has instead.
     """
-    dimension = min(fiber_dimensions(full))
-    if full.nk != 2 or dimension != 1:
+    dims = fiber_dimensions(full)
+    if full.nk != 2 or min(dims) != 1:
+        other = ("the kinematic model (or the full one)" if full.nk >= 3 and min(dims) == 0
+                 else "the full model")
         raise InputError(f"the reduced model needs a constrained fiber of dimension 1 (two "
                          f"contacts whose constraints on the body are independent); this "
-                         f"robot has {full.nk} contact(s) and fiber dimension {dimension} "
-                         "over its joint bounds; use the full model")
+                         f"robot has {full.nk} contact(s) and {fiber_phrase(full, dims)}; "
+                         f"use {other}")
+
+
+RANK_TOL = 1e-9
+"""Singular values of the constraints' group block below this count as zero."""
+
+
+def fiber_samples(full: ConstrainedLagrangian, shapes: np.ndarray | None = None
+                  ) -> list[tuple[np.ndarray, int]]:
+    """``(r, 3 - rank W_g(r))`` at each sample of the shape bounds (or at ``shapes``)."""
+    shapes = sample_shapes(list(full.bounds)) if shapes is None else np.atleast_2d(shapes)
+    fn = ca.Function("W_group", [full.q], [full.W[:, list(full.group_index)]])
+    out = []
+    for r in shapes:
+        Wg = np.asarray(fn(np.concatenate([np.zeros(3), r])), dtype=float)
+        out.append((np.asarray(r, dtype=float), 3 - int(np.linalg.matrix_rank(Wg, tol=RANK_TOL))))
+    return out
 
 
 def fiber_dimensions(full: ConstrainedLagrangian) -> set[int]:
     """``3 - rank W_g(r)`` over a sample of the shape bounds (a set of the values seen)."""
-    fn = ca.Function("W_group", [full.q], [full.W[:, list(full.group_index)]])
-    dims = set()
-    for r in sample_shapes(list(full.bounds)):
-        Wg = np.asarray(fn(np.concatenate([np.zeros(3), r])), dtype=float)
-        dims.add(3 - int(np.linalg.matrix_rank(Wg, tol=1e-9)))
-    return dims
+    return {d for _, d in fiber_samples(full)}
+
+
+def fiber_phrase(full: ConstrainedLagrangian, dims: set[int] | None = None) -> str:
+    """``"fiber dimension 0 over its joint bounds (1 on the singular set b1 + b2 = 0)"``:
+    the statement of ``robots NAME``, for a refusal."""
+    dims = fiber_dimensions(full) if dims is None else dims
+    return "fiber dimension " + fiber_statement(sorted(dims), singular_relations(full) if
+                                                len(dims) > 1 else (), " over its joint bounds")
+
+
+def fiber_statement(dims, relations: tuple[str, ...], where: str = "") -> str:
+    """The generic fiber dimension ``dims[0]``, ``where``, then the others on the singular
+    set (named by ``relations`` when there are any)."""
+    if len(dims) == 1:
+        return f"{dims[0]}{where}"
+    raised = ", ".join(str(d) for d in dims[1:])
+    named = (f"the singular set {' or '.join(relations)}" if relations
+             else "a singular set met by the samples")
+    return f"{dims[0]}{where} ({raised} on {named})"
+
+
+def singular_relations(full: ConstrainedLagrangian, checks: int = 16) -> tuple[str, ...]:
+    """The simple relations between joint coordinates that put a shape on the singular set.
+
+    Returns
+    -------
+    tuple of str
+        Each of ``"c = 0"``, ``"a = b"`` and ``"a + b = 0"`` (``a``, ``b`` joints of one
+        kind) such that every one of ``checks`` random shapes of the bounds made to satisfy
+        it has a fiber of more than the generic dimension; empty when none does (the set
+        is then described by the samples that met it).
+
+    Notes
+    -----
+    A sampled statement, like the fiber dimension itself: the kinematic snake's
+    ``b1 + b2 = 0`` (its three axles meet in one point) is found, a set that needs several
+    relations at once (three coordinates at 0) is not.
+    """
+    robot, bounds = full.robot, list(full.bounds)
+    generic = min(fiber_dimensions(full))
+    names, kinds = robot.coordinates, [lk.joint.kind for lk in robot.links]
+    rng = np.random.default_rng(1)
+    lo, hi = np.array(bounds, dtype=float).reshape(-1, 2).T
+    base = lo + (hi - lo) * rng.random((checks, len(names)))
+    candidates = [(f"{names[i]} = 0", i, None, 0.0) for i in range(len(names))]
+    candidates += [(f"{names[i]} {'=' if s > 0 else '+'} {names[j]}{'' if s > 0 else ' = 0'}",
+                    i, j, s) for i in range(len(names)) for j in range(i + 1, len(names))
+                   if kinds[i] == kinds[j] for s in (1.0, -1.0)]
+    found = []
+    for text, i, j, s in candidates:
+        shapes = base.copy()
+        if j is None:
+            shapes[:, i] = 0.0
+        else:
+            shapes[:, j] = s * shapes[:, i]
+        keep = (shapes >= lo).all(axis=1) & (shapes <= hi).all(axis=1)
+        if keep.sum() >= checks // 2 and all(
+                d > generic for _, d in fiber_samples(full, shapes[keep])):
+            found.append(text)
+    return tuple(found)

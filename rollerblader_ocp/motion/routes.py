@@ -5,13 +5,27 @@ the constraints' singular set along a driven shape path.
   multipliers (:meth:`~rollerblader_ocp.model.lagrangian.ConstrainedLagrangian.
   driven_dynamics`), state ``(g, r_u, gdot, rdot_u)``: a coordinate without a channel
   (a passive joint, the trailer's hitch) moves under the dynamics with no input;
-* ``kinematic`` (contacts fixing the body's velocity, fiber dimension 0): eq. (5) with
-  ``xi = -A(r) rdot`` (:class:`~rollerblader_ocp.model.kinematic.KinematicModel`), state
-  ``g``; with more than three contacts the slaved shape coordinates are integrated too,
-  by the shape-velocity constraints.
+* ``kinematic`` (contacts fixing the body's velocity, generic fiber dimension 0): eq. (5)
+  with ``xi = -A(r) rdot`` (:class:`~rollerblader_ocp.model.kinematic.KinematicModel`),
+  state ``g``; with more than three contacts the slaved shape coordinates are integrated
+  too, by the shape-velocity constraints.
 
 Both are integrated by CVODES (:func:`~rollerblader_ocp.core.integrators.cvodes`) to
-:data:`TOLERANCE` and sampled on the output grid.
+:data:`TOLERANCE` and sampled on the output grid, except where a driven shape path (every
+joint driven, three contacts) crosses the constraints' singular set (the kinematic snake's
+``b1 + b2 = 0``).  There ``xi = -A(r) rdot`` reads 0/0 with a finite limit (the crossing is
+*removable*, :func:`~rollerblader_ocp.motion.simulation.simulate` checks it), and:
+
+* the kinematic route takes the reduced route's fixed Gauss-Legendre steps
+  (:func:`gauss_legendre_sweep`), whose nodes lie strictly inside each step and keep clear
+  of every crossing (:func:`sweep_stages`), so the right-hand side is never evaluated on
+  the set and the method keeps its order; the body velocity at a sample on the set is the
+  collocation polynomial's (:func:`limit_velocities`);
+* the full route integrates the multiplier equations by CVODES between the crossings and
+  crosses each within one or two output steps by the kinematic route (:func:`_bridged`):
+  near the set the multiplier equations' linear system becomes singular, and CVODES,
+  whose steps shrink without end there, cannot step across it, although the motion
+  itself (fixed by the constraints on both sides) has a limit.
 """
 
 from __future__ import annotations
@@ -20,8 +34,13 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError
-from rollerblader_ocp.core.integrators import cvodes
-from rollerblader_ocp.core.se2 import body_to_world, world_velocity
+from rollerblader_ocp.core.integrators import (
+    collocation_derivative,
+    cvodes,
+    gauss_legendre_step,
+    gauss_legendre_tableau,
+)
+from rollerblader_ocp.core.se2 import body_to_world, body_velocity, world_velocity
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.reduced import fiber_dimensions
@@ -32,6 +51,17 @@ TOLERANCE = 1e-10
 SINGULAR_RATIO = 1e-4
 """A shape is on the constraints' singular set when the group block's singular value of its
 generic rank falls below this fraction of the largest (the skating gaits shipped keep 0.025)."""
+STAGES = 3
+"""Stages of the Gauss-Legendre steps (order 6) where a driven path crosses the singular set."""
+STAGE_TOL = 1e-8
+"""Largest Gauss-Legendre stage residual a step may leave."""
+NODE_CLEARANCE = 1e-3
+"""A crossing closer than this fraction of a step to a Gauss-Legendre node (the 3-stage
+method's middle node lies where a crossing at a simple fraction of the period falls with an
+odd number of steps per period) makes :func:`sweep_stages` take another stage count."""
+LIMIT_RATIO = 1e-6
+"""At a sample whose singular-value ratio is below this, the body velocity is taken from the
+collocation polynomial, not from eq. (15)'s 0/0."""
 
 
 def singular_ratio(model: MechanicalModel, rs: np.ndarray) -> np.ndarray:
@@ -106,6 +136,85 @@ def singular_text(model: MechanicalModel, hit) -> str:
             "meet in one point)")
 
 
+def driven_crossings(model: MechanicalModel, problem, grid: np.ndarray) -> list:
+    """The crossings of the singular set that the kinematic and full routes integrate
+    through: those of a driven path with every joint driven, for three contacts whose
+    generic fiber dimension is 0 (empty otherwise: then :func:`singular_shape` refuses a
+    path that comes near the set)."""
+    if problem.undriven or model.nk != 3 or min(fiber_dimensions(model)) != 0:
+        return []
+    return singular_crossings(model, problem.gait, grid)
+
+
+def sweep_stages(crossings, grid: np.ndarray, preferred: int = STAGES) -> int:
+    """The Gauss-Legendre stage count whose nodes keep clear of every crossing.
+
+    Notes
+    -----
+    ``preferred`` unless a crossing lies within :data:`NODE_CLEARANCE` of a step of one of
+    its nodes; then the first of ``preferred + 1``, ``preferred - 1``, ``preferred + 2``
+    whose nodes all keep clear (the sets of nodes of 3 and 4 stages are 0.043 of a step
+    apart, so one of them keeps clear of any single crossing).
+    """
+    h = float(grid[1] - grid[0])
+    fractions = np.array([((hit[0] - grid[0]) / h) % 1.0 for hit in crossings])
+
+    def clearance(s: int) -> float:
+        if fractions.size == 0:
+            return 1.0
+        c = gauss_legendre_tableau(s)[2]
+        return float(np.min(np.abs(fractions[:, None] - c[None, :])))
+
+    options = [preferred, preferred + 1, max(preferred - 1, 1), preferred + 2]
+    clear = [s for s in options if clearance(s) > NODE_CLEARANCE]
+    return clear[0] if clear else max(options, key=clearance)
+
+
+def gauss_legendre_sweep(rhs: ca.Function, z0, grid: np.ndarray, stages: int = STAGES):
+    """Fixed Gauss-Legendre steps of ``zdot = rhs(t, z)`` over the uniform ``grid``.
+
+    Returns
+    -------
+    Z : (n + 1, nz) array
+        The state at the grid times, ``z0`` first (at ``grid[0]``).
+    K : (nz, stages, n) array
+        Each step's stage derivatives (its collocation polynomial).
+    residual : (n,) array
+        Each step's stage residual (a failed Newton solve shows here).
+    """
+    nz = rhs.size1_in(1)
+    step = gauss_legendre_step(rhs, nz, stages)
+    n = len(grid) - 1
+    h = float(grid[-1] - grid[0]) / n
+    tz = ca.SX.sym("tz", nz + 1)
+    z_next, K, residual = step(tz[0], tz[1:], h)
+    F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K), residual])
+    traj, Ks, res = F.mapaccum("sweep", n)(ca.DM([float(grid[0]), *z0]))
+    traj = np.asarray(traj, dtype=float)
+    Z = np.vstack([np.asarray(z0, dtype=float), traj[1:].T])
+    Ks = np.asarray(Ks, dtype=float).reshape(nz, stages, n, order="F")
+    return Z, Ks, np.asarray(res, dtype=float).ravel()
+
+
+def limit_velocities(xi: np.ndarray, g: np.ndarray, K: np.ndarray, on_set: np.ndarray,
+                     stages: int) -> np.ndarray:
+    """``xi`` (n, 3) with the rows ``on_set`` replaced by the collocation polynomial's body
+    velocity at that sample (of the step ending there, or the first step at the start).
+
+    Notes
+    -----
+    On the singular set eq. (15) reads 0/0; the polynomial's derivative interpolates the
+    stage derivatives at the interior nodes, so the limit is taken without evaluating the
+    right-hand side there (:func:`~rollerblader_ocp.core.integrators.collocation_derivative`).
+    """
+    xi = np.array(xi, dtype=float)
+    for k in np.flatnonzero(on_set):
+        step, tau = (k - 1, 1.0) if k > 0 else (0, 0.0)
+        gdot = collocation_derivative(K[:3, :, step], tau, stages)
+        xi[k] = body_velocity(g[k, :3], gdot)
+    return xi
+
+
 def integrate(name: str, x: ca.SX, t: ca.SX, rhs: ca.SX, x0, grid: np.ndarray) -> np.ndarray:
     """``x`` on ``grid`` by CVODES from ``x0`` at ``grid[0] = 0``."""
     F = cvodes(name, {"x": x, "t": t, "ode": rhs}, grid[1:], TOLERANCE, 100000)
@@ -136,11 +245,20 @@ def merge(model: MechanicalModel, driven, undriven, undriven_index):
     return out
 
 
-def kinematic_route(model: MechanicalModel, problem, grid: np.ndarray):
-    """``g`` (and the slaved shape) by eq. (5) with ``xi = -A(r) rdot``: no momentum."""
+def kinematic_route(model: MechanicalModel, problem, grid: np.ndarray, crossings=()):
+    """``g`` (and the slaved shape) by eq. (5) with ``xi = -A(r) rdot``: no momentum.
+
+    With ``crossings`` (:func:`driven_crossings`) the pose is integrated by
+    :func:`kinematic_steps` instead of CVODES.
+    """
     kinematic = KinematicModel(model)
     if problem.undriven_names != kinematic.slaved:
         raise InputError(_kinematic_split(model, kinematic))
+    if crossings:
+        g, gdot = kinematic_steps(kinematic, problem, grid, problem.g0,
+                                  sweep_stages(crossings, grid))
+        rs, rdots, _ = problem.gait.evaluate(grid)
+        return g, gdot, rs, rdots
     index = kinematic.slaved_index
     t = ca.SX.sym("t")
     z = ca.SX.sym("z", 3 + len(index))
@@ -157,6 +275,33 @@ def kinematic_route(model: MechanicalModel, problem, grid: np.ndarray):
     return Z[:, :3], world_velocity(Z[:, :3], xi), rs, merge(model, rdots_f, slaved, index)
 
 
+def kinematic_steps(kinematic: KinematicModel, problem, grid: np.ndarray, g0,
+                    stages: int = STAGES) -> tuple[np.ndarray, np.ndarray]:
+    """``(g, gdot)`` on ``grid`` (from ``g0`` at ``grid[0]``) by Gauss-Legendre steps of
+    eq. (5) with ``xi = -A(r) rdot``, every joint driven: through removable crossings.
+
+    Raises
+    ------
+    ComputationError
+        A step's stage equations were not solved (naming its time).
+    """
+    t = ca.SX.sym("t")
+    z = ca.SX.sym("z", 3)
+    r, rdot, _ = problem.gait.evaluate(t)
+    rhs = ca.Function("rhs", [t, z], [kinematic.driven_ode(z, r, rdot)[0]])
+    g, K, residual = gauss_legendre_sweep(rhs, g0, grid, stages)
+    bad = np.flatnonzero(~(residual < STAGE_TOL) | ~np.isfinite(g[1:]).all(axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise ComputationError(f"the Gauss-Legendre steps failed at t = {grid[k]:.6g} s "
+                               f"(stage residual {residual[k]:.3g})")
+    rs, rdots, _ = problem.gait.evaluate(grid)
+    xi = np.asarray(kinematic.body_velocity.map(len(grid))(rs.T, rdots.T), dtype=float).T
+    on_set = singular_ratio(kinematic.full, rs) < LIMIT_RATIO
+    xi = limit_velocities(xi, g, K, on_set | ~np.isfinite(xi).all(axis=1), stages)
+    return g, world_velocity(g, xi)
+
+
 def _kinematic_split(model: MechanicalModel, kinematic: KinematicModel) -> str:
     slaved = ", ".join(kinematic.slaved)
     if not slaved:
@@ -167,8 +312,12 @@ def _kinematic_split(model: MechanicalModel, kinematic: KinematicModel) -> str:
             f"no gait channel, and a channel for every other coordinate")
 
 
-def full_route(model: MechanicalModel, problem, grid: np.ndarray):
-    """``(g, gdot, r, rdot)`` by the Lagrange-d'Alembert equations with multipliers."""
+def full_route(model: MechanicalModel, problem, grid: np.ndarray, crossings=()):
+    """``(g, gdot, r, rdot)`` by the Lagrange-d'Alembert equations with multipliers.
+
+    With ``crossings`` (:func:`driven_crossings`: every joint driven) the equations are
+    integrated between them and each is crossed by :func:`_bridged`.
+    """
     coords = model.robot.coordinates
     index = tuple(coords.index(c) for c in problem.undriven_names)
     if model.nk > 3 + len(index):
@@ -185,12 +334,61 @@ def full_route(model: MechanicalModel, problem, grid: np.ndarray):
     q = ca.vertcat(x[0:3], merge(model, r_d, x[3:nu], index))
     qdot = ca.vertcat(x[nu:nu + 3], merge(model, rdot_d, x[nu + 3:], index))
     acc = model.driven_dynamics(tuple(3 + i for i in index))(q, qdot, rddot_d)[0]
-    X = integrate("full_route", x, t, ca.vertcat(x[nu:], acc),
-                  np.r_[q0[unknown], qdot0[unknown]], grid)
+    rhs, x0 = ca.vertcat(x[nu:], acc), np.r_[q0[unknown], qdot0[unknown]]
+    X = _bridged(model, problem, (x, t, rhs), x0, grid, crossings) if crossings else \
+        integrate("full_route", x, t, rhs, x0, grid)
     rs_d, rdots_d, _ = problem.gait.evaluate(grid)
     r = merge(model, rs_d, X[:, 3:nu], index)
     rdot = merge(model, rdots_d, X[:, nu + 3:], index)
     return X[:, :3], X[:, nu:nu + 3], r, rdot
+
+
+def crossing_windows(grid: np.ndarray, times) -> list[tuple[int, int]]:
+    """Index pairs ``(a, b)`` of the output samples around each crossing time: ``grid[a]``
+    the last at least a quarter step before it, ``grid[b]`` the first a quarter step after;
+    overlapping windows merged."""
+    h, n = float(grid[1] - grid[0]), len(grid) - 1
+    windows: list[tuple[int, int]] = []
+    for tc in sorted(times):
+        a = int(np.clip(np.floor((tc - 0.25 * h - grid[0]) / h), 0, n))
+        b = int(np.clip(np.ceil((tc + 0.25 * h - grid[0]) / h), 0, n))
+        a, b = min(a, max(b - 1, 0)), max(b, min(a + 1, n))
+        if windows and a <= windows[-1][1]:
+            windows[-1] = (windows[-1][0], max(b, windows[-1][1]))
+        else:
+            windows.append((a, b))
+    return windows
+
+
+def _bridged(model: MechanicalModel, problem, ode, x0, grid: np.ndarray, crossings):
+    """The multiplier equations by CVODES between the crossings, each crossed by the
+    kinematic route's Gauss-Legendre steps over its :func:`crossing_windows` window.
+
+    Notes
+    -----
+    On both sides of a crossing the three contacts fix the body velocity, so across the
+    window (one or two output steps) the state is the constraints' motion: the pose by
+    :func:`kinematic_steps` from the pose CVODES reached, the velocity ``R(theta) xi`` with
+    ``xi = -A(r) rdot`` (its limit on the set); CVODES restarts from the window's end.
+    """
+    x, t, rhs = ode
+    kinematic = KinematicModel(model)
+    X = np.empty((len(grid), len(x0)))
+    X[0] = x0
+    start = 0
+    for a, b in [*crossing_windows(grid, [hit[0] for hit in crossings]), (len(grid) - 1, None)]:
+        if a > start:
+            shifted = ca.substitute(rhs, t, t + float(grid[start]))
+            X[start:a + 1] = integrate("full_route", x, t, shifted, X[start],
+                                       grid[start:a + 1] - grid[start])
+        if b is None:
+            break
+        sub = grid[a:b + 1]
+        g, gdot = kinematic_steps(kinematic, problem, sub, X[a, :3],
+                                  sweep_stages(crossings, sub))
+        X[a:b + 1, :3], X[a:b + 1, 3:] = g, gdot
+        start = b
+    return X
 
 
 def _initial_state(model: MechanicalModel, problem,
@@ -235,5 +433,8 @@ def _least_energy(model: MechanicalModel, q0, qdot0, W, unknown, R) -> np.ndarra
     return T @ w
 
 
-__all__ = ["SINGULAR_RATIO", "TOLERANCE", "full_route", "integrate", "kinematic_route",
-           "merge", "singular_crossings", "singular_ratio", "singular_shape", "singular_text"]
+__all__ = ["LIMIT_RATIO", "SINGULAR_RATIO", "STAGES", "STAGE_TOL", "TOLERANCE",
+           "crossing_windows", "driven_crossings", "full_route", "gauss_legendre_sweep",
+           "integrate", "kinematic_route", "kinematic_steps", "limit_velocities", "merge",
+           "singular_crossings", "singular_ratio", "singular_shape", "singular_text",
+           "sweep_stages"]

@@ -12,7 +12,11 @@ motion is integrated along one of three routes:
   model's singular set with a finite limit of the body velocity (the paper's start
   ``gamma1 = gamma2 = 0``, and every half period of its gaits); a crossing where that limit
   is infinite, or a path that stays on the set, is refused naming the shape and the time;
-* ``full`` and ``kinematic``: :mod:`rollerblader_ocp.motion.routes` (CVODES).
+* ``full`` and ``kinematic``: :mod:`rollerblader_ocp.motion.routes` (CVODES; through a
+  removable crossing of the singular set by the same Gauss-Legendre steps).
+
+Every route checks the crossings of a driven path (:func:`_check_crossings`, the one check)
+and lists them in :attr:`SimulationResult.crossings`.
 
 Where several routes exist each checks the others (tests).
 """
@@ -26,9 +30,10 @@ import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.core.errors import ComputationError, InputError, shown
-from rollerblader_ocp.core.integrators import collocation_derivative, cvodes, gauss_legendre_step
+from rollerblader_ocp.core.integrators import cvodes
 from rollerblader_ocp.core.layout import Q
-from rollerblader_ocp.core.se2 import body_velocity, world_velocity
+from rollerblader_ocp.core.se2 import world_velocity
+from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.lagrangian import ConstrainedLagrangian
 from rollerblader_ocp.model.mechanics import MechanicalModel, model_of
 from rollerblader_ocp.model.reduced import ReducedModel
@@ -39,7 +44,7 @@ from rollerblader_ocp.robot.description import RobotDescription, coordinate_doma
 from rollerblader_ocp.robot.registry import default_robot
 
 ROUTES = ("reduced", "full", "kinematic")
-STAGE_TOL = 1e-8
+STAGE_TOL = routes.STAGE_TOL
 """Largest Gauss-Legendre stage residual a reduced-route step may leave."""
 
 
@@ -161,12 +166,16 @@ class SimulationResult:
         Generalized momentum, as integrated by eq. (16) on the reduced route (the
         trajectory's :meth:`~rollerblader_ocp.motion.trajectory.Trajectory.p` recomputes it
         from ``(q, qdot)`` by eq. (13), an independent check); None on the other routes.
+    crossings : tuple of (float, tuple of float)
+        Where the driven shape path crossed the constraints' singular set, integrated
+        through as a removable singularity: ``(t, r)`` each, in time order.
     """
 
     problem: SimulationProblem
     trajectory: Trajectory
     xi: np.ndarray
     p: np.ndarray | None = None
+    crossings: tuple[tuple[float, tuple[float, ...]], ...] = ()
 
     @property
     def t(self) -> np.ndarray:
@@ -212,29 +221,54 @@ def simulate(problem: SimulationProblem, steps_per_second: int = 1000) -> Simula
     InputError
         The reduced route for a robot without a reduced model; undriven coordinates that
         are not the kinematic model's slaved ones; an initial velocity that violates the
-        constraints; a reduced-route path that stays on the singular set or crosses it where
-        the body velocity has no finite limit.
+        constraints; a driven path that stays on the singular set or crosses it where the
+        body velocity has no finite limit.
     ComputationError
-        The integration failed (:class:`SimulationError` on the reduced route).
+        The integration failed (:class:`SimulationError` on the reduced route); on the
+        kinematic and full routes, a path with undriven coordinates that comes near the
+        singular set (its crossings are integrated through only with every joint driven).
     """
     model = model_of(problem.robot)
     n = max(1, int(math.ceil(problem.duration * steps_per_second)))
     grid = np.linspace(0.0, problem.duration, n + 1)
     if problem.route == "reduced":
         return _reduced_route(model, problem, grid)
+    crossings = routes.driven_crossings(model, problem, grid)
+    if crossings:
+        kinematic = KinematicModel(model)
+        _check_crossings(model, problem, crossings, grid, lambda ts, rs, rdots: np.asarray(
+            kinematic.body_velocity.map(len(ts))(rs.T, rdots.T), dtype=float))
     try:
         if problem.route == "kinematic":
-            g, gdot, r, rdot = routes.kinematic_route(model, problem, grid)
+            g, gdot, r, rdot = routes.kinematic_route(model, problem, grid, crossings)
         else:
-            g, gdot, r, rdot = routes.full_route(model, problem, grid)
+            g, gdot, r, rdot = routes.full_route(model, problem, grid, crossings)
     except ComputationError as exc:
         raise ComputationError(f"{exc}{_singular_hint(model, problem, grid)}") from None
-    hit = routes.singular_shape(model, grid, r)
+    hit = None if crossings else routes.singular_shape(model, grid, r)
     if hit is not None:
         raise ComputationError(f"the motion is not determined: "
-                               f"{routes.singular_text(model, hit)}")
+                               f"{routes.singular_text(model, hit)}; {_held_fix(problem)}")
     trajectory = Trajectory(grid, np.hstack([g, r]), np.hstack([gdot, rdot]), None, model)
-    return SimulationResult(problem, trajectory, trajectory.xi())
+    return SimulationResult(problem, trajectory, trajectory.xi(), None, _listed(crossings))
+
+
+def _listed(crossings) -> tuple[tuple[float, tuple[float, ...]], ...]:
+    """``(t, r)`` of each crossing, in time order (the samples of one on the set once)."""
+    out: list[tuple[float, tuple[float, ...]]] = []
+    for t, r, _ in sorted(crossings, key=lambda hit: hit[0]):
+        if not out or t - out[-1][0] > 1e-9 * max(1.0, abs(t)):
+            out.append((float(t), tuple(float(v) for v in r)))
+    return tuple(out)
+
+
+def _held_fix(problem: SimulationProblem) -> str:
+    """The fix of a kinematic- or full-route path near the singular set."""
+    if problem.undriven:
+        return (f"with {', '.join(problem.undriven_names)} undriven only a path that keeps "
+                "away from the set is integrated (with every joint driven a crossing is "
+                "integrated through): shift the gait's offsets or phases to avoid it")
+    return "shift the gait's offsets or phases to avoid it"
 
 
 def _singular_hint(model: MechanicalModel, problem: SimulationProblem,
@@ -250,7 +284,7 @@ def _singular_hint(model: MechanicalModel, problem: SimulationProblem,
 
 
 def _reduced_route(model: MechanicalModel, problem: SimulationProblem, grid: np.ndarray,
-                   stages: int = 3) -> SimulationResult:
+                   stages: int = routes.STAGES) -> SimulationResult:
     """Eq. (15), (16) and (5) by Gauss-Legendre steps of order ``2 stages``.
 
     Notes
@@ -258,28 +292,24 @@ def _reduced_route(model: MechanicalModel, problem: SimulationProblem, grid: np.
     On the singular set eq. (15) reads 0/0 where ``xi`` has a finite limit (for the paper's
     forward gait ``xi_x -> -d1ddot(0) / gamma1dot(0)``): the right-hand side is then a
     smooth function of time with a removable singularity at that instant.  The method's
-    nodes lie strictly inside each step, so eq. (15) is never evaluated at the singular
-    instant and the method keeps its full order; :func:`_check_crossings` refuses the
-    crossings that are not removable.
+    nodes lie strictly inside each step (and clear of every crossing,
+    :func:`~rollerblader_ocp.motion.routes.sweep_stages`), so eq. (15) is never evaluated at
+    the singular instant and the method keeps its full order; :func:`_check_crossings`
+    refuses the crossings that are not removable.
     """
     reduced = ReducedModel(model)
     t = ca.SX.sym("t")
     z = ca.SX.sym("z", 4)
     r, rdot, _ = problem.gait.evaluate(t)
     rhs = ca.Function("rhs", [t, z], [reduced.driven_ode(z, r, rdot)])
-    step = gauss_legendre_step(rhs, 4, stages)
-    n = len(grid) - 1
-    h = problem.duration / n
-    tz = ca.SX.sym("tz", 5)
-    z_next, K, residual = step(tz[0], tz[1:], h)
-    F = ca.Function("F", [tz], [ca.vertcat(tz[0] + h, z_next), ca.vec(K), residual])
-    traj, Ks, res = F.mapaccum("sweep", n)(ca.DM([0.0, *problem.g0, problem.p0]))
-    traj, res = np.asarray(traj, dtype=float), np.asarray(res, dtype=float).ravel()
     crossings = routes.singular_crossings(model, problem.gait, grid)
-    bad = np.flatnonzero(~(res < STAGE_TOL) | ~np.isfinite(traj).all(axis=0))
+    stages = routes.sweep_stages(crossings, grid, stages)
+    zs, Ks, res = routes.gauss_legendre_sweep(rhs, [*problem.g0, problem.p0], grid, stages)
+    h = problem.duration / (len(grid) - 1)
+    bad = np.flatnonzero(~(res < STAGE_TOL) | ~np.isfinite(zs[1:]).all(axis=1))
     if bad.size:
         k = int(bad[0])
-        p_before = float(traj[4, k - 1]) if k > 0 else float(problem.p0)
+        p_before = float(zs[k, 3])
         near = [c for c in crossings if abs(c[0] - k * h) <= 2 * h]
         where = f"; {routes.singular_text(model, near[0])}" if near else (
             "; the shape path meets the singular set with p != 0 (also round-off in p, which "
@@ -287,15 +317,18 @@ def _reduced_route(model: MechanicalModel, problem: SimulationProblem, grid: np.
             "cannot follow")
         raise SimulationError(f"integration failed at t = {k * h:.6g} s (stage residual "
                               f"{res[k]:.3g}, p = {p_before:.3g} before that step){where}")
-    Ks = np.asarray(Ks, dtype=float).reshape(4, stages, n, order="F")
-    zs = np.vstack([np.array([0.0, *problem.g0, problem.p0]), traj.T])
     rs, rdots, _ = problem.gait.evaluate(grid)
-    _check_crossings(model, reduced, problem, crossings, grid, zs[:, 4])
-    xi = _body_velocity_on_grid(reduced, zs[:, 1:], rs, rdots, Ks, stages)
-    g = zs[:, 1:4]
+    p = zs[:, 3]
+    _check_crossings(model, problem, crossings, grid, lambda ts, rs_, rdots_: np.asarray(
+        reduced.body_velocity.map(len(ts))(rs_.T, rdots_.T, np.interp(ts, grid, p)[None, :]),
+        dtype=float), p)
+    xi = np.asarray(reduced.body_velocity.map(len(grid))(rs.T, rdots.T, p), dtype=float).T
+    on_set = np.asarray(reduced.singularity_measure.map(len(grid))(rs.T), dtype=float).ravel()
+    xi = routes.limit_velocities(xi, zs[:, :3], Ks, on_set < 1e-6, stages)
+    g = zs[:, :3]
     trajectory = Trajectory(grid, np.hstack([g, rs]), np.hstack([world_velocity(g, xi), rdots]),
                             None, model)
-    return SimulationResult(problem, trajectory, xi, zs[:, 4])
+    return SimulationResult(problem, trajectory, xi, p, _listed(crossings))
 
 
 POLE_GROWTH = 5.0
@@ -303,13 +336,22 @@ POLE_GROWTH = 5.0
 ``h / 100`` of the singular instant (a simple pole grows 10-fold, a finite limit not at all)."""
 
 
-def _check_crossings(model, reduced, problem, crossings, grid, p) -> None:
-    """Refuse a path that stays on the singular set, or crosses it where ``xi`` (eq. 15) has
-    no finite limit, naming the shape and the time."""
+def _check_crossings(model, problem, crossings, grid, velocity, p=None) -> None:
+    """Refuse a path that stays on the singular set, or crosses it where ``xi`` has no
+    finite limit, naming the shape, the time, why and the fix.
+
+    Parameters
+    ----------
+    velocity : callable
+        ``(ts, rs, rdots) -> xi`` (3, len(ts)): the route's body velocity off the set
+        (eq. 15 with the momentum on the reduced route, ``-A(r) rdot`` on the others).
+    p : (n,) array, optional
+        The momentum on the grid (reduced route), for the message.
+    """
     h = float(grid[1] - grid[0])
     for hit in crossings:
         t0 = hit[0]
-        p0 = float(np.interp(t0, grid, p))  # for the message
+        state = "" if p is None else f" (p = {float(np.interp(t0, grid, p)):.3g})"
         for side in (-1.0, 1.0):
             ts = t0 + side * h * np.array([1e-1, 1e-2])
             if ts.min() < grid[0] or ts.max() > grid[-1]:
@@ -320,30 +362,19 @@ def _check_crossings(model, reduced, problem, crossings, grid, p) -> None:
                 raise InputError(f"the driven shape stays on the singular set: "
                                  f"{routes.singular_text(model, hit)}, where the body's "
                                  "motion is not determined; shift the gait's offsets or "
-                                 "phases to avoid it")
-            ps = np.interp(ts, grid, p)  # p is continuous: eq. (16) is regular there
-            xi = np.asarray(reduced.body_velocity.map(2)(rs.T, rdots.T, ps[None, :]),
-                            dtype=float)
+                                 "phases so that the path leaves it (a path that crosses "
+                                 "it is integrated through)")
+            xi = velocity(ts, rs, rdots)
             near, nearer = np.linalg.norm(xi[:, 0]), np.linalg.norm(xi[:, 1])
             if not nearer <= POLE_GROWTH * near + 1e-9:
                 raise InputError(f"the driven shape crosses the singular set where the body "
-                                 f"velocity has no finite limit (p = {p0:.3g}): "
-                                 f"{routes.singular_text(model, hit)}; shift the gait's "
-                                 "offsets or phases to avoid it")
-
-
-def _body_velocity_on_grid(reduced, z, rs, rdots, Ks, stages, tol=1e-6) -> np.ndarray:
-    n = len(rs)
-    xi = np.asarray(
-        reduced.body_velocity.map(n)(rs.T, rdots.T, z[:, 3]), dtype=float
-    ).T
-    measure = np.asarray(reduced.singularity_measure.map(n)(rs.T), dtype=float).ravel()
-    for k in np.flatnonzero(measure < tol):
-        # Removable singularity: use the collocation polynomial of an adjacent step.
-        step, tau = (k - 1, 1.0) if k > 0 else (0, 0.0)
-        gdot = collocation_derivative(Ks[:3, :, step], tau, stages)
-        xi[k] = body_velocity(z[k, :3], gdot)
-    return xi
+                                 f"velocity has no finite limit{state}: "
+                                 f"{routes.singular_text(model, hit)}; |xi| grows "
+                                 f"{nearer / near:.3g}-fold from {h / 10:.3g} s to "
+                                 f"{h / 100:.3g} s of it (a pole: the shape velocity there "
+                                 "is not one the contacts can follow); shift the gait's "
+                                 "offsets or phases to avoid the set or to cross it with "
+                                 "compatible rates")
 
 
 def consistent_group_velocity(full: ConstrainedLagrangian, q: np.ndarray, rdot: np.ndarray,

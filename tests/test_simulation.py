@@ -46,6 +46,19 @@ def test_rotary_gait_matches_quadrature(rotary):
     assert th == pytest.approx(-4.14886, abs=5e-6)
 
 
+@pytest.mark.parametrize("steps_per_second", [999, 1001])
+def test_a_crossing_on_the_middle_node_of_a_step_keeps_the_methods_order(steps_per_second):
+    # issue 24: the forward gait crosses the singular set at t = 0.5, the middle of a step
+    # with an odd number of steps per period, where the 3-stage method's middle node would
+    # evaluate eq. (15)'s 0/0 (x was off by 5e-7 at 999 and 2e-6 at 1001 steps/s); the sweep
+    # then takes 4 stages, whose nodes miss it
+    res = simulate(SimulationProblem("paper_forward", paper_gait("forward")),
+                   steps_per_second=steps_per_second)
+    x, _, _ = closed_form_pose(paper_gait("forward"), 1.0, 0.05)
+    assert abs(res.g[-1, 0] - x) < 1e-12
+    assert [t for t, _ in res.crossings] == pytest.approx([0.0, 0.5, 1.0], abs=1e-9)
+
+
 def test_quadrature_against_series():
     # int_0^1 s / sin(k s) dt with s = sin(2 pi t): expand 1/sin(u) = sum c_n u^(2n-1)
     # and use mean(sin^(2n)) = binom(2n, n) / 4^n, an independent route to the closed form.

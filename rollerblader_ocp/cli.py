@@ -425,17 +425,20 @@ def _print_geometry(s: dict, result_dir: Path) -> None:
     print(f"{s['robot']} geometry over {','.join(sl['axes'])} ({fixed}): {sl['grid']} x "
           f"{sl['grid']} grid, {sl['masked_points']} points masked within "
           f"{sl['mask_radius']:g} of the singular set ({found})")
-    print(f"  max |F| (xi_x, xi_y, xi_theta) = {_triple(s['max_abs_curvature'])}; sigma_rr "
-          f"block: {s['sigma_sign_counts']['indefinite']} indefinite, "
-          f"{s['sigma_sign_counts']['positive_definite']} positive, "
-          f"{s['sigma_sign_counts']['negative_definite']} negative definite")
+    kinematic = s.get("model") == "kinematic"
+    sigma = ("the kinematic model: no momentum, no sigma_rr" if kinematic else
+             f"sigma_rr block: {s['sigma_sign_counts']['indefinite']} indefinite, "
+             f"{s['sigma_sign_counts']['positive_definite']} positive, "
+             f"{s['sigma_sign_counts']['negative_definite']} negative definite")
+    print(f"  max |F| (xi_x, xi_y, xi_theta) = {_triple(s['max_abs_curvature'])}; {sigma}")
     centre = ", ".join(f"{n} = {v:g}" for n, v in c["centre"].items())
     print(f"  small loop at {centre}: kinematic (p = 0) {_triple(c['kinematic'])}, curvature "
           f"flux {_triple(c['curvature_flux'])}, relative difference "
           f"{c['flux_relative_error']:.2e}")
-    print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
-          f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
-          f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
+    if not kinematic:
+        print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
+              f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
+              f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
     print(f"  wrote {result_dir}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
           "geometry.json)")
 

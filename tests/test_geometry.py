@@ -278,7 +278,7 @@ def test_slice_refuses_bad_input(space, kwargs, fragment):
 
 def test_a_slice_on_the_singular_set_is_refused(reduced, space):
     sl = ShapeSlice(space, ("d1", "d2"), (0.0, 0.1, 0.0, 0.1), ((0.1, 0.2), (0.1, 0.2)))
-    with pytest.raises(InputError, match="whole slice lies on the reduced model's singular"):
+    with pytest.raises(InputError, match="whole slice lies on the model's singular set"):
         sl.located(reduced)
 
 
@@ -547,13 +547,16 @@ def test_snakeboard_small_loop_and_cli(tmp_path, capsys, snakeboard):
 
 
 def test_a_robot_without_a_reduced_model_is_refused(tmp_path, capsys):
-    for robot, lacks in (("chaplygin_sleigh", "has no reduced model (1 contact(s), "
-                                              "constrained fiber of dimension 2"),
+    # issue 24: a kinematic model of three contacts has a connection too (no momentum)
+    for robot, lacks in (("chaplygin_sleigh", "has no reduced or kinematic connection (1 "
+                                              "contact(s), fiber dimension 2"),
                          ("roller_racer", "has one shape coordinate (phi)")):
         assert main(["geometry", "--robot", robot, "--out", str(tmp_path / robot)]) == 2
         err = capsys.readouterr().err
-        assert f"--robot {robot}: geometry needs a reduced model" in err and lacks in err
-        assert "robots that have both: rollerblader, snakeboard, wheeled_skater" in err
+        assert f"--robot {robot}: geometry needs a reduced or kinematic model" in err, err
+        assert lacks in err
+        assert "robots that have both: kinematic_snake, rollerblader, snakeboard, three_skate, " \
+               "trailer, wheeled_skater" in err
         assert err.count("\n") == 1 and not (tmp_path / robot).exists()
 
 

@@ -215,3 +215,81 @@ def test_robots_states_the_fiber_and_names_the_singular_set_once(capsys):
     line = next(x for x in capsys.readouterr().out.splitlines()
                 if x.startswith("kinematic_snake"))
     assert "fiber 0 (1 on the singular set b1 + b2 = 0)  full, minimal, kinematic" in line
+
+
+def ours_connection(b1: float, b2: float) -> np.ndarray:
+    """GSP's connection in the description's coordinates: ``A(b) = A_gsp(-b1, b2) diag(-1, 1)``."""
+    return gsp_connection(-b1, b2) @ np.diag([-1.0, 1.0])
+
+
+def closed_form_curvature(b1: float, b2: float, h: float = 1e-5) -> np.ndarray:
+    """``F = d_b1 omega_b2 - d_b2 omega_b1 + [omega_b1, omega_b2]``, ``omega = -A``, with the
+    derivatives of the closed form by central differences (error ~ h^2)."""
+    def omega(x, y):
+        return -ours_connection(x, y)
+
+    d1 = (omega(b1 + h, b2) - omega(b1 - h, b2)) / (2 * h)
+    d2 = (omega(b1, b2 + h) - omega(b1, b2 - h)) / (2 * h)
+    w = omega(b1, b2)
+    return d1[:, 1] - d2[:, 0] + bracket(w[:, 0], w[:, 1])
+
+
+def test_geometry_samples_gsps_connection_and_curvature():
+    # the geometry command's own path (its model, slice and sampling), without figures
+    from rollerblader_ocp.app.geometry import geometry_model, geometry_slice
+    from rollerblader_ocp.model.geometry import (
+        SliceGeometry,
+        sample,
+        shape_space,
+        show_singular_set,
+    )
+
+    model = geometry_model(load_robot("kinematic_snake"))
+    assert isinstance(model, KinematicModel)
+    space = shape_space(model)
+    field = sample(SliceGeometry(model, space.axes), show_singular_set(
+        model, geometry_slice(space, grid=9)))
+    assert field.kinematic and not np.isfinite(field.sigma).any()
+    assert len(field.slice.singular.curves) == 1  # the line b1 + b2 = 0
+    assert np.max(np.abs(np.sum(field.slice.singular.curves[0], axis=1))) < 1e-9
+    checked = 0
+    for j, b2 in enumerate(field.b):
+        for i, b1 in enumerate(field.a):
+            if field.mask[j, i]:
+                continue
+            omega = -ours_connection(b1, b2)
+            assert np.max(np.abs(field.omega_a[:, j, i] - omega[:, 0])) < 1e-12
+            assert np.max(np.abs(field.omega_b[:, j, i] - omega[:, 1])) < 1e-12
+            F = closed_form_curvature(b1, b2)
+            assert np.max(np.abs(field.F[:, j, i] - F)) < 1e-7 * max(1.0, np.max(np.abs(F)))
+            checked += 1
+    assert checked >= 60
+
+
+@pytest.mark.slow
+def test_the_geometry_command_writes_the_kinematic_fields_and_the_loop_check(tmp_path, capsys):
+    out = tmp_path / "geometry"
+    assert main(["geometry", "--robot", "kinematic_snake", "--grid", "9", "--out",
+                 str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "the kinematic model: no momentum, no sigma_rr" in printed
+    summary = json.loads((out / "geometry.json").read_text())
+    assert summary["model"] == "kinematic"
+    assert summary["figures"] == ["connection.png", "curvature.png"]  # no sigma
+    loop = summary["loop_check"]  # the small loop nets the curvature's flux, to O(eps)
+    assert loop["flux_relative_error"] < 1e-2 and loop["momentum_effect"]["xi_x"] == 0.0
+
+
+def test_the_kinematic_snake_is_stlc_off_its_singular_set_and_refused_on_it(capsys):
+    from rollerblader_ocp.controllability.robot import robot_report
+
+    # two shape rates span two directions, their bracket a third, degree 3 the rest: Chow
+    rep = robot_report(load_robot("kinematic_snake"), (0.5, 0.5), "kinematic", 3)
+    assert rep["rank_by_degree"] == [2, 3, 5] and rep["verdict"] == "STLC"
+    assert rep["driftless"] and "Chow" in rep["reason"]
+    # the default shape (straight, every axle parallel) is on the set: refused, not a crash
+    assert main(["controllability", "--robot", "kinematic_snake", "--model", "kinematic",
+                 "--degree", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --shape 0,0: shape (b1 = 0, " \
+        "b2 = 0) is on the kinematic model's singular set" in err, err

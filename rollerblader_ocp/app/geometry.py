@@ -1,4 +1,5 @@
-"""The ``geometry`` command: the reduced model's connection over a slice of shape space."""
+"""The ``geometry`` command: the reduced (or kinematic) model's connection over a slice of
+shape space."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from rollerblader_ocp.model import ReducedModel
 from rollerblader_ocp.model.geometry import (
     GROUP_NAMES,
     MASK_RADIUS,
+    ConnectionModel,
     GeometryField,
     ShapePath,
     ShapeSlice,
@@ -27,8 +29,9 @@ from rollerblader_ocp.model.geometry import (
     shape_space,
     show_singular_set,
 )
+from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.reduced import check_fiber, fiber_dimensions
+from rollerblader_ocp.model.reduced import fiber_dimensions, fiber_phrase
 from rollerblader_ocp.motion.holonomy import LoopCheck, ShapeLoop, check_loop
 from rollerblader_ocp.results import directory as results
 from rollerblader_ocp.robot.description import RobotDescription
@@ -69,29 +72,42 @@ LOOP_RADIUS = {"rad": 0.02, "m": 0.002}
 """Default radius of the small loop along an angle axis [rad] and a length axis [m]."""
 
 
-def geometry_model(robot: RobotDescription, limits: Limits | None = None) -> ReducedModel:
-    """The reduced model of ``robot``, or a one-line refusal naming what it lacks.
+def geometry_model(robot: RobotDescription, limits: Limits | None = None) -> ConnectionModel:
+    """The reduced model of ``robot`` (or, for three contacts, its kinematic model), or a
+    one-line refusal naming what it lacks.
 
     Raises
     ------
     InputError
-        The robot has no reduced model (a constrained fiber of dimension 1 from two
-        contacts) or fewer than two shape coordinates; the message names the robots in
-        ``robots/`` that have both.
+        The robot has neither a reduced model (a constrained fiber of generic dimension 1
+        from two contacts) nor a kinematic model of three contacts (generic dimension 0), or
+        fewer than two shape coordinates; the message names the robots in ``robots/`` that
+        have both.
     """
     full = MechanicalModel(robot)
-    dimension = min(fiber_dimensions(full))
-    if full.nk != 2 or dimension != 1:
-        lacks = (f"no reduced model ({full.nk} contact(s), constrained fiber of dimension "
-                 f"{dimension} over its joint bounds; the reduction needs two contacts and "
-                 "dimension 1)")
+    model = _connection_model(full)
+    if model is None:
+        lacks = (f"no reduced or kinematic connection ({full.nk} contact(s), "
+                 f"{fiber_phrase(full)}; the reduction needs two contacts and dimension 1, "
+                 "the kinematic connection three contacts and dimension 0)")
     elif len(robot.links) < 2:
         lacks = f"one shape coordinate ({robot.coordinates[0]}); a slice needs two"
     else:
+        return model
+    raise InputError(f"--robot {robot.name}: geometry needs a reduced or kinematic model and "
+                     f"two shape coordinates; {robot.name} has {lacks}; robots that have "
+                     f"both: {', '.join(geometry_robots(limits))}")
+
+
+def _connection_model(full: MechanicalModel) -> ConnectionModel | None:
+    """The reduced model (two contacts, generic fiber 1), the kinematic one (three contacts,
+    generic fiber 0), or None."""
+    dimension = min(fiber_dimensions(full))
+    if full.nk == 2 and dimension == 1:
         return ReducedModel(full)
-    raise InputError(f"--robot {robot.name}: geometry needs a reduced model and two shape "
-                     f"coordinates; {robot.name} has {lacks}; robots that have both: "
-                     f"{', '.join(geometry_robots(limits))}")
+    if full.nk == 3 and dimension == 0:
+        return KinematicModel(full)
+    return None
 
 
 def geometry_robots(limits: Limits | None = None) -> list[str]:
@@ -100,8 +116,7 @@ def geometry_robots(limits: Limits | None = None) -> list[str]:
     for name in named_robots():
         try:
             robot = load_robot(name, limits)
-            if len(robot.links) >= 2:
-                check_fiber(MechanicalModel(robot))
+            if len(robot.links) >= 2 and _connection_model(MechanicalModel(robot)) is not None:
                 names.append(name)
         except InputError:
             continue
@@ -228,14 +243,17 @@ def _result_paths(result_dirs: Sequence[Path], space: ShapeSpace) -> list[ShapeP
 
 def geometry_summary(field: GeometryField, check: LoopCheck, paths: Sequence[ShapePath],
                      target: Path, messages: Sequence[str],
-                     parameters: Mapping[str, float] | None = None) -> dict:
-    """``geometry.json``: the slice, the field extremes, the loop check, the overlays."""
+                     parameters: Mapping[str, float] | None = None,
+                     model: str = "reduced") -> dict:
+    """``geometry.json``: the slice, the field extremes, the loop check, the overlays;
+    ``model`` is ``"reduced"`` or ``"kinematic"`` (no momentum, no sigma)."""
     sl = field.slice
     finite = {name: field.F[k][np.isfinite(field.F[k])] for k, name in enumerate(GROUP_NAMES)}
     sign = field.sigma_sign
     return {
         "kind": "geometry",
         "robot": sl.space.robot,
+        "model": model,
         "slice": {"axes": list(sl.axes), "fixed": sl.fixed_values(),
                   "ranges": {a: list(r) for a, r in zip(sl.axes, sl.ranges, strict=True)},
                   "grid": sl.grid, "mask_radius": sl.mask_radius,
@@ -276,7 +294,8 @@ def geometry_report(
     result_dirs: Sequence[Path] = (), out: Path | None = None, force: bool = False,
     limits: Limits | None = None,
 ) -> GeometryReport:
-    """Sample a robot's reduced geometry over a slice of shape space and write its figures.
+    """Sample a robot's reduced (or kinematic) geometry over a slice of shape space and write
+    its figures.
 
     Parameters
     ----------
@@ -306,8 +325,8 @@ def geometry_report(
     Raises
     ------
     InputError
-        A robot without a reduced model, a bad slice or loop, a grid beyond the limit, an
-        unusable or foreign result directory or output location.
+        A robot without a reduced or kinematic connection, a bad slice or loop, a grid
+        beyond the limit, an unusable or foreign result directory or output location.
     ComputationError
         A loop integration failed.
     """
@@ -332,7 +351,8 @@ def geometry_report(
             field = sample(geometry, shape_slice)
             check = check_loop(reduced, geometry, small_loop)
         summary = geometry_summary(field, check, paths, target, messages,
-                                   dict(description.parameters))
+                                   dict(description.parameters),
+                                   "reduced" if isinstance(reduced, ReducedModel) else "kinematic")
         with console.captured():
             results.write_geometry(target, summary, field.as_dict(),
                                    _geometry_figures(field, paths, small_loop))

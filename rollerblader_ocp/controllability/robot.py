@@ -107,7 +107,7 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     ------
     InputError
         A shape of the wrong length, a model the robot does not have, a shape on the
-        reduced model's singular set, not an equilibrium.
+        reduced or kinematic model's singular set, not an equilibrium.
     """
     full = MechanicalModel(robot)
     shape = tuple(float(v) for v in shape)
@@ -149,6 +149,10 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     elif model == "kinematic":
         if velocity is not None:
             raise InputError("--velocity: the kinematic model has no velocity in its state")
+        try:
+            KinematicModel(full).check_regular(shape)
+        except InputError as exc:
+            raise InputError(f"--shape {','.join(f'{v:g}' for v in shape)}: {exc}") from None
         system = kinematic_robot_system(full)
         x0 = np.concatenate([np.zeros(3), shape])
     else:

@@ -152,10 +152,12 @@ def _legend(fig: Figure, field: GeometryField, paths: Sequence[ShapePath],
     (a0, a1), (b0, b1) = sl.ranges
     points = [p for p in sl.singular.points if a0 <= p[0] <= a1 and b0 <= p[1] <= b1]
     if points or sl.singular.curves:
+        label = (r"singular set: constraints on the body lose rank, $\det W_g = 0$"
+                 if field.kinematic else
+                 r"singular set: constraints on the body parallel, $\xi_Q = 0$")
         handles.append(Line2D([], [], color="red", marker="x" if points else None,
                               linestyle="none" if points else "-", markeredgewidth=2.2,
-                              label=r"singular set: constraints on the body parallel, "
-                                    r"$\xi_Q = 0$"))
+                              label=label))
     if field.mask.any():
         a, b = sl.axes
         units = sorted({sl.space.unit(a), sl.space.unit(b)})
@@ -170,6 +172,8 @@ def _slice_text(field: GeometryField) -> str:
     unit = field.slice.space.unit
     fixed = ", ".join(f"{_tex(n)} = {v:g} {unit(n)}" for n, v in field.slice.fixed_values()
                       .items())
+    if not fixed:
+        return f"{field.slice.space.robot}: the whole shape space, the paths drawn in it"
     return (f"{field.slice.space.robot}, slice {fixed}; paths projected onto it (their other "
             "coordinates vary)")
 
@@ -223,8 +227,9 @@ def plot_connection(field: GeometryField, paths: Sequence[ShapePath] = (),
         fig.colorbar(mesh, ax=ax, shrink=0.8, label=f"length [{units}]")
         ax.set_title(rf"${tex(name)}$: $(-A_{{{SUB[name]}, {tex(a)}}}, "
                      rf"-A_{{{SUB[name]}, {tex(b)}}})$", fontsize="medium")
-    fig.suptitle(r"Connection of eq. (15) at $p = 0$: $\xi = -A(r)\,\dot r$ restricted to the "
-                 f"slice\n{_slice_text(field)}", fontsize="medium")
+    what = (r"Kinematic connection (no momentum): $\xi = -A(r)\,\dot r$" if field.kinematic
+            else r"Connection of eq. (15) at $p = 0$: $\xi = -A(r)\,\dot r$")
+    fig.suptitle(f"{what} restricted to the slice\n{_slice_text(field)}", fontsize="medium")
     _legend(fig, field, paths, [Line2D([], [], color="k", marker=r"$\rightarrow$",
                                        markersize=10, linestyle="none",
                                        label="direction of fastest growth of the component")])
@@ -304,7 +309,8 @@ def plot_curvature(field: GeometryField, paths: Sequence[ShapePath] = (),
     if loop is not None:
         extra.append(Line2D([], [], color="k", marker="o", markerfacecolor="none",
                             linestyle="none", label="small-loop check (geometry.json)"))
-    fig.suptitle(r"Constraint curvature ($\omega = -A$, $p = 0$): a small counterclockwise "
+    omega = r"$\omega = -A$" if field.kinematic else r"$\omega = -A$, $p = 0$"
+    fig.suptitle(rf"Constraint curvature ({omega}): a small counterclockwise "
                  r"loop nets $\iint F\,da\,db$ (symmetric log colour scale)"
                  f"\n{_slice_text(field)}", fontsize="medium")
     _legend(fig, field, paths, extra)
@@ -387,11 +393,14 @@ def plot_sigma(field: GeometryField, paths: Sequence[ShapePath] = (),
 
 def write_geometry_figures(field: GeometryField, paths: Sequence[ShapePath], loop,
                            outdir: str | Path) -> list[Path]:
-    """Write ``connection.png``, ``curvature.png`` and ``sigma.png`` into ``outdir``."""
+    """Write ``connection.png``, ``curvature.png`` and ``sigma.png`` into ``outdir`` (no
+    ``sigma.png`` for a kinematic model, which has no momentum: its sigma is NaN)."""
     outdir = Path(outdir)
     files = [outdir / f"{name}.png" for name in FIGURE_NAMES]
     plot_connection(field, paths, files[0])
     plot_curvature(field, paths, loop, files[1])
+    if not np.isfinite(field.sigma).any():
+        return files[:2]
     plot_sigma(field, paths, files[2])
     return files
 

@@ -1,4 +1,4 @@
-"""The geometry of the reduced model over a 2-D slice of shape space.
+"""The geometry of the reduced (or kinematic) model over a 2-D slice of shape space.
 
 Locomotion is read off a reduced model through its geometry: the nonholonomic connection
 ``A(r)`` of eq. (15) as vector fields over shape space, the constraint curvature of the
@@ -14,8 +14,10 @@ xi_y)`` and ``w = xi_theta`` (eq. 5), the pose evolves by ``g' = g hat(xi)`` (th
 reconstruction of :func:`rollerblader_ocp.core.se2.world_velocity`), and at ``p = 0`` eq. (15)
 reads ``xi = omega_a adot + omega_b bdot`` with ``omega = -A`` restricted to the slice axes
 ``(a, b)``.  Any robot with a reduced model (a constrained fiber of dimension 1) and at least
-two shape coordinates has this geometry (:func:`shape_space`); its singular set is found
-from the model (:func:`find_singular_set`), never written down per robot.
+two shape coordinates has this geometry (:func:`shape_space`); so has a robot with a
+kinematic model of three contacts (a generic fiber of dimension 0: the kinematic snake),
+``xi = -A(r) rdot`` with no momentum and no ``sigma_rr`` (its fields are NaN).  The singular
+set is found from the model (:func:`find_singular_set`), never written down per robot.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.layout import XI
+from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.reduced import ReducedModel
 from rollerblader_ocp.model.velocities import sample_shapes
 from rollerblader_ocp.robot.description import check_coordinate, coordinate_domain
@@ -62,6 +65,10 @@ SEARCH_SAMPLES = (41, 201)
 
 GROUP_NAMES = XI.names
 """The group directions, in the order of the field components."""
+
+ConnectionModel = ReducedModel | KinematicModel
+"""A model with a connection over shape space: the reduced model (``xi = -A rdot + I~^-1 p``)
+or the kinematic model of three contacts (``xi = -A rdot``)."""
 
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 """The rotation by +pi/2, ``hat(w) = w J`` for a rotation rate ``w``."""
@@ -133,7 +140,7 @@ def _number(value, what: str) -> float:
     return float(value)
 
 
-def shape_names(reduced: ReducedModel) -> tuple[str, ...]:
+def shape_names(reduced: ConnectionModel) -> tuple[str, ...]:
     """The reduced model's shape coordinates ``r``, by the names of its model's layout."""
     names = reduced.full.layout.names
     return tuple(names[i] for i in reduced.full.shape_index)
@@ -204,7 +211,7 @@ class ShapeSpace:
         return self.defaults[self.names.index(name)]
 
 
-def shape_space(reduced: ReducedModel) -> ShapeSpace:
+def shape_space(reduced: ConnectionModel) -> ShapeSpace:
     """The :class:`ShapeSpace` of a reduced model built from a robot description.
 
     Notes
@@ -236,13 +243,13 @@ def shape_space(reduced: ReducedModel) -> ShapeSpace:
     return ShapeSpace(robot.name, names, units, bounds, defaults, axes)
 
 
-def _model_axes(reduced: ReducedModel, names, bounds) -> tuple[str, str]:
+def _model_axes(reduced: ConnectionModel, names, bounds) -> tuple[str, str]:
     """The two coordinates the fiber (then the connection) depends on most directly."""
     r = reduced.r
     widths = np.array([hi - lo for lo, hi in bounds])
     samples = sample_shapes(list(bounds), 24)
     groups = []
-    for expr in (reduced.a_e, reduced.A):
+    for expr in (reduced.singular_form, reduced.A):
         fn = ca.Function("dep", [r], [ca.vec(expr), ca.jacobian(ca.vec(expr), r)])
         size, slope = 0.0, np.zeros(len(names))
         for point in samples:
@@ -326,13 +333,13 @@ def _search_box(shape_slice: ShapeSlice, widen: float) -> np.ndarray:
     return np.array(box)
 
 
-def singularity_scale(reduced: ReducedModel, space: ShapeSpace) -> float:
+def singularity_scale(reduced: ConnectionModel, space: ShapeSpace) -> float:
     """The typical size of ``|xi_Q|`` over the joint bounds (the median of a sample)."""
     values = [float(reduced.singularity_measure(r)) for r in sample_shapes(list(space.bounds), 32)]
     return float(np.median(values)) or 1.0
 
 
-def find_singular_set(reduced: ReducedModel, shape_slice: ShapeSlice,
+def find_singular_set(reduced: ConnectionModel, shape_slice: ShapeSlice,
                       box: np.ndarray | None = None) -> SingularSet:
     """Locate the reduced model's singular set in a slice, from the model.
 
@@ -371,7 +378,8 @@ def find_singular_set(reduced: ReducedModel, shape_slice: ShapeSlice,
     """
     ia, ib = (shape_slice.space.names.index(n) for n in shape_slice.axes)
     r = reduced.r
-    fn = ca.Function("xi_Q_slice", [r], [reduced.a_e, ca.jacobian(reduced.a_e, r)[:, [ia, ib]]])
+    form = reduced.singular_form
+    fn = ca.Function("singular_slice", [r], [form, ca.jacobian(form, r)[:, [ia, ib]]])
     box = _search_box(shape_slice, shape_slice.mask_radius) if box is None else np.asarray(box)
     widths = box[:, 1] - box[:, 0]
     scale = singularity_scale(reduced, shape_slice.space)
@@ -382,8 +390,8 @@ def find_singular_set(reduced: ReducedModel, shape_slice: ShapeSlice,
     measure = np.sqrt(np.sum(values * values, axis=0)).reshape(n, n)
     if float(measure.max()) <= SINGULAR_TOL * scale:
         fixed = ", ".join(f"{k} = {v:g}" for k, v in shape_slice.fixed_values().items())
-        raise InputError(f"fix {fixed}: the whole slice lies on the reduced model's singular "
-                         "set (the contacts' constraints on the body are parallel)")
+        raise InputError(f"fix {fixed}: the whole slice lies on the model's singular set (the "
+                         "contacts' constraints on the body lose rank there)")
     padded = np.pad(measure, 1, constant_values=np.inf)
     neighbours = np.stack([padded[1 + dj:n + 1 + dj, 1 + di:n + 1 + di]
                            for dj in (-1, 0, 1) for di in (-1, 0, 1) if dj or di])
@@ -421,7 +429,7 @@ def find_singular_set(reduced: ReducedModel, shape_slice: ShapeSlice,
                 for c in curves):
             continue
         sv = np.linalg.svd(jac * widths, compute_uv=False)
-        if sv[0] == 0.0 or sv[1] > 1e-6 * sv[0]:
+        if sv[0] == 0.0 or (sv.size > 1 and sv[1] > 1e-6 * sv[0]):  # a scalar form: a curve
             points.append(z)
         else:
             curves.append(_trace(z, evaluate, refine, box, h, scale))
@@ -539,7 +547,7 @@ class ShapeSlice:
         """Positions of the two axes in ``r``."""
         return self.space.names.index(self.axes[0]), self.space.names.index(self.axes[1])
 
-    def located(self, reduced: ReducedModel) -> ShapeSlice:
+    def located(self, reduced: ConnectionModel) -> ShapeSlice:
         """This slice with its :class:`SingularSet` found from ``reduced``
         (:func:`find_singular_set`)."""
         return replace(self, singular=find_singular_set(reduced, self))
@@ -592,7 +600,7 @@ def _checked_range(space: ShapeSpace, axis: str, rng) -> tuple[float, float]:
     return lo, hi
 
 
-def show_singular_set(reduced: ReducedModel, shape_slice: ShapeSlice,
+def show_singular_set(reduced: ConnectionModel, shape_slice: ShapeSlice,
                       free: tuple[bool, bool] = (True, True)) -> ShapeSlice:
     """Widen default ranges so that the slice shows its singular set, then locate it.
 
@@ -703,7 +711,7 @@ class SliceGeometry:
     Both derivatives are CasADi Jacobians of the symbolic connection.
     """
 
-    def __init__(self, reduced: ReducedModel, axes: tuple[str, str]) -> None:
+    def __init__(self, reduced: ConnectionModel, axes: tuple[str, str]) -> None:
         self.reduced = reduced
         self.axes = tuple(axes)
         names = shape_names(reduced)
@@ -715,9 +723,11 @@ class SliceGeometry:
                         - ca.jacobian(self.omega_a, r)[:, ib])
         self.bracket = se2_bracket(self.omega_a, self.omega_b)
         self.F = self.d_omega + self.bracket
-        sigma = reduced.sigma_rr
-        self.sigma_ab = ca.vertcat(ca.horzcat(sigma[ia, ia], sigma[ia, ib]),
-                                   ca.horzcat(sigma[ib, ia], sigma[ib, ib]))
+        self.sigma_ab = None  # a kinematic model has no momentum
+        if isinstance(reduced, ReducedModel):
+            sigma = reduced.sigma_rr
+            self.sigma_ab = ca.vertcat(ca.horzcat(sigma[ia, ia], sigma[ia, ib]),
+                                       ca.horzcat(sigma[ib, ia], sigma[ib, ib]))
 
     @cached_property
     def forms(self) -> ca.Function:
@@ -734,7 +744,11 @@ class SliceGeometry:
 
     @cached_property
     def sigma_block(self) -> ca.Function:
-        """``(r) -> sigma_ab``: the 2 x 2 block of ``sigma_rr`` on the slice axes."""
+        """``(r) -> sigma_ab``: the 2 x 2 block of ``sigma_rr`` on the slice axes (NaN for a
+        kinematic model)."""
+        if self.sigma_ab is None:
+            return ca.Function("slice_sigma", [self.reduced.r], [ca.DM.nan(2, 2)], ["r"],
+                               ["sigma_ab"])
         return ca.Function("slice_sigma", [self.reduced.r], [self.sigma_ab], ["r"],
                            ["sigma_ab"])
 
@@ -788,6 +802,8 @@ class GeometryField:
         :data:`MIN_MASK`) of the singular set.
     distance : (grid, grid) array
         The distance to the singular set, in the slice's own coordinates.
+    kinematic : bool
+        Whether the fields are a kinematic model's (no momentum: ``sigma`` is NaN).
     """
 
     slice: ShapeSlice
@@ -801,6 +817,7 @@ class GeometryField:
     sigma: np.ndarray
     mask: np.ndarray
     distance: np.ndarray
+    kinematic: bool = False
 
     @property
     def sigma_trace(self) -> np.ndarray:
@@ -900,7 +917,7 @@ def sample(geometry: SliceGeometry, shape_slice: ShapeSlice) -> GeometryField:
         blocks = np.zeros((2, 2, 0))
     sigma = on_grid(blocks.reshape(4, -1)).reshape(2, 2, n, n)
     return GeometryField(shape_slice, a, b, *(on_grid(v) for v in (*forms, *curv)), sigma,
-                         mask, distance)
+                         mask, distance, geometry.sigma_ab is None)
 
 
 __all__ = [

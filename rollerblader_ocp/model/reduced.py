@@ -369,6 +369,12 @@ class ReducedModel:
             return f.u
         return ca.mtimes(S_r.T, f.u)
 
+    @property
+    def singular_form(self) -> ca.SX:
+        """``xi_Q(r)`` at the identity: it vanishes exactly on the singular set (the geometry
+        locates the set from it)."""
+        return self.a_e
+
     @cached_property
     def singularity_measure(self) -> ca.Function:
         """``(r) -> |xi_Q|``: zero exactly on the singular set sin(gamma1) = sin(gamma2) = 0."""

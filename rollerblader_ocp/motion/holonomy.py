@@ -14,7 +14,8 @@ with a smooth time law.  Three routes give the net pose (as exponential coordina
   from rest ``p = 0``, so that the momentum builds up by eq. (16).
 
 :func:`momentum_leading_order` is the ``O(eps^2)`` closed form of what the momentum adds
-(docs/geometry.md).
+(docs/geometry.md).  A kinematic model (three contacts, no momentum) has no driven route of
+its own: its driven holonomy is the kinematic one and the momentum adds nothing.
 """
 
 from __future__ import annotations
@@ -29,7 +30,13 @@ from rollerblader_ocp.core.errors import ComputationError, InputError, shown
 from rollerblader_ocp.core.integrators import cvodes
 from rollerblader_ocp.core.layout import XI
 from rollerblader_ocp.core.quadrature import gauss_panels
-from rollerblader_ocp.model.geometry import MIN_GRID, ShapeSlice, SliceGeometry, se2_log
+from rollerblader_ocp.model.geometry import (
+    MIN_GRID,
+    ConnectionModel,
+    ShapeSlice,
+    SliceGeometry,
+    se2_log,
+)
 from rollerblader_ocp.model.reduced import ReducedModel
 
 TIME_LAWS = ("smooth", "uniform")
@@ -175,7 +182,7 @@ def _integrate(rhs: ca.SX, t: ca.SX, x: ca.SX, period: float, size: int) -> np.n
     return xf
 
 
-def kinematic_holonomy(reduced: ReducedModel, loop: ShapeLoop) -> LoopMotion:
+def kinematic_holonomy(reduced: ConnectionModel, loop: ShapeLoop) -> LoopMotion:
     """One traversal with the momentum held at ``p = 0``: ``g' = g hat(-A(r) rdot)``.
 
     Returns
@@ -196,12 +203,15 @@ def kinematic_holonomy(reduced: ReducedModel, loop: ShapeLoop) -> LoopMotion:
     """
     t, g = ca.SX.sym("t"), ca.SX.sym("g", 3)
     r, rdot = loop.shape(t)
-    xi = reduced.body_velocity(r, rdot, 0.0)
-    pose = _integrate(reduced.reconstruction(g, xi), t, g, loop.period, 3)
+    if isinstance(reduced, ReducedModel):
+        gdot = reduced.reconstruction(g, reduced.body_velocity(r, rdot, 0.0))
+    else:  # the kinematic model: xi = -A(r) rdot, eq. (5)
+        gdot = reduced.driven_ode(g, r, rdot)[0]
+    pose = _integrate(gdot, t, g, loop.period, 3)
     return LoopMotion(tuple(pose), tuple(se2_log(pose)), 0.0)
 
 
-def driven_holonomy(reduced: ReducedModel, loop: ShapeLoop) -> LoopMotion:
+def driven_holonomy(reduced: ConnectionModel, loop: ShapeLoop) -> LoopMotion:
     """One traversal of the reduced dynamics with the shape prescribed, from ``p = 0``.
 
     Notes
@@ -211,6 +221,8 @@ def driven_holonomy(reduced: ReducedModel, loop: ShapeLoop) -> LoopMotion:
     with the dissipation terms when the model has ``c_roll > 0``) and eq. (5), from
     ``(g, p) = (e, 0)``, tolerance :data:`INTEGRATION_TOL`.
     """
+    if not isinstance(reduced, ReducedModel):
+        return kinematic_holonomy(reduced, loop)  # no momentum to build up
     t, z = ca.SX.sym("t"), ca.SX.sym("z", 4)
     r, rdot = loop.shape(t)
     out = _integrate(reduced.driven_ode(z, r, rdot), t, z, loop.period, 4)
@@ -239,7 +251,7 @@ def curvature_flux(geometry: SliceGeometry, loop: ShapeLoop,
     return F @ weights
 
 
-def momentum_leading_order(reduced: ReducedModel, loop: ShapeLoop,
+def momentum_leading_order(reduced: ConnectionModel, loop: ShapeLoop,
                            nodes: int = 400) -> tuple[float, np.ndarray]:
     """The ``O(eps^2)`` momentum of one traversal and the displacement it adds.
 
@@ -255,6 +267,8 @@ def momentum_leading_order(reduced: ReducedModel, loop: ShapeLoop,
     ``p = O(eps^2)`` while ``rdot = O(eps)``, so ``p sigma_pr rdot`` and the variation of
     ``sigma_rr`` and ``I~^{-1}`` over the loop only enter at ``O(eps^3)``.
     """
+    if not isinstance(reduced, ReducedModel):
+        return 0.0, np.zeros(3)  # a kinematic model has no momentum
     t = np.linspace(0.0, loop.period, nodes + 1)
     s, sdot = loop.phase(t)
     ia, ib = loop.shape_slice.index
@@ -347,7 +361,7 @@ class LoopCheck:
         }
 
 
-def check_loop(reduced: ReducedModel, geometry: SliceGeometry, loop: ShapeLoop) -> LoopCheck:
+def check_loop(reduced: ConnectionModel, geometry: SliceGeometry, loop: ShapeLoop) -> LoopCheck:
     """Every route around ``loop`` and its variants (slower, uniform time law, clockwise).
 
     Raises

@@ -26,7 +26,8 @@ OCP_PROBLEMS := forward_gait rotary_gait sideways point_to_point forward_paper_c
                 fast_point_to_point keep_out
 
 ROBOT_SIMULATIONS := snakeboard_drive snakeboard_quadrature sleigh_coast sleigh_rotor_spin roller_racer_swing \
-                     roller_walker_skate trailer_stroke wheeled_skater_stroke three_skate_wave
+                     roller_walker_skate trailer_stroke wheeled_skater_stroke three_skate_wave \
+                     kinematic_snake_circle
 ROBOT_PROBLEMS := snakeboard_forward roller_walker_forward trailer_forward roller_racer_forward \
                   wheeled_skater_forward three_skate_forward snakeboard_keep_out
 # Steady periodic gaits, solved with --periods 4 (after ROBOT_PROBLEMS: their warm starts)
@@ -46,6 +47,8 @@ results: $(STAMP)
 	  --result results/periodic_rotary > /dev/null || failed="$$failed geometry"; \
 	$(VENV)/bin/rollerblader-ocp geometry --robot snakeboard \
 	  --out results/geometry_snakeboard > /dev/null || failed="$$failed geometry_snakeboard"; \
+	$(VENV)/bin/rollerblader-ocp geometry --robot kinematic_snake \
+	  --out results/geometry_kinematic_snake > /dev/null || failed="$$failed geometry_kinematic_snake"; \
 	if [ -n "$$failed" ]; then echo "not solved and verified:$$failed"; exit 1; fi
 
 # One report, a section per robot: the paper's robot first, then each description.
@@ -71,8 +74,10 @@ controllability: $(STAMP)
 	  --shape=0.3,0.125,-0.3,0.125,0 --out $$tmp/8.md > /dev/null && \
 	$(VENV)/bin/rollerblader-ocp controllability --robot wheeled_skater --degree 6 \
 	  --shape 0,0.15 --out $$tmp/9.md > /dev/null && \
+	$(VENV)/bin/rollerblader-ocp controllability --robot kinematic_snake --model kinematic \
+	  --degree 3 --shape 0.5,0.5 --out $$tmp/10.md > /dev/null && \
 	cat $$tmp/1.md $$tmp/2.md $$tmp/3.md $$tmp/4.md $$tmp/5.md $$tmp/6.md $$tmp/7.md \
-	  $$tmp/8.md $$tmp/9.md > results/controllability.md && \
+	  $$tmp/8.md $$tmp/9.md $$tmp/10.md > results/controllability.md && \
 	rm -r $$tmp
 
 sweeps: $(STAMP)

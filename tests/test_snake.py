@@ -293,3 +293,20 @@ def test_the_kinematic_snake_is_stlc_off_its_singular_set_and_refused_on_it(caps
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --shape 0,0: shape (b1 = 0, " \
         "b2 = 0) is on the kinematic model's singular set" in err, err
+
+
+@pytest.mark.parametrize("route", ["kinematic", "full"])
+def test_a_gait_that_starts_straight_starts_on_the_set_with_the_limit_velocity(route):
+    # b1 = b2 = 0.5 sin(2 pi t): straight (every axle parallel) at t = 0, 0.5 and 1, where
+    # b1' = b2' (GSP's a1' + a2' = 0), so xi has a limit there, as the paper's robot's start
+    from rollerblader_ocp.motion.gait import Channel, Gait
+    from rollerblader_ocp.motion.simulation import SimulationProblem
+
+    gait = Gait(("b1", "b2"), (Channel(0.0, 0.5, 1.0, 0.0), Channel(0.0, 0.5, 1.0, 0.0)))
+    problem = SimulationProblem("bend", gait, 1.0, robot=load_robot("kinematic_snake"),
+                                route=route, xi0=(None,) * 3 if route == "full" else (0.0,) * 3)
+    result = simulate(problem)
+    assert [t for t, _ in result.crossings] == pytest.approx([0.0, 0.5, 1.0], abs=1e-12)
+    # GSP's limit at the start: xi -> -A(a) a' = (0, 0, -pi/2) as a1 = -a2 -> 0
+    assert np.max(np.abs(result.xi[0] - [0.0, 0.0, -math.pi / 2])) < 1e-9
+    assert np.max(np.abs(result.g[-1])) < 1e-12  # a reciprocal gait nets nothing

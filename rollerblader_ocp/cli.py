@@ -73,7 +73,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
     _overrides(sim)
     _common(sim, "result directory (default results/<name>)")
-    sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
+    sim.add_argument("--steps-per-second", type=int, default=None, help=argparse.SUPPRESS)
     sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
     sol.add_argument("problem", metavar="NAME_OR_FILE")
     _overrides(sol)

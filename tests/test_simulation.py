@@ -233,3 +233,28 @@ def test_a_diverging_motion_ends_the_re_simulation():
     assert Z.shape == (11, 1)
     assert np.isfinite(Z[:5]).all() and np.isnan(Z[6:]).all()
     np.testing.assert_allclose(Z[1, 0], np.exp(4.0), rtol=1e-5)
+
+
+def test_simulation_accuracy_is_a_key_of_the_file_for_every_route():
+    """[simulation] steps_per_second (fixed steps) and tolerance (CVODES routes): the
+    defaults keep the committed results; a tighter tolerance moves the sleigh's final pose
+    by no more than the default's own error (1e-10 local, ~1e-8 over its coast)."""
+    from rollerblader_ocp.core.errors import InputError
+    from rollerblader_ocp.core.limits import Limits
+    from rollerblader_ocp.inputs import problem_file as pf
+
+    def load(name, *items):
+        return pf.load_simulation(pf.resolve(name, Limits(), overrides=list(items)), Limits())
+
+    base = load("sleigh_coast")
+    assert (base.steps_per_second, base.tolerance) == (1000, 1e-10)
+    tight = load("sleigh_coast", "simulation.tolerance=1e-13")
+    a, b = simulate(base), simulate(tight)
+    gap = float(np.max(np.abs(a.trajectory.q[-1, :3] - b.trajectory.q[-1, :3])))
+    assert 1e-12 < gap < 1e-7
+    coarse = load("paper_forward", "simulation.steps_per_second=250")
+    assert simulate(coarse).trajectory.n == 251
+    for item in ("simulation.tolerance=1e-3", "simulation.steps_per_second=0",
+                 "simulation.tolerance='tight'"):
+        with pytest.raises(InputError, match=r"key 'simulation\.(tolerance|steps_per_second)'"):
+            load("sleigh_coast", item)

@@ -47,6 +47,7 @@ def simulation_summary(result: SimulationResult, source: problem_file.ProblemSou
         "max_constraint_residual": float(np.max(traj.constraint_residual())),
         "kinetic_energy": [float(traj.kinetic_energy()[0]), float(traj.kinetic_energy()[-1])],
         "steps": traj.n - 1, "parameters": dict(prob.robot.parameters),
+        **({"tolerance": prob.tolerance} if prob.route != "reduced" else {}),
         "casadi_version": results.software_versions()["casadi"],
     }
     if result.p is not None:
@@ -64,7 +65,7 @@ def simulation_summary(result: SimulationResult, source: problem_file.ProblemSou
 
 def simulate_problem(
     problem: str, *, duration: float | None = None, out: Path | None = None,
-    force: bool = False, steps_per_second: int = STEPS_PER_SECOND,
+    force: bool = False, steps_per_second: int | None = None,
     limits: Limits | None = None, overrides: Sequence[str] = (),
 ) -> SimulationReport:
     """Simulate a gait file (shape driven by eq. 23) and write its result directory.
@@ -79,8 +80,9 @@ def simulate_problem(
         Result directory (default ``results/<name>``).
     force : bool
         Replace ``out`` even if it is not a result of this tool.
-    steps_per_second : int
-        Fixed integration steps per second.
+    steps_per_second : int, optional
+        Fixed integration steps per second (default the file's ``[simulation]
+        steps_per_second``, 1000).
     limits : Limits, optional
         Size limits checked before anything is built (default :class:`Limits`()).
     overrides : sequence of str
@@ -103,7 +105,9 @@ def simulate_problem(
             gait_problem = problem_file.load_simulation(source, limits)
         if duration is not None:
             gait_problem = _with_duration(gait_problem, duration)
-        if isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
+        if steps_per_second is None:
+            steps_per_second = gait_problem.steps_per_second  # [simulation] steps_per_second
+        elif isinstance(steps_per_second, bool) or not isinstance(steps_per_second, int) \
                 or steps_per_second < 1:
             raise InputError(f"--steps-per-second: expected an integer >= 1, "
                              f"got {steps_per_second!r}")

@@ -90,6 +90,8 @@ def simulation_problem(name: str, path: Path, data: dict, robot: RobotDescriptio
         raise sim.fail("route", f"a route robot {robot.name!r} has: the {route} route needs "
                        f"{need}, it has {contacts} (the full route exists for every robot)",
                        route)
+    steps = sim.integer("steps_per_second", DEFAULT_STEPS_PER_SECOND)
+    tolerance = sim.number("tolerance", 1e-10, lo=1e-14, hi=1e-6)
     sim.finish()
     init = root.table("initial", required=False) or Table(path, {}, "initial.")
     g0 = tuple(init.number(k, 0.0) for k in POSE_NAMES)
@@ -102,7 +104,8 @@ def simulation_problem(name: str, path: Path, data: dict, robot: RobotDescriptio
     root.table("joint_bounds", required=False)  # likewise
     root.finish()
     try:
-        return SimulationProblem(name, gait, duration, g0, p0, robot, route, xi0, undriven)
+        return SimulationProblem(name, gait, duration, g0, p0, robot, route, xi0, undriven,
+                                 steps, tolerance)
     except InputError as exc:
         raise ProblemFileError(f"{path}: {exc}") from None
 

@@ -11,9 +11,10 @@ the constraints' singular set along a driven shape path.
   too, by the shape-velocity constraints.
 
 Both are integrated by CVODES (:func:`~rollerblader_ocp.core.integrators.cvodes`) to
-:data:`TOLERANCE` and sampled on the output grid, except where a driven shape path (every
-joint driven, three contacts) crosses the constraints' singular set (the kinematic snake's
-``b1 + b2 = 0``).  There ``xi = -A(r) rdot`` reads 0/0 with a finite limit (the crossing is
+:data:`TOLERANCE` (``[simulation] tolerance``) and sampled on the output grid, except where
+a driven shape path (every joint driven, three contacts) crosses the constraints' singular
+set (the kinematic snake's ``b1 + b2 = 0``).  There ``xi = -A(r) rdot`` reads 0/0 with a
+finite limit (the crossing is
 *removable*, :func:`~rollerblader_ocp.motion.simulation.simulate` checks it), and:
 
 * the kinematic route takes the reduced route's fixed Gauss-Legendre steps
@@ -215,9 +216,11 @@ def limit_velocities(xi: np.ndarray, g: np.ndarray, K: np.ndarray, on_set: np.nd
     return xi
 
 
-def integrate(name: str, x: ca.SX, t: ca.SX, rhs: ca.SX, x0, grid: np.ndarray) -> np.ndarray:
-    """``x`` on ``grid`` by CVODES from ``x0`` at ``grid[0] = 0``."""
-    F = cvodes(name, {"x": x, "t": t, "ode": rhs}, grid[1:], TOLERANCE, 100000)
+def integrate(name: str, x: ca.SX, t: ca.SX, rhs: ca.SX, x0, grid: np.ndarray,
+              tolerance: float = TOLERANCE) -> np.ndarray:
+    """``x`` on ``grid`` by CVODES (relative and absolute ``tolerance``) from ``x0`` at
+    ``grid[0] = 0``."""
+    F = cvodes(name, {"x": x, "t": t, "ode": rhs}, grid[1:], tolerance, 100000)
     try:
         out = np.asarray(F(x0=ca.DM(x0))["xf"], dtype=float).T
     except RuntimeError as exc:
@@ -266,7 +269,8 @@ def kinematic_route(model: MechanicalModel, problem, grid: np.ndarray, crossings
     r = merge(model, r_f, z[3:], index)
     gdot, rdot_s = kinematic.driven_ode(z[:3], r, rdot_f)
     z0 = [*problem.g0, *(u[1] for u in problem.undriven)]
-    Z = integrate("kinematic_route", z, t, ca.vertcat(gdot, rdot_s), z0, grid)
+    Z = integrate("kinematic_route", z, t, ca.vertcat(gdot, rdot_s), z0, grid,
+                  problem.tolerance)
     rs_f, rdots_f, _ = problem.gait.evaluate(grid)
     rs = merge(model, rs_f, Z[:, 3:], index)
     xi = np.asarray(kinematic.body_velocity.map(len(grid))(rs.T, rdots_f.T), dtype=float).T
@@ -336,7 +340,7 @@ def full_route(model: MechanicalModel, problem, grid: np.ndarray, crossings=()):
     acc = model.driven_dynamics(tuple(3 + i for i in index))(q, qdot, rddot_d)[0]
     rhs, x0 = ca.vertcat(x[nu:], acc), np.r_[q0[unknown], qdot0[unknown]]
     X = _bridged(model, problem, (x, t, rhs), x0, grid, crossings) if crossings else \
-        integrate("full_route", x, t, rhs, x0, grid)
+        integrate("full_route", x, t, rhs, x0, grid, problem.tolerance)
     rs_d, rdots_d, _ = problem.gait.evaluate(grid)
     r = merge(model, rs_d, X[:, 3:nu], index)
     rdot = merge(model, rdots_d, X[:, nu + 3:], index)
@@ -380,7 +384,7 @@ def _bridged(model: MechanicalModel, problem, ode, x0, grid: np.ndarray, crossin
         if a > start:
             shifted = ca.substitute(rhs, t, t + float(grid[start]))
             X[start:a + 1] = integrate("full_route", x, t, shifted, X[start],
-                                       grid[start:a + 1] - grid[start])
+                                       grid[start:a + 1] - grid[start], problem.tolerance)
         if b is None:
             break
         sub = grid[a:b + 1]

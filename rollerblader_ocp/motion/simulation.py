@@ -80,6 +80,12 @@ class SimulationProblem:
     undriven : tuple of (str, float, float or None)
         The coordinates the gait does not drive, in link order, each with its initial
         value and (full route) initial rate, ``None`` to solve it from the constraints.
+    steps_per_second : int
+        Gauss-Legendre steps per second (reduced route, and the kinematic route through a
+        crossing); output samples per second on the CVODES routes (default 1000).
+    tolerance : float
+        CVODES relative and absolute tolerance of the full and kinematic routes (default
+        1e-10, from 1e-14 to 1e-6).
 
     Raises
     ------
@@ -99,8 +105,15 @@ class SimulationProblem:
     route: str = "reduced"
     xi0: tuple[float | None, float | None, float | None] = (0.0, 0.0, 0.0)
     undriven: tuple[tuple[str, float, float | None], ...] = ()
+    steps_per_second: int = 1000
+    tolerance: float = 1e-10
 
     def __post_init__(self) -> None:
+        sps, tol = self.steps_per_second, self.tolerance
+        if isinstance(sps, bool) or not isinstance(sps, int) or sps < 1:
+            raise InputError(f"steps_per_second must be an integer >= 1, got {shown(sps)}")
+        if isinstance(tol, bool) or not isinstance(tol, int | float) or not 1e-14 <= tol <= 1e-6:
+            raise InputError(f"tolerance must be a number in [1e-14, 1e-6], got {shown(tol)}")
         if not (isinstance(self.duration, int | float) and math.isfinite(self.duration)
                 and self.duration > 0.0):
             raise InputError(f"duration must be finite and > 0, got {shown(self.duration)}")
@@ -205,16 +218,18 @@ class SimulationResult:
         return out
 
 
-def simulate(problem: SimulationProblem, steps_per_second: int = 1000) -> SimulationResult:
+def simulate(problem: SimulationProblem, steps_per_second: int | None = None
+             ) -> SimulationResult:
     """Integrate the body's motion under the prescribed shape (see the module notes).
 
     Parameters
     ----------
     problem : SimulationProblem
         What to simulate.
-    steps_per_second : int
+    steps_per_second : int, optional
         Gauss-Legendre steps per second on the reduced route; output samples per second on
-        the others (CVODES chooses its own steps within).
+        the others (CVODES chooses its own steps within); default
+        ``problem.steps_per_second``.
 
     Raises
     ------
@@ -229,6 +244,7 @@ def simulate(problem: SimulationProblem, steps_per_second: int = 1000) -> Simula
         singular set (its crossings are integrated through only with every joint driven).
     """
     model = model_of(problem.robot)
+    steps_per_second = steps_per_second or problem.steps_per_second
     n = max(1, int(math.ceil(problem.duration * steps_per_second)))
     grid = np.linspace(0.0, problem.duration, n + 1)
     if problem.route == "reduced":

@@ -516,9 +516,11 @@ def _cmd_plan(args, limits: Limits) -> int:
     seq = " -> ".join(p["name"] for p in s["primitives"])
     print(f"{s['name']}: {len(s['primitives'])} primitives ({seq}); "
           f"{s['search']['expanded']} nodes expanded in {s['search']['seconds']:.2f} s")
-    print(f"  composed: effort {c['effort']:.6g} over {c['duration_s']:.3g} s, end "
-          f"{max(abs(v) for v in c['displacement_error']):.3g} from the goal, re-simulated "
-          + ("verified" if c["verified"] else f"off by {c['final_pose_error']:.3g}"))
+    ex, ey, eth = c["displacement_error"]
+    print(f"  composed: effort {c['effort']:.6g} over {c['duration_s']:.3g} s, ends "
+          f"{math.hypot(ex, ey):.3g} m and {abs(eth):.3g} rad from the goal; re-simulated as a "
+          "whole, " + ("verified" if c["verified"]
+                       else f"NOT verified (pose error {c['final_pose_error']:.3g})"))
     if r is not None:
         print(f"  refined: effort {r['effort']:.6g}, "
               + ("solved and verified" if r["verified"] else f"FAILED: {r['reason']}"))

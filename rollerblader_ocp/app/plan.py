@@ -139,10 +139,12 @@ def refine_problem(spec: PlanSpec, library: Library, plan: Composition, limits: 
     return out
 
 
-def _composed_solution(plan: Composition, problem, name: str):
+def _composed_solution(plan: Composition, problem, name: str, home):
     """The composed plan as a solution of the refinement's problem: its controls
-    re-simulated as a whole from the start (:func:`.ocp.verify.verify`)."""
+    re-simulated as a whole from the start (:func:`.ocp.verify.verify`) against where the
+    primitives say it ends (at rest at the home shape, within the goal's tolerance)."""
     from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.ocp.problem import RobotState
     from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
     from rollerblader_ocp.ocp.transcription import NlpResult
     from rollerblader_ocp.ocp.verify import verify
@@ -150,7 +152,8 @@ def _composed_solution(plan: Composition, problem, name: str):
     model = control_model(problem.model, problem.robot)
     traj = plan.trajectory()
     X = np.vstack([model.encode_loose(traj.q[k], traj.qdot[k]) for k in range(traj.n)])
-    ver = verify(problem, model, X, traj.u, t=traj.t)
+    own_end = replace(problem, end=RobotState(tuple(plan.poses[-1]) + tuple(home)))
+    ver = verify(own_end, model, X, traj.u, t=traj.t)
     status = f"composed of {len(plan.primitives)} primitives"
     res = NlpResult(traj.t, X, traj.u, plan.effort, status, True, 0, 0.0, {})
     attempt = Attempt("composed", res, ver)
@@ -226,7 +229,7 @@ def _write_plan(spec: PlanSpec, library: Library, plan: Composition, found: Sear
     source = problem_file.resolve(str(tmp / "refine.toml"), limits)
     with problem_file.attributed(source):
         problem, _ = problem_file.load_ocp_problem(source, limits)
-    composed = _composed_solution(plan, problem, f"{spec.name}_composed")
+    composed = _composed_solution(plan, problem, f"{spec.name}_composed", library.home)
     with console.captured():
         write_solved(composed, problem, source, tmp / "composed", animation=False)
     refined = None

@@ -25,10 +25,16 @@ from rollerblader_ocp.controllability.obstruction import (
     quadratic_conditions,
     stefani_conditions,
 )
-from rollerblader_ocp.controllability.span import REL_TOL, complement, describe_direction, rank
+from rollerblader_ocp.controllability.span import (
+    REL_TOL,
+    SPAN_TOL,
+    complement,
+    describe_direction,
+    rank,
+)
 from rollerblader_ocp.controllability.system import BracketEvaluator, ControlAffineSystem
 from rollerblader_ocp.controllability.transformation import general_transformation, transformed
-from rollerblader_ocp.core.errors import ComputationError, InputError
+from rollerblader_ocp.core.errors import InputError
 
 DEFAULT_THETAS = tuple(np.round(np.linspace(0.0, 1.0, 21), 4))
 DEFAULT_SCALES = (1.0, 2.0, 0.5)
@@ -78,8 +84,10 @@ class ControllabilityResult:
     verdict : str
         ``"STLC"`` (a certificate valid at every degree), ``"STLC up to degree K"``,
         ``"not STLC"`` (a necessary condition fails, for bounded controls),
-        ``"not STLC with W^{k,inf}-small controls"``, ``"not accessible up to degree K"``
-        or ``"inconclusive up to degree K"``.
+        ``"not STLC with W^{k,inf}-small controls"``, ``"not accessible up to degree K"``,
+        ``"inconclusive up to degree K"`` or ``"undecided at degree K"`` (a complete
+        certificate and a failing necessary condition for bounded controls: the tolerances
+        decided both, and the reason names the brackets and their numbers).
     """
 
     state_names: tuple[str, ...]
@@ -241,9 +249,7 @@ def _verdict(table, x0, homog, larc, missing, driftless, best: Attempt | None,
     good = best is not None and best.neutralized
     if good and best.certificate.complete:
         if hard is not None:
-            raise ComputationError(
-                f"inconsistent brackets at x0: Sussmann's condition holds but {hard.theorem} "
-                f"fails for {hard.bracket}; the tolerances cannot separate them")
+            return _undecided(table, best, hard)
         return "STLC", (f"LARC holds at degree {at}; Sussmann's condition holds at every degree "
                         f"with theta = {best.theta:g}, {_transform_text(best)}: "
                         f"{best.certificate.argument}")
@@ -263,6 +269,46 @@ def _verdict(table, x0, homog, larc, missing, driftless, best: Attempt | None,
         f"LARC holds, but Sussmann's condition is not met within degree {K} for any theta "
         f"and input transformation tried, and no necessary condition fails; not neutralized: "
         f"{', '.join(left[:5])}")
+
+
+def _margin(b: BadBracket, atol: float) -> float:
+    """How far a neutralized bad bracket is from the tolerance that decided it (>= 1)."""
+    if b.how == "vanishes at x0":
+        return atol / b.norm if b.norm > 0 else np.inf
+    if b.how.startswith("its symmetrization"):
+        return atol / b.symmetrized_norm if b.symmetrized_norm > 0 else np.inf
+    return SPAN_TOL / b.residual if b.residual > 0 else np.inf
+
+
+def _closest_call(b: BadBracket, atol: float) -> str:
+    """A neutralized bad bracket with the number that decided it."""
+    where = f"`{b.name}` {tuple(b.degrees)}"
+    if b.how == "vanishes at x0":
+        return f"{where} vanishes at x0 (norm {b.norm:.3g} <= {atol:.3g})"
+    if b.how.startswith("its symmetrization"):
+        return (f"{where} symmetrizes to zero at x0 (norm {b.symmetrized_norm:.3g} <= "
+                f"{atol:.3g})")
+    return (f"{where} is in the span of the good brackets of lower theta-degree (residual "
+            f"{b.residual:.3g} <= {SPAN_TOL:g})")
+
+
+def _undecided(table: BracketTable, best: Attempt, hard: Condition) -> tuple[str, str]:
+    """A complete certificate and a failing bounded-control condition: the tolerances decided
+    both, so neither verdict is claimed; the brackets closest to their tolerances are named."""
+    atol = table.atol
+    calls = [b for b in sorted(best.bad_brackets, key=lambda b: _margin(b, atol))
+             if np.isfinite(_margin(b, atol))][:3]
+    nearest = ("the bad brackets nearest their tolerances: "
+               + "; ".join(_closest_call(b, atol) for b in calls) if calls else
+               "every bad bracket vanishes exactly or lies exactly in the span")
+    return f"undecided at degree {table.max_degree}", (
+        f"the tolerances cannot separate a certificate from an obstruction: Sussmann's "
+        f"condition holds at every degree with theta = {best.theta:g}, "
+        f"{_transform_text(best)} ({nearest}), but "
+        f"{hard.theorem} fails: {hard.bracket} {hard.detail}, towards {_towards(hard)}; one "
+        f"of them rests on values within the tolerances (bracket norms {atol:.3g}, span "
+        f"residuals {SPAN_TOL:g}, ranks {REL_TOL:g} of the largest singular value), so "
+        f"neither STLC nor not STLC is claimed")
 
 
 def _ranks(table: BracketTable) -> list[int]:

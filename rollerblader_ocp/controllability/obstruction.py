@@ -222,7 +222,16 @@ def multi_input_condition(ev: BracketEvaluator, x0, atol: float) -> Condition:
     some ``ell`` makes ``Q_ell`` definite, ``ell(x(T))`` has one sign to second order and
     the system is not STLC (Gherdaoui 2024, "Quadratic obstructions to small-time local
     controllability for multi-input systems", first bracket; for one input it is Sussmann's
-    ``W_1``).  The ``ell`` is searched by :func:`.span.definite_combination`.
+    ``W_1``).  The ``ell`` is searched by :func:`.span.definite_combination`, which scales
+    the forms by their own size; a form found is kept only if its smallest eigenvalue
+    exceeds ``m`` :data:`.span.SPAN_TOL` times the largest ``|[f_i,[f0,f_j]](x0)|``.  Below
+    that, the brackets lie in ``S_1`` to roundoff (``holds``; a mechanical system at rest
+    whose inputs drive every velocity, e.g. a three-link kinematic snake on the full model,
+    gave a "definite" form of eigenvalue 6e-17 from brackets of size 123), or the condition is
+    ``undecided``.  The threshold is the one Sussmann's condition meets: a symmetrization
+    ``sum P_ab [f_a,[f0,f_b]]`` (``P = T T^T``) has residual at least
+    ``lambda / (m max |[f_a,[f0,f_b]]|)`` outside ``S_1``, so a form kept here is never
+    neutralized there.
     """
     system = ev.system
     m = system.m
@@ -248,6 +257,18 @@ def multi_input_condition(ev: BracketEvaluator, x0, atol: float) -> Condition:
         return Condition(theorem, label, "holds",
                          f"no definite Q_ell found over the {L.shape[1]} directions outside S_1")
     c, lam = found
+    size = float(np.linalg.norm(W, axis=0).max())
+    if lam <= m * SPAN_TOL * size:  # a form at roundoff level is no form (see Notes)
+        res = max(span_residual(W[:, k], S1, atol) for k in range(W.shape[1])
+                  if np.linalg.norm(W[:, k]) > atol)
+        if res <= SPAN_TOL:
+            return Condition(theorem, label, "holds",
+                             f"every [f_i,[f0,f_j]](x0) is in S_1 (largest residual {res:.1e}), "
+                             "so Q_ell vanishes")
+        return Condition(theorem, label, "undecided",
+                         f"a definite Q_ell has smallest eigenvalue {lam:.3g}, only "
+                         f"{lam / size:.1e} of the brackets' size {size:.3g}: the tolerances "
+                         "cannot tell it from zero")
     ell = L @ c
     sign = float(np.sign(ell[int(np.argmax(np.abs(ell)))]))  # the direction as printed
     # Q_ell > 0 and the drift is -sum w_a w_b W_ab: the state moves towards -ell

@@ -49,10 +49,11 @@ def to_markdown(reports: list[dict]) -> str:
         head = f"{rep['robot']}: shape" if "robot" in rep else "Shape"
         lines += [f"## {head} ({', '.join(f'{k} = {v:g}' for k, v in cfg.items())}), "
                   f"{rep['model']} model", ""]
-        if rep.get("state_dim") == 0:  # a robot without inputs: nothing to bracket
+        if not rep.get("state_dim"):  # no inputs, nothing to bracket; or not checked
+            lines += _singular_lines(rep)
             lines += ["### Verdict", "", f"**{rep['verdict']}**: {rep['reason']}.", ""]
             continue
-        lines += ["### Configuration", "",
+        lines += ["### Configuration", "", *_singular_lines(rep),
                   f"- state ({rep['state_dim']}): `{', '.join(rep['state_names'])}`",
                   f"- fields: `{', '.join(rep['field_names'])}`",
                   f"- point: at rest, pose at the origin, x0 = `{_fmt_row(rep['x0'])}`",
@@ -84,6 +85,20 @@ def to_markdown(reports: list[dict]) -> str:
         lines += ["### Verdict", "", f"**{rep['verdict']}**: {rep['reason']}.", ""]
         lines += ["### Physical reading", ""] + _reading_lines(rep) + [""]
     return "\n".join(lines)
+
+
+def _singular_lines(rep: dict) -> list[str]:
+    """The flag of a shape on the constraints' singular set (none at a regular shape)."""
+    hit = rep.get("singular_set")
+    if not hit:
+        return []
+    text = (f"- **on the constraints' singular set**: the contacts' group block loses rank at "
+            f"this shape (singular values' ratio {hit['ratio']:.2g} < {hit['tolerance']:g}), "
+            "so the verdict is that of a special shape and regular shapes nearby may differ")
+    if rep.get("default_shape"):
+        text += ("; it is the default shape (each joint coordinate nearest 0 within its "
+                 "bounds): give `--shape` for a regular one")
+    return [text + "."] if rep.get("state_dim") else [text + ".", ""]
 
 
 def _robot_title(reports: list[dict]) -> str:

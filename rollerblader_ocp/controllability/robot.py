@@ -3,17 +3,20 @@ as control-affine systems, checked like the paper's robot (:mod:`.report`)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
 from rollerblader_ocp.controllability.report import group_reading
-from rollerblader_ocp.controllability.stlc import check
+from rollerblader_ocp.controllability.stlc import check, equilibrium_scale
 from rollerblader_ocp.controllability.system import ControlAffineSystem
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import rotation
 from rollerblader_ocp.model.kinematic import KinematicModel
 from rollerblader_ocp.model.mechanics import MechanicalModel
-from rollerblader_ocp.model.reduced import ReducedModel
+from rollerblader_ocp.model.reduced import ReducedModel, fiber_dimensions
+from rollerblader_ocp.motion import routes
 from rollerblader_ocp.robot.description import RobotDescription
 
 
@@ -86,6 +89,143 @@ def _check_velocity(robot: RobotDescription, full: MechanicalModel, velocity) ->
     return velocity
 
 
+@dataclass(frozen=True)
+class Posing:
+    """A robot posed for the check at each of its shapes, every shape validated.
+
+    :func:`posing` refuses any shape the model cannot pose before a bracket is computed, so
+    that a run checks every shape it was given or none.  ``points[k]`` is shape ``k``'s
+    ``x0`` (None for a robot without inputs), ``bases[k]`` its report's heading keys.
+    """
+
+    robot: RobotDescription
+    full: MechanicalModel
+    model: str
+    system: ControlAffineSystem | None
+    points: tuple
+    bases: tuple
+
+    def report(self, k: int, max_degree: int) -> dict:
+        """The report at shape ``k``, as a JSON-ready dictionary (:func:`robot_report`)."""
+        base, x0 = self.bases[k], self.points[k]
+        if self.system is None:
+            return {**base, "state_dim": 0, "verdict": "not accessible",
+                    "reason": "the robot has no inputs: at rest its drift vanishes and "
+                              "nothing can move it, so no configuration but the start is "
+                              "reachable"}
+        shape = tuple(base["configuration"].values())
+        result = check(self.system, x0, max_degree)
+        return {**base, **result.as_dict(), "reduced_model": has_reduced_model(self.full),
+                "physical_reading": {**group_reading(self.system, x0, max_degree),
+                                     "momentum": momentum_reading(self.full, shape)}}
+
+
+def singular_reading(full: MechanicalModel, shape) -> dict | None:
+    """Whether ``shape`` is on the constraints' singular set, by the simulator's measure.
+
+    Returns
+    -------
+    dict or None
+        ``{"ratio": r, "tolerance": SINGULAR_RATIO}`` when the contacts' group block's
+        singular value of its generic rank is below :data:`~rollerblader_ocp.motion.routes.
+        SINGULAR_RATIO` of the largest (:func:`~rollerblader_ocp.motion.routes.
+        singular_ratio`), None at a regular shape or for a robot whose contacts leave the
+        body free (generic rank 0).
+    """
+    if 3 - min(fiber_dimensions(full)) == 0:
+        return None
+    ratio = float(routes.singular_ratio(full, np.asarray([shape], dtype=float))[0])
+    return {"ratio": ratio, "tolerance": routes.SINGULAR_RATIO} \
+        if ratio < routes.SINGULAR_RATIO else None
+
+
+def _system(robot: RobotDescription, full: MechanicalModel, model: str, velocity):
+    """The control-affine system of ``model`` (None without inputs), the velocity checked."""
+    if model not in ("full", "reduced", "kinematic"):
+        raise InputError(f"model must be 'full', 'reduced' or 'kinematic', got {model!r}")
+    try:
+        if model == "reduced":
+            ReducedModel(full)  # refuses a robot without a reduced model, with the reason
+        elif model == "kinematic":
+            KinematicModel(full)
+    except InputError as exc:
+        raise InputError(f"--model {model}: {exc}") from None
+    if velocity is not None and model == "full":
+        velocity = _check_velocity(robot, full, velocity)
+    if not robot.inputs:
+        if velocity is not None and any(float(v) != 0.0 for v in velocity):
+            raise InputError(f"--velocity: robot {robot.name!r} has no inputs: at a non-zero "
+                             "velocity it is not at an equilibrium, where STLC is defined")
+        return None
+    if velocity is not None and model != "full":
+        raise InputError("--velocity: the reduced posing is checked at rest only"
+                         if model == "reduced" else
+                         "--velocity: the kinematic model has no velocity in its state")
+    return {"full": full_robot_system, "reduced": reduced_robot_system,
+            "kinematic": kinematic_robot_system}[model](full)
+
+
+def _point(full: MechanicalModel, model: str, shape, velocity) -> np.ndarray:
+    """The state at rest (or at ``velocity``) at ``shape``, refused where ``model`` is
+    singular: the reduced model's singular set, the constraints' for the kinematic one."""
+    text = ",".join(f"{v:g}" for v in shape)
+    if model == "reduced":
+        try:
+            ReducedModel(full).check_regular(shape)
+        except InputError as exc:
+            raise InputError(f"--shape {text}: {exc}") from None
+        return np.concatenate([np.zeros(3), shape, np.zeros(len(shape) + 1)])
+    if model == "kinematic":
+        hit = singular_reading(full, shape)
+        if hit is not None:
+            raise InputError(
+                f"--shape {text}: the shape is on the constraints' singular set (the "
+                f"contacts' group block loses rank: singular values' ratio {hit['ratio']:.2g} "
+                f"< {hit['tolerance']:g}), where the kinematic model is undefined; use the "
+                "full model")
+        return np.concatenate([np.zeros(3), shape])
+    x0 = np.concatenate([np.zeros(3), shape, np.zeros(full.v.numel())])
+    if velocity is not None:
+        x0[3 + len(shape):] = [float(v) for v in velocity]
+    return x0
+
+
+def posing(robot: RobotDescription, shapes, model: str = "full", velocity=None,
+           default: bool = False) -> Posing:
+    """``robot`` posed as ``model`` at rest at each of ``shapes``, every shape validated.
+
+    ``default`` marks the shapes as the command's default (not the user's choice), which the
+    report says when such a shape is on the constraints' singular set.
+
+    Raises
+    ------
+    InputError
+        A shape of the wrong length, a model the robot does not have, a shape where the
+        model is singular (the reduced model's singular set; the constraints' for the
+        kinematic model), a bad velocity.
+    NotAnEquilibriumError
+        A velocity at which a shape is not an equilibrium.
+    """
+    full = MechanicalModel(robot)
+    shapes = [tuple(float(v) for v in shape) for shape in shapes]
+    for shape in shapes:
+        if len(shape) != len(robot.coordinates):
+            raise InputError(f"robot {robot.name!r} needs a shape of {len(robot.coordinates)} "
+                             f"numbers ({', '.join(robot.coordinates) or 'none'}), got "
+                             f"{len(shape)}")
+    system = _system(robot, full, model, velocity)
+    points, bases = [], []
+    for shape in shapes:
+        x0 = None if system is None else _point(full, model, shape, velocity)
+        if x0 is not None:
+            equilibrium_scale(system, x0)  # before any shape's brackets are computed
+        points.append(x0)
+        bases.append({"robot": robot.name, "model": model,
+                      "configuration": dict(zip(robot.coordinates, shape, strict=True)),
+                      "default_shape": default, "singular_set": singular_reading(full, shape)})
+    return Posing(robot, full, model, system, tuple(points), tuple(bases))
+
+
 def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree: int = 5,
                  velocity=None) -> dict:
     """Controllability of a described robot at rest at ``shape``, as a JSON-ready dictionary.
@@ -106,57 +246,9 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
     Raises
     ------
     InputError
-        A shape of the wrong length, a model the robot does not have, a shape on the
-        reduced model's singular set, not an equilibrium.
+        As :func:`posing`.
     """
-    full = MechanicalModel(robot)
-    shape = tuple(float(v) for v in shape)
-    if len(shape) != len(robot.coordinates):
-        raise InputError(f"robot {robot.name!r} needs a shape of {len(robot.coordinates)} "
-                         f"numbers ({', '.join(robot.coordinates) or 'none'}), got {len(shape)}")
-    base = {"robot": robot.name, "model": model,
-            "configuration": dict(zip(robot.coordinates, shape, strict=True))}
-    try:
-        if model == "reduced":
-            ReducedModel(full)  # refuses a robot without a reduced model, with the reason
-        elif model == "kinematic":
-            KinematicModel(full)
-    except InputError as exc:
-        raise InputError(f"--model {model}: {exc}") from None
-    if not robot.inputs:
-        if velocity is not None and model == "full":
-            _check_velocity(robot, full, velocity)
-        if velocity is not None and any(float(v) != 0.0 for v in velocity):
-            raise InputError(f"--velocity: robot {robot.name!r} has no inputs: at a non-zero "
-                             "velocity it is not at an equilibrium, where STLC is defined")
-        return {**base, "state_dim": 0, "verdict": "not accessible",
-                "reason": "the robot has no inputs: at rest its drift vanishes and nothing "
-                          "can move it, so no configuration but the start is reachable"}
-    if model == "reduced":
-        if velocity is not None:
-            raise InputError("--velocity: the reduced posing is checked at rest only")
-        try:
-            ReducedModel(full).check_regular(shape)
-        except InputError as exc:
-            raise InputError(f"--shape {','.join(f'{v:g}' for v in shape)}: {exc}") from None
-        system = reduced_robot_system(full)
-        x0 = np.concatenate([np.zeros(3), shape, np.zeros(len(shape) + 1)])
-    elif model == "full":
-        system = full_robot_system(full)
-        x0 = np.concatenate([np.zeros(3), shape, np.zeros(full.v.numel())])
-        if velocity is not None:
-            x0[3 + len(shape):] = _check_velocity(robot, full, velocity)
-    elif model == "kinematic":
-        if velocity is not None:
-            raise InputError("--velocity: the kinematic model has no velocity in its state")
-        system = kinematic_robot_system(full)
-        x0 = np.concatenate([np.zeros(3), shape])
-    else:
-        raise InputError(f"model must be 'full', 'reduced' or 'kinematic', got {model!r}")
-    result = check(system, x0, max_degree)
-    return {**base, **result.as_dict(), "reduced_model": has_reduced_model(full),
-            "physical_reading": {**group_reading(system, x0, max_degree),
-                                 "momentum": momentum_reading(full, shape)}}
+    return posing(robot, [shape], model, velocity).report(0, max_degree)
 
 
 def has_reduced_model(full: MechanicalModel) -> bool:
@@ -189,5 +281,5 @@ def momentum_reading(full: MechanicalModel, shape) -> dict | None:
     }
 
 
-__all__ = ["full_robot_system", "kinematic_robot_system", "momentum_reading",
-           "reduced_robot_system", "robot_report"]
+__all__ = ["Posing", "full_robot_system", "kinematic_robot_system", "momentum_reading",
+           "posing", "reduced_robot_system", "robot_report", "singular_reading"]

@@ -126,12 +126,16 @@ class ControllabilityResult:
         return out
 
 
-def _prepared(system: ControlAffineSystem, x0, max_degree) -> tuple[np.ndarray, float]:
-    if isinstance(max_degree, bool) or not isinstance(max_degree, int) or max_degree < 1:
-        raise InputError(f"degree must be an integer >= 1, got {max_degree!r}")
+def equilibrium_scale(system: ControlAffineSystem, x0) -> float:
+    """The input fields' scale at ``x0`` (at least 1), once ``x0`` is checked to be an
+    equilibrium of the drift.
+
+    Raises
+    ------
+    NotAnEquilibriumError
+        If the fields are not finite at ``x0`` or ``|f0(x0)| > 1e-9`` times that scale.
+    """
     x0 = np.asarray(x0, dtype=float).ravel()
-    if x0.shape != (system.n,) or not np.all(np.isfinite(x0)):
-        raise InputError(f"x0 must be {system.n} finite numbers")
     ev = BracketEvaluator(system)
     scale = max(1.0, float(np.max(np.abs(ev.values(list(range(1, system.m + 1)), x0)))))
     drift = system.drift_at(x0)
@@ -144,7 +148,16 @@ def _prepared(system: ControlAffineSystem, x0, max_degree) -> tuple[np.ndarray, 
             f"x0 is not an equilibrium of the drift: f0(x0) has {system.state_names[worst]} "
             f"component {drift[worst]:.3g}; STLC is defined at equilibria only"
         )
-    return x0, 1e-10 * scale
+    return scale
+
+
+def _prepared(system: ControlAffineSystem, x0, max_degree) -> tuple[np.ndarray, float]:
+    if isinstance(max_degree, bool) or not isinstance(max_degree, int) or max_degree < 1:
+        raise InputError(f"degree must be an integer >= 1, got {max_degree!r}")
+    x0 = np.asarray(x0, dtype=float).ravel()
+    if x0.shape != (system.n,) or not np.all(np.isfinite(x0)):
+        raise InputError(f"x0 must be {system.n} finite numbers")
+    return x0, 1e-10 * equilibrium_scale(system, x0)
 
 
 def _search(table: BracketTable, homog: Homogeneity, thetas, scales,

@@ -168,3 +168,36 @@ def test_overflowing_velocity_is_not_an_equilibrium():
     x0[7] = 1e308  # the drift overflows to inf / nan: no equilibrium, not "at rest"
     with pytest.raises(NotAnEquilibriumError, match="not finite"):
         check(full_system(), x0, 1)
+
+
+def quadratic_and_cubic(c: float) -> ControlAffineSystem:
+    """``x1' = u1, x2' = u2, x3' = x1^3 + c (x1^2 + x2^2)``: for ``c > 0`` the quadratic part
+    makes ``x3`` grow for small controls (not STLC); for ``c = 0`` the cubic is odd (STLC)."""
+    return affine(lambda x, u: ca.vertcat(u[0], u[1], x[0] ** 3 + c * (x[0] ** 2 + x[1] ** 2)),
+                  3, 2)
+
+
+@pytest.mark.parametrize(("c", "verdict"), [(0.0, "STLC"), (1e-3, "not STLC"),
+                                             (1e-11, "undecided at degree 4")])
+def test_a_certificate_and_an_obstruction_within_the_tolerances_are_undecided(c, verdict):
+    """The bad brackets ``[f_i,[f0,f_i]] = 2c d/dx3`` and the form ``Q_ell = 2c I`` (ell =
+    x3) are the same numbers: at ``c = 1e-11`` the brackets are below the bracket tolerance
+    (1e-10 times the fields' scale, 1 here), so Sussmann's condition holds with a complete
+    certificate, while the multi-input condition, which is relative, fails.  That raised
+    "inconsistent brackets" and no report was written; now the verdict says neither."""
+    res = check(quadratic_and_cubic(c), [0, 0, 0], 4)
+    assert res.verdict == verdict
+    if c != 1e-11:
+        return
+    bad = {b.name: b for b in res.bad_brackets}
+    for name in ("[f1[u1],[f0,f1[u1]]]", "[f2[u2],[f0,f2[u2]]]"):
+        assert bad[name].norm == pytest.approx(2e-11, rel=1e-9)
+        assert bad[name].neutralized and bad[name].how == "vanishes at x0"
+    (cond,) = res.conditions
+    assert cond.status == "fails" and cond.direction == "x3"
+    assert cond.push == pytest.approx(2e-11, rel=1e-6)  # Q_ell = 2c I: drift towards +x3
+    assert res.certificate["complete"]
+    for text in ("`[f1[u1],[f0,f1[u1]]]` (1, 2, 0) vanishes at x0 (norm 2e-11 <= 1e-10)",
+                 "`[f2[u2],[f0,f2[u2]]]` (1, 0, 2) vanishes at x0 (norm 2e-11 <= 1e-10)",
+                 "gives a definite Q_ell (smallest eigenvalue 2e-11)", "towards +(x3)"):
+        assert text in res.reason, res.reason

@@ -196,3 +196,92 @@ def test_a_model_the_robot_lacks_is_refused_naming_flag_and_file(capsys, argv, f
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and flag in err and f"robots/{argv[1]}.toml" in err, err
     assert err.count("|xi_Q|") <= 1
+
+
+def test_a_roundoff_quadratic_form_is_no_obstruction():
+    """``controllability --robot three_skate --degree 4 --shape=-0.033,-0.263,-0.07`` ended
+    with "inconsistent brackets ... the tolerances cannot separate them" and no report: the
+    brackets ``[f_i,[f0,f_j]]`` (size ~1e2) lie in S_1 (the inputs drive every velocity),
+    and their 1e-14 remainder outside it, scaled to unit size, gave a "definite" form of
+    eigenvalue 7.5e-16.  Cross-check: the kinematic model (driftless) has LARC at degree 2,
+    and the full model at rest, whose inputs span every velocity, is STLC with it."""
+    import re
+
+    shape = (-0.033, -0.263, -0.07)
+    rep = robot_report(load_robot("three_skate"), shape, "full", 4)
+    assert rep["verdict"] == "STLC" and rep["rank_by_degree"] == [3, 6, 6, 9]  # (q, v): 6 + 3
+    (cond,) = rep["conditions"]
+    assert cond["status"] == "holds", cond
+    residual = float(re.search(r"largest residual ([0-9.e+-]+)\)", cond["detail"]).group(1))
+    assert residual < 1e-14
+    kin = robot_report(load_robot("three_skate"), shape, "kinematic", 2)
+    assert kin["verdict"] == "STLC" and kin["rank_by_degree"] == [3, 6]
+
+
+def test_a_default_shape_on_the_singular_set_is_flagged(tmp_path, capsys):
+    """The paper's start (its default shape, skates parallel) is on the constraints' singular
+    set, by the simulator's measure (singular values' ratio 0 < 1e-4): the report says so,
+    and that it is the default; a regular shape gets no flag."""
+    import json
+
+    out = tmp_path / "report.md"
+    assert main(["controllability", "--degree", "2", "--out", str(out)]) == 0
+    capsys.readouterr()
+    text = out.read_text()
+    assert ("- **on the constraints' singular set**: the contacts' group block loses rank at "
+            "this shape (singular values' ratio 0 < 0.0001)") in text
+    assert "it is the default shape (each joint coordinate nearest 0 within its bounds)" in text
+    assert main(["controllability", "--degree", "2", "--json", "--shape", "0,0.1,0,0.1",
+                 "--shape", "0.3,0.11,-0.5,0.13"]) == 0
+    first, second = json.loads(capsys.readouterr().out)["reports"]
+    assert first["singular_set"] == {"ratio": 0.0, "tolerance": 1e-4}
+    assert first["default_shape"] is False and second["singular_set"] is None
+
+
+def test_every_shape_is_refused_before_any_bracket_is_computed(capsys, monkeypatch):
+    """A reduced-model shape on the singular set after a regular one was refused only after
+    the first shape's brackets (its work lost); a kinematic shape on the constraints'
+    singular set (three_skate with every leg along x: the skates' normals parallel) gave a
+    report with components of 2e10 and a verdict of garbage."""
+    import rollerblader_ocp.controllability.robot as robot_module
+
+    calls = []
+    real = robot_module.check
+    monkeypatch.setattr(robot_module, "check", lambda *a, **k: calls.append(a) or real(*a, **k))
+    assert main(["controllability", "--model", "reduced", "--degree", "2",
+                 "--shape", "0.3,0.11,-0.5,0.13", "--shape", "0,0.1,0,0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--shape 0,0.1,0,0.1" in err and not calls
+    third = 1.0471975511965976  # pi / 3
+    assert main(["controllability", "--robot", "three_skate", "--model", "kinematic",
+                 "--degree", "2", "--shape", "0,0,0", f"--shape=0,{third},{-third}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and not calls
+    assert "the shape is on the constraints' singular set" in err
+    assert "singular values' ratio 6.3e-12 < 0.0001" in err and "use the full model" in err
+
+
+def test_a_shape_whose_check_fails_still_leaves_the_report(tmp_path, capsys, monkeypatch):
+    """An unexpected error at one shape (a bug: exit 3, one line) no longer loses the others:
+    the report is written with that shape marked not checked."""
+    import rollerblader_ocp.controllability.robot as robot_module
+
+    real = robot_module.check
+
+    def failing(system, x0, max_degree):
+        if x0[3] == 0.3:
+            raise RuntimeError("a bug at this shape")
+        return real(system, x0, max_degree)
+
+    monkeypatch.setattr(robot_module, "check", failing)
+    out = tmp_path / "report.md"
+    assert main(["controllability", "--robot", "snakeboard", "--degree", "2", "--shape",
+                 "0,0.3,-0.3", "--shape", "0.3,0.3,-0.3", "--shape", "0,0,0",
+                 "--out", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error" in err
+    text = out.read_text()
+    assert text.count("### Verdict") == 3
+    assert ("**not checked**: the check failed: RuntimeError: 'a bug at this shape' (an "
+            "internal error).") in text
+    assert text.count("**not accessible up to degree 2**") == 2  # the other two were checked

@@ -99,7 +99,7 @@ def _build_parser() -> argparse.ArgumentParser:
     ctl.add_argument("--shape", action="append", metavar="R1,R2,...",
                      help="joint coordinates in link order (repeat for several): gamma1,d1,"
                           "gamma2,d2 for the paper's robot (default 0,0.1,0,0.1, its start), "
-                          "or those of --robot (default the middle of its joint bounds)")
+                          "or those of --robot (default each coordinate nearest 0 in its bounds)")
     ctl.add_argument("--model", default="full",
                      help="full (default), reduced, or kinematic (a described robot whose "
                      "contacts fix its body velocity)")

@@ -43,9 +43,6 @@ from rollerblader_ocp.model.velocities import (
     smallest_det,
 )
 
-SINGULAR_RATIO = 1e-8
-"""A shape is on the singular set when the solved block's singular values' ratio is below this."""
-
 if TYPE_CHECKING:
     from rollerblader_ocp.model.mechanics import MechanicalModel
 
@@ -100,7 +97,6 @@ class KinematicModel:
         solved = ca.horzcat(W_g, W_r[:, list(self.slaved_index)])
         self.A = ca.solve(solved, W_r[:, list(self.free_index)])  # eq. (15) with p absent
         self.singular_form = ca.vertcat(ca.det(solved))  # zero on the singular set
-        self._block = ca.Function("solved_block", [self.r], [solved])
         velocities = -ca.mtimes(self.A, self.rdot_free)
         self.xi_expr = velocities[:3]
         self.rdot_slaved_expr = velocities[3:]
@@ -135,24 +131,6 @@ class KinematicModel:
     def free(self) -> tuple[str, ...]:
         """Shape coordinates a gait prescribes: the model's inputs are their rates."""
         return tuple(self.coordinates[i] for i in self.free_index)
-
-    def check_regular(self, r, tol: float = SINGULAR_RATIO) -> None:
-        """Refuse a shape on the singular set, where ``A(r)`` is unbounded.
-
-        Raises
-        ------
-        InputError
-            ``r`` makes the solved block ``[W_g W_s]`` singular: its smallest singular value
-            is below ``tol`` times its largest.
-        """
-        block = np.asarray(self._block(np.asarray(r, dtype=float)), dtype=float)
-        sv = np.linalg.svd(block, compute_uv=False)
-        if not sv[-1] > tol * sv[0]:
-            shape = ", ".join(f"{c} = {v:.4g}" for c, v in zip(self.coordinates, r, strict=True))
-            raise InputError(f"shape ({shape}) is on the kinematic model's singular set, where "
-                             "the contacts' constraints on the body lose rank and the shape "
-                             "does not fix the body's velocity (A(r) is unbounded); take a "
-                             f"shape off it ('robots {self.full.robot.name}' names the set)")
 
     @cached_property
     def singularity_measure(self) -> ca.Function:

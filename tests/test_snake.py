@@ -291,8 +291,8 @@ def test_the_kinematic_snake_is_stlc_off_its_singular_set_and_refused_on_it(caps
     assert main(["controllability", "--robot", "kinematic_snake", "--model", "kinematic",
                  "--degree", "2"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --shape 0,0: shape (b1 = 0, " \
-        "b2 = 0) is on the kinematic model's singular set" in err, err
+    assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --shape 0,0: the shape is on " \
+        "the constraints' singular set" in err and "use the full model" in err, err
 
 
 @pytest.mark.parametrize("route", ["kinematic", "full"])

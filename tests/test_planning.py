@@ -102,3 +102,27 @@ def test_a_primitive_that_ends_at_another_shape_is_refused():
     bent = Trajectory(traj.t, q, traj.qdot, traj.u, traj.model)
     with pytest.raises(InputError, match="end shape differs from the library's home shape"):
         primitive_of("bent", bent, bent, 1.0, np.zeros(3))
+
+
+def test_the_heuristic_is_the_linear_programme_bound_of_distance_and_heading_together():
+    """Forward (0.5 m, cost 1), a turn on the spot (pi/2, cost 4) and an arc (0.25, 0.25,
+    pi/2; cost 2): to cover D = 1 m and Theta = pi/2 the relaxation takes one arc and
+    (1 - |arc|) / 0.5 strides, cost 2 + 2 (1 - 0.25 sqrt 2) = 3.2929; distance alone bounds
+    it by 2 and heading alone by 2."""
+    from rollerblader_ocp.planning.search import heuristic_vertices
+
+    turn = _primitive("turn", (0.0, 0.0, math.pi / 2), 4.0)
+    arc = _primitive("arc", (0.25, 0.25, math.pi / 2), 2.0)
+    V = heuristic_vertices((FORWARD, turn, arc), (1.0, 0.0))
+    bound = float(np.max(V @ (1.0, math.pi / 2)))
+    assert bound == pytest.approx(2.0 + 2.0 * (1.0 - 0.25 * math.sqrt(2.0)), rel=1e-12)
+    # admissible: no sequence of up to five primitives covering both costs less
+    best = math.inf
+    for length in range(1, 6):
+        for seq in itertools.product((FORWARD, turn, arc), repeat=length):
+            pose = (0.0, 0.0, 0.0)
+            for p in seq:
+                pose = compose(pose, p.displacement)
+            if math.hypot(pose[0], pose[1]) >= 1.0 - 1e-12 and abs(pose[2]) >= math.pi / 2:
+                best = min(best, sum(p.effort for p in seq))
+    assert bound <= best == 4.0

@@ -6,12 +6,18 @@ keep-out disks along its whole swept path (body origin and contacts), not only a
 
 Notes
 -----
-The heuristic is admissible: a sequence that moves the body from ``p`` to within ``tol`` of
-``p_goal`` covers a distance of at least ``|p_goal - p| - tol``, and each primitive ``i``
-covers ``|d_i|`` at a cost ``c_i >= c_d |d_i|`` with ``c_d = min_i c_i / |d_i|`` (over the
-primitives that translate); likewise for the heading with ``c_theta = min_i c_i / |dtheta_i|``.
-So ``h = max(c_d (|p_goal - p| - tol)^+, c_theta (|theta_goal - theta| - tol_theta)^+)``
-never exceeds the cost to go.  Merging poses that fall in one lattice cell (resolution
+The heuristic is admissible: a sequence of ``n_i`` primitives ``i`` that moves the body from
+``p`` to within ``tol`` of ``p_goal`` and turns it to within ``tol_theta`` of its heading
+satisfies ``sum n_i a_i >= D = (|p_goal - p| - tol)^+`` and ``sum n_i b_i >= Theta =
+(|theta_goal - theta| - tol_theta)^+``, with ``a_i = |(dx_i, dy_i)|`` and ``b_i = |dtheta_i|``
+(the triangle inequality), so its cost ``sum n_i c_i`` is at least the optimum of that linear
+programme over real ``n_i >= 0``.  By duality that optimum is ``max (D y_1 + Theta y_2)`` over
+``y >= 0`` with ``a_i y_1 + b_i y_2 <= c_i`` for every ``i``, attained at a vertex of that
+polygon; the vertices do not depend on the pose and are found once, so ``h`` is the largest
+of a few linear functions of ``(D, Theta)``.  It is never below the bound of distance or of
+heading alone (the vertices ``(min c_i / a_i, 0)`` and ``(0, min c_i / b_i)``) and is much
+tighter when turning costs more than moving (the rollerblader's arcs cost 75 strides).
+Merging poses that fall in one lattice cell (resolution
 ``lattice``) makes the search finite; a plan found is then optimal among those whose
 intermediate poses are the first to reach their cells.
 """
@@ -99,14 +105,28 @@ def primitive_cost(p: Primitive, weights: tuple[float, float]) -> float:
     return weights[0] * p.effort + weights[1] * p.duration
 
 
-def heuristic_rates(primitives: tuple[Primitive, ...], weights) -> tuple[float, float]:
-    """``(c_d, c_theta)``: the least cost per metre and per radian over the primitives."""
-    costs = [primitive_cost(p, weights) for p in primitives]
-    per_m = [c / math.hypot(*p.displacement[:2]) for c, p in zip(costs, primitives, strict=True)
-             if math.hypot(*p.displacement[:2]) > 1e-9]
-    per_rad = [c / abs(p.displacement[2]) for c, p in zip(costs, primitives, strict=True)
-               if abs(p.displacement[2]) > 1e-9]
-    return (min(per_m, default=0.0), min(per_rad, default=0.0))
+def heuristic_vertices(primitives: tuple[Primitive, ...], weights) -> np.ndarray:
+    """The vertices ``(y_1, y_2)`` (k, 2) of the dual polygon ``y >= 0``,
+    ``a_i y_1 + b_i y_2 <= c_i`` (module notes): ``h = max_k (D y_1k + Theta y_2k)``."""
+    c = np.array([primitive_cost(p, weights) for p in primitives])
+    a = np.array([math.hypot(*p.displacement[:2]) for p in primitives])
+    b = np.array([abs(p.displacement[2]) for p in primitives])
+    tiny = 1e-9
+    candidates = [(0.0, 0.0)]
+    if (a > tiny).any():
+        candidates.append((float(np.min(c[a > tiny] / a[a > tiny])), 0.0))
+    if (b > tiny).any():
+        candidates.append((0.0, float(np.min(c[b > tiny] / b[b > tiny]))))
+    for i in range(len(c)):
+        for j in range(i + 1, len(c)):
+            det = a[i] * b[j] - a[j] * b[i]
+            if abs(det) > tiny * max(1.0, a[i] * b[j]):
+                candidates.append(((c[i] * b[j] - c[j] * b[i]) / det,
+                                   (a[i] * c[j] - a[j] * c[i]) / det))
+    Y = np.array(candidates)
+    ok = (Y >= -1e-12).all(axis=1) & (Y @ np.vstack([a, b]) <= c * (1 + 1e-9) + 1e-12).all(
+        axis=1)
+    return np.maximum(Y[ok], 0.0)
 
 
 def clearance(primitive: Primitive, pose, disks: tuple[Disk, ...]) -> float:
@@ -144,14 +164,14 @@ def search(primitives: tuple[Primitive, ...], query: Query) -> SearchResult:
             raise InputError(f"keep-out element {unknown[0]!r} is not swept by the library's "
                              f"primitives ({', '.join(sorted(names))})")
     started = time.perf_counter()
-    c_d, c_th = heuristic_rates(primitives, query.cost)
+    vertices = heuristic_vertices(primitives, query.cost)
     tol_p, tol_th = query.tolerance
     res_p, res_th = query.lattice
     costs = [primitive_cost(p, query.cost) for p in primitives]
 
     def h(pose) -> float:
         dp, dth = _gap(pose, query.goal)
-        return max(c_d * max(0.0, dp - tol_p), c_th * max(0.0, dth - tol_th))
+        return float(np.max(vertices @ (max(0.0, dp - tol_p), max(0.0, dth - tol_th))))
 
     def cell(pose) -> tuple[int, int, int]:
         return (round(pose[0] / res_p), round(pose[1] / res_p), round(wrap(pose[2]) / res_th))
@@ -213,5 +233,5 @@ def _result(found, key, parents, cost, expanded, generated, started, pose) -> Se
                         expanded, generated, time.perf_counter() - started, tuple(pose))
 
 
-__all__ = ["Disk", "Query", "SearchResult", "clearance", "heuristic_rates", "primitive_cost",
-           "search"]
+__all__ = ["Disk", "Query", "SearchResult", "clearance", "heuristic_vertices",
+           "primitive_cost", "search"]

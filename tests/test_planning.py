@@ -126,3 +126,31 @@ def test_the_heuristic_is_the_linear_programme_bound_of_distance_and_heading_tog
             if math.hypot(pose[0], pose[1]) >= 1.0 - 1e-12 and abs(pose[2]) >= math.pi / 2:
                 best = min(best, sum(p.effort for p in seq))
     assert bound <= best == 4.0
+
+
+@pytest.mark.parametrize("kind", ["mirror", "reversal"])
+def test_an_image_formed_from_its_recorded_verification_is_the_one_re_simulated(kind):
+    """The committed snakeboard arc's image: re-simulated by CVODES (its own verification),
+    and formed exactly by the symmetry from the arc's own swept paths: the two agree to the
+    re-simulation's accuracy, so a library loaded again need not simulate its images."""
+    from pathlib import Path
+
+    from rollerblader_ocp.inputs import problem_file
+    from rollerblader_ocp.ocp.control_model import control_model
+    from rollerblader_ocp.planning.symmetry import derive
+    from rollerblader_ocp.results import directory as results
+
+    root = Path(__file__).resolve().parent.parent / "results" / "libraries" / "snakeboard"
+    record = results.read_solution(root / "arc_left")
+    arc = primitive_of("arc_left", record.trajectory, record.fine, record.cost, np.zeros(3))
+    source = problem_file.resolve("snakeboard_forward", overrides=[
+        "end.dx=0.4", "end.dy=0.1", "end.dtheta=0.5"])
+    problem, _ = problem_file.load_ocp_problem(source)
+    model = control_model("full", arc.trajectory.model.robot)
+    simulated = derive(arc, kind, problem, model)
+    formed = derive(arc, kind, problem, model, recorded=True)
+    assert simulated.verified and simulated.verification.final_pose_error < 1e-4
+    np.testing.assert_allclose(formed.primitive.displacement,
+                               simulated.primitive.displacement, atol=1e-12)
+    for name, path in simulated.primitive.swept.items():
+        assert np.max(np.abs(formed.primitive.swept[name] - path)) < 1e-4, name

@@ -126,6 +126,19 @@ def build_library(name_or_file: str, *, out: Path | None = None, scheduler: str 
     return LibraryReport(spec, target, tuple(rows), library)
 
 
+def _recorded(target: Path) -> dict:
+    """The images ``library.json`` recorded, by name (empty when there is none to trust)."""
+    try:
+        data = json.loads((target / "library.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    items = data.get("derived") if isinstance(data, dict) else None
+    if not isinstance(items, list):
+        return {}
+    return {d["name"]: d for d in items if isinstance(d, dict) and isinstance(d.get("name"),
+                                                                              str)}
+
+
 @dataclass(frozen=True, eq=False)
 class Library:
     """A loaded library: its verified primitives (solved and derived) and what was left out.
@@ -176,7 +189,7 @@ def load_library(spec: LibrarySpec, target: Path, limits: Limits | None = None) 
 
     limits = limits or Limits()
     started = time.perf_counter()
-    solved, rejected, derived, problems = [], [], [], {}
+    solved, rejected, derived, problems, hashes = [], [], [], {}, {}
     home = None
     for prim in spec.primitives:
         where = target / prim.name
@@ -196,12 +209,19 @@ def load_library(spec: LibrarySpec, target: Path, limits: Limits | None = None) 
         except InputError as exc:
             raise InputError(f"{spec.path}: {exc}") from None
         problems[prim.name] = problem
-    images = []
+        hashes[prim.name] = source.sha256
+    images, before = [], _recorded(target)
     for p in solved:
         model = control_model("full", p.trajectory.model.robot)
         for kind in spec.symmetries:
-            d = derive(p, kind, problems[p.name], model)
-            derived.append(d.as_dict())
+            stamp = {"source_sha256": hashes[p.name], "source_effort": p.effort}
+            old = before.get(f"{p.name}~{kind}", {})
+            recorded = old.get("verified") is True and all(old.get(k) == v
+                                                          for k, v in stamp.items())
+            d = derive(p, kind, problems[p.name], model, recorded=recorded)
+            derived.append({**d.as_dict(), **stamp,
+                            **({k: old[k] for k in ("final_pose_error", "final_state_error")
+                                if k in old} if recorded else {})})
             if d.verified:
                 images.append(d.primitive)
             else:

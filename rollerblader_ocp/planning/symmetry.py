@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rollerblader_ocp.core.se2 import rotate
 from rollerblader_ocp.motion.trajectory import Trajectory
 from rollerblader_ocp.ocp.control_model import ControlModel
 from rollerblader_ocp.ocp.problem import OcpProblem, RobotState
@@ -41,21 +42,22 @@ def reflection(model: ControlModel) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class Derived:
-    """A candidate primitive and the verification of its re-simulation."""
+    """A candidate primitive (``name``) and the verification of its re-simulation."""
 
+    name: str
     primitive: Primitive | None
     verification: Verification | None
     note: str
 
     @property
     def verified(self) -> bool:
-        """Its re-simulation reaches its target."""
-        return self.primitive is not None and self.verification is not None \
-            and self.verification.verified
+        """Its re-simulation reaches its target (now, or when the library was built)."""
+        return self.primitive is not None and (self.verification is None
+                                               or self.verification.verified)
 
     def as_dict(self) -> dict:
         """Plain data for ``library.json``."""
-        out = {"note": self.note, "verified": self.verified}
+        out = {"name": self.name, "note": self.note, "verified": self.verified}
         if self.primitive is not None:
             out.update(self.primitive.as_dict())
         if self.verification is not None:
@@ -84,28 +86,48 @@ def reversed_motion(p: Primitive) -> tuple[np.ndarray, np.ndarray, np.ndarray] |
     return q, qdot, traj.u[::-1]
 
 
-def derive(p: Primitive, kind: str, problem: OcpProblem, model: ControlModel) -> Derived:
+def swept_image(p: Primitive, kind: str) -> dict:
+    """The swept paths of ``p``'s image, by the symmetry applied to ``p``'s own: mirrored
+    (``y -> -y``), or played backwards and seen from ``p``'s end frame."""
+    if kind == "mirror":
+        return {name: path * np.array([1.0, -1.0]) for name, path in p.swept.items()}
+    x, y, theta = p.displacement
+    return {name: rotate(-theta, path[::-1] - np.array([x, y]))
+            for name, path in p.swept.items()}
+
+
+def derive(p: Primitive, kind: str, problem: OcpProblem, model: ControlModel,
+           recorded: bool = False) -> Derived:
     """The ``kind`` (``"mirror"`` or ``"reversal"``) image of ``p``, re-simulated.
 
     ``problem`` is the primitive's own OCP (bounds, weights, tolerances): its boundary
-    states are replaced by the image's, at rest at the home shape."""
+    states are replaced by the image's, at rest at the home shape.  With ``recorded`` (its
+    re-simulation verified it when the library was built from this same result, as
+    ``library.json`` says) the image is formed exactly without simulating it again, its swept
+    paths the symmetry's image of ``p``'s."""
     motion = mirrored(p, model) if kind == "mirror" else reversed_motion(p)
     name = f"{p.name}~{kind}"
     if isinstance(motion, str):
-        return Derived(None, None, f"no {kind}: {motion}")
+        return Derived(name, None, None, f"no {kind}: {motion}")
     q, qdot, u = motion
     t = p.trajectory.t
+    if recorded:
+        nodes = Trajectory(t, q, qdot, u, p.trajectory.model)
+        image = Primitive(name, nodes, swept_image(p, kind), p.effort, f"{kind} of {p.name}")
+        return Derived(name, image, None, f"{kind} of {p.name}, verified when the library was "
+                                          "built")
     X = np.vstack([model.encode_loose(q[k], qdot[k]) for k in range(len(t))])
     end = RobotState(tuple(q[-1, :3]) + tuple(p.home))
     target = replace(problem, name=name, start=RobotState(tuple(q[0])), end=end,
                      horizon=float(t[-1]), horizon_bounds=None, keep_out=())
     ver = verify(target, model, X, u, t=t)
     if not ver.verified or ver.fine is None:
-        return Derived(None, ver, f"{kind} of {p.name}: the re-simulation misses (pose error "
+        return Derived(name, None, ver, f"{kind} of {p.name}: the re-simulation misses (pose error "
                                   f"{ver.final_pose_error:.3g}): not a symmetry of this robot")
     nodes = Trajectory(t, q, qdot, u, p.trajectory.model)
     image = primitive_of(name, nodes, ver.fine, p.effort, p.home, f"{kind} of {p.name}")
-    return Derived(image, ver, f"{kind} of {p.name}, verified")
+    return Derived(name, image, ver, f"{kind} of {p.name}, verified")
 
 
-__all__ = ["SYMMETRIES", "Derived", "derive", "mirrored", "reflection", "reversed_motion"]
+__all__ = ["SYMMETRIES", "Derived", "derive", "mirrored", "reflection", "reversed_motion",
+           "swept_image"]

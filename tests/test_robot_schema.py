@@ -155,8 +155,8 @@ def test_robots_command_lists_every_description(capsys):
     out = capsys.readouterr().out.splitlines()
     names = [line.split()[0] for line in out]
     assert names == ["chaplygin_sleigh", "kinematic_snake", "roller_racer", "roller_walker_4",
-                     "rollerblader", "sleigh_rotor", "snakeboard", "three_skate", "trailer",
-                     "wheeled_skater"]
+                     "rollerblader", "sleigh_mass", "sleigh_rotor", "snakeboard", "three_skate",
+                     "trailer", "two_trailer", "wheeled_skater"]
     assert "11 dof  8 inputs  4 contacts  fiber 0  full, minimal, kinematic" in out[3]
     assert "7 dof  4 inputs  2 contacts  fiber 1 (2 on a singular set met by the samples)  " \
         "full, minimal, reduced" in out[4]

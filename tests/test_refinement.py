@@ -191,3 +191,16 @@ def test_verification_tolerances_are_keys_of_the_problem_file_and_decide_verifie
                 "verification.state=-1", "verification.colour=1"):
         with pytest.raises(InputError, match=r"snakeboard_forward.toml.*verification\."):
             rio.load_ocp_problem(rio.resolve("snakeboard_forward", Limits(), overrides=[bad]))
+
+
+@pytest.mark.slow
+def test_when_no_guess_converges_the_attempt_kept_is_the_nearest_to_its_target():
+    """New-user trial finding: with every guess failed, the kept result was the one of least
+    cost, a 'straight' guess stopped at once as infeasible (cost 0, nothing moved); now it
+    is the attempt whose re-simulation ends nearest the target."""
+    problem = _problem(intervals=10, steps_per_interval=1, refinements=0)
+    solution = solve(problem, jobs=1, evaluation=Evaluation("never"))
+    assert not any(a.result.success for a in solution.attempts)
+    misses = {a.guess: a.verification.final_state_error for a in solution.attempts}
+    assert solution.guess == min(misses, key=misses.get)
+    assert solution.verification.final_state_error == min(misses.values())

@@ -135,6 +135,12 @@ class Refinement:
     final: MethodSpec
 
     @property
+    def iterations(self) -> int:
+        """Ipopt iterations of the refined rounds (the first, as posed, excluded)."""
+        return sum(r.attempt.result.iterations for r in self.rounds[1:]
+                   if r.attempt is not None)
+
+    @property
     def wall_time_s(self) -> float:
         """Solver time of the refined rounds (the first, as posed, excluded) [s]."""
         return sum(r.attempt.result.wall_time_s for r in self.rounds[1:]
@@ -146,7 +152,8 @@ class Refinement:
             return ""
         tried = " -> ".join(grid_text(r.method) for r in self.rounds)
         return (f"mesh refined in {len(self.rounds) - 1} round(s): {tried}; kept "
-                f"{grid_text(self.final)}")
+                f"{grid_text(self.final)} ({self.iterations} iterations in the refined "
+                f"rounds, {self.rounds[0].attempt.result.iterations} as posed)")
 
     def as_dict(self) -> dict:
         """Plain data for ``solution.json``: the limit, the rounds and the grid kept."""

@@ -85,12 +85,20 @@ def _tier(a: Attempt) -> int:
 
 
 def _winner(attempts: list[Attempt]) -> Attempt:
-    """The best attempt: solved and verified first, then solved, then lowest cost.
+    """The best attempt: solved and verified first, then solved, then lowest cost; when Ipopt
+    converged from no guess, the one whose re-simulation ends nearest its target (the cost
+    of an infeasible point says nothing: a ``straight`` guess stopped at once costs 0).
 
     Costs equal to 1e-9 (relative) are ties, won by the guess listed first.
     """
     top = min(_tier(a) for a in attempts)
     group = [a for a in attempts if _tier(a) == top]
+    if top == 2:
+        def miss(a: Attempt) -> float:
+            v = a.verification
+            return v.final_state_error if v is not None and np.isfinite(
+                v.final_state_error) else np.inf
+        return min(group, key=miss)
     costs = [a.result.cost if np.isfinite(a.result.cost) else np.inf for a in group]
     best = min(costs)
     return next(a for a, c in zip(group, costs, strict=True)

@@ -299,7 +299,8 @@ def _cmd_solve(args, limits: Limits) -> int:
           f" pose error {v.final_pose_error:.2e}, state error {v.final_state_error:.2e}")
     if not v.bounds_hold_between_nodes:
         print(f"  note: the shape leaves its bounds between nodes by up to "
-              f"{v.max_bound_violation:.3g} (bounds hold at the nodes)")
+              f"{v.max_bound_violation:.3g} rad or m (the bounds hold at the nodes only; more "
+              "ocp.intervals hold them closer in between)")
     if solution.baseline is not None:
         kind, effort = solution.baseline.get("kind"), solution.baseline["effort"]
         print(f"  baseline {solution.baseline['gait']}: effort "

@@ -55,6 +55,7 @@ def direct(plan_dir: Path, out: Path) -> dict:
 
     data = tomllib.loads((plan_dir / "refine.toml").read_text())
     data.pop("guess", None)  # the base problem's default candidates
+    out.mkdir(parents=True, exist_ok=True)
     path = out / "direct.toml"
     path.write_text(toml_document(data))
     start = time.perf_counter()

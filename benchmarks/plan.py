@@ -30,6 +30,7 @@ from rollerblader_ocp.app.solve import solve_problem
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.files.locations import plans_dir
 from rollerblader_ocp.files.toml_text import toml_document
+from rollerblader_ocp.inputs import problem_file
 
 
 def random_query(rng: np.random.Generator, library: str, reach: float) -> dict:
@@ -49,12 +50,12 @@ def random_query(rng: np.random.Generator, library: str, reach: float) -> dict:
             "keep_out": disks}
 
 
-def direct(plan_dir: Path, out: Path) -> dict:
+def direct(plan_dir: Path, out: Path, guess: dict) -> dict:
     """The direct OCP: the plan's refine.toml with the base problem's own guesses."""
     import tomllib
 
     data = tomllib.loads((plan_dir / "refine.toml").read_text())
-    data.pop("guess", None)  # the base problem's default candidates
+    data["guess"] = guess
     out.mkdir(parents=True, exist_ok=True)
     path = out / "direct.toml"
     path.write_text(toml_document(data))
@@ -68,7 +69,7 @@ def direct(plan_dir: Path, out: Path) -> dict:
     return {"ok": ok, "cost": cost, "seconds": time.perf_counter() - start}
 
 
-def one(name: str, plan_file: Path, work: Path) -> dict:
+def one(name: str, plan_file: Path, work: Path, guess: dict) -> dict:
     """Plan + refine, then the direct OCP on the same query."""
     start = time.perf_counter()
     try:
@@ -82,7 +83,8 @@ def one(name: str, plan_file: Path, work: Path) -> dict:
         return {"name": name, "plan": {"ok": False, "found": False, "reason": str(exc),
                                         "seconds": time.perf_counter() - start},
                 "direct": None}
-    return {"name": name, "plan": planned, "direct": direct(work / name, work / f"{name}_d")}
+    return {"name": name, "plan": planned,
+            "direct": direct(work / name, work / f"{name}_d", guess)}
 
 
 def main(argv=None) -> None:
@@ -95,7 +97,8 @@ def main(argv=None) -> None:
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    build_library(args.library)
+    lib = build_library(args.library).spec
+    guess = problem_file.resolve(lib.base).data.get("guess", {})
     library_s = time.perf_counter() - t0
     rng = np.random.default_rng(args.seed)
     rows = []
@@ -111,7 +114,7 @@ def main(argv=None) -> None:
             path.write_text(toml_document(random_query(rng, args.library, args.reach)))
             cases.append((f"q{k:02d}", path))
         for name, path in cases:
-            row = one(name, path, work)
+            row = one(name, path, work, guess)
             rows.append(row)
             print(json.dumps(row))
     _report(rows, library_s, args)

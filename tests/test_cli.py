@@ -290,3 +290,38 @@ def test_a_refused_cache_is_said_before_anything_is_built(tmp_path, capsys, monk
         assert err == ("rollerblader-ocp: error: $ROLLERBLADER_CACHE '//etc/rollerblader': "
                        "refusing to write in a system directory, even with --force\n")
     assert not (tmp_path / "x").exists()
+
+
+# The console script's own start-up (issue 28): what the installed ``rollerblader-ocp``
+# runs, its entry point from pyproject.toml, with a signal sent while the CLI's modules
+# load (an import hook signals the process when ``module`` is first imported).
+STARTUP = """\
+import importlib, os, signal, sys, tomllib
+entry = tomllib.load(open(sys.argv[1], "rb"))["project"]["scripts"]["rollerblader-ocp"]
+module_name, attr = entry.split(":")
+signum, target = int(sys.argv[2]), sys.argv[3]
+class Hook:
+    def find_spec(self, name, path=None, target_module=None):
+        if name == target:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signum)
+        return None
+sys.meta_path.insert(0, Hook())
+sys.argv = ["rollerblader-ocp", "list"]
+main = getattr(importlib.import_module(module_name), attr)  # as the console script does
+sys.exit(main())
+"""
+
+
+@pytest.mark.parametrize("module", ["argparse", "rollerblader_ocp.core.limits",
+                                    "rollerblader_ocp.app.listing"])
+@pytest.mark.parametrize(("signum", "code"), [(2, 130), (15, 143)])
+def test_a_signal_while_the_program_loads_ends_it_with_one_line(tmp_path, module, signum,
+                                                               code):
+    proc = subprocess.run([sys.executable, "-c", STARTUP, str(ROOT / "pyproject.toml"),
+                           str(signum), module], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120)
+    assert "Traceback" not in proc.stderr
+    assert (proc.returncode, proc.stderr) == (code, "rollerblader-ocp: interrupted; nothing "
+                                                    "written\n")
+    assert proc.stdout == ""

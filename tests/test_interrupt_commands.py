@@ -94,10 +94,16 @@ def leftovers(tag: str, grace: float = 3.0) -> list[int]:
     return pids
 
 
+_SCRIPT = Path(sys.executable).with_name("rollerblader-ocp")
+PROGRAM = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "rollerblader_ocp"]
+"""What a user runs: the console script (its start-up is interrupted too), else the same
+entry point by ``python -m``."""
+
+
 def start(args: list[str], cwd: Path, tag: str) -> subprocess.Popen:
     env = dict(os.environ, **{TAG: tag})
     env.setdefault("ROLLERBLADER_COMPILE", "never")  # no gcc in these runs
-    return subprocess.Popen([sys.executable, "-m", "rollerblader_ocp.cli", *args],
+    return subprocess.Popen([*PROGRAM, *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             cwd=cwd, env=env)
 

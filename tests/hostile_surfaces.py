@@ -640,6 +640,37 @@ def key_named(label: str, stderr: str) -> bool:
     return not parts or "key '" in stderr or any(p in stderr for p in parts)
 
 
+_SHIPPED: dict[tuple[str, str], str] = {}
+
+
+def shipped_refusal(label: str, stderr: str, scratch: Path) -> bool:
+    """Whether a robot case's refusal is the one the shipped robot file gets from the same
+    command (``geometry`` of a robot with no reduced model, ...): it does not come from the
+    mutation, so it need not name the mutated key.  The shipped file runs once per robot
+    and command, in the same fixture layout (paths replaced by ``WORK``)."""
+    head, _, rest = label.partition(": ")
+    if not head.startswith("robot ") or not rest.endswith("]"):
+        return False
+    robot, command = head.removeprefix("robot "), rest.rsplit("[", 1)[1][:-1]
+    if (robot, command) not in _SHIPPED:
+        work = scratch / f"shipped-{robot}-{command}"
+        shutil.rmtree(work, ignore_errors=True)
+        work.mkdir(parents=True)
+        case = robot_case(robot, "shipped", load(ROBOTS / f"{robot}.toml"), hi.MAYBE, command)
+        p = case.prepare(work)
+        got = hi.run_subprocess(p.argv, work, p.env, timeout=p.timeout)
+        _SHIPPED[robot, command] = got.stderr.replace(str(work), "WORK") if got.code == 2 else ""
+        shutil.rmtree(work, ignore_errors=True)
+    shipped = _SHIPPED[robot, command]
+    return bool(shipped) and _normalised(stderr) == _normalised(shipped)
+
+
+def _normalised(stderr: str) -> str:
+    """A refusal with its fixture directory (``.../runNNNN`` or ``WORK``) as ``WORK``."""
+    return " ".join(part if "/run" not in part and not part.startswith("WORK") else
+                    "WORK" + part.rsplit("/", 1)[-1] for part in stderr.split())
+
+
 def extra_violations(outcome: hi.Outcome) -> list[str]:
     found = []
     if outcome.code is not None and outcome.code >= 0 and outcome.code not in DOCUMENTED_EXITS:
@@ -670,7 +701,8 @@ def run_one(case: hi.CliCase, work: Path) -> tuple[hi.Outcome, list[str], bool]:
     changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
     if changed:
         problems.append(f"changed a file it does not own ({changed[0]})")
-    named = outcome.code != 2 or key_named(case.label, outcome.stderr)
+    named = (outcome.code != 2 or key_named(case.label, outcome.stderr)
+             or shipped_refusal(case.label, outcome.stderr, work.parent))
     return outcome, problems, named
 
 

@@ -173,7 +173,8 @@ def test_failed_solve_is_kept_and_marked(tmp_path, capsys):
     ("edit", "fragment"),
     [
         (("[ocp]\n", "[ocp]\nmodel = \"reduced\"\n"), None),
-        (("gamma1 = 0.4", "gamma1 = 0.9"), "start state violates the shape bounds"),
+        (("gamma1 = 0.4", "gamma1 = 0.9"),
+         "key 'start.gamma1': the start state violates the shape bounds"),
         (("dx = 0.02", "dx = 0.02\nx = 1.0"), "gives both a pose"),
         (("[ipopt]\n", "[ipopt]\nno_such_option = 3\n"), "key 'ipopt.no_such_option': refused"),
         (('candidates = ["straight"]', 'candidates = ["gait:nope"]'),
@@ -192,7 +193,7 @@ def test_solve_bad_input_exit_2(tmp_path, capsys, edit, fragment):
     if fragment is None:  # reduced model at a singular start shape
         text = text.replace("gamma1 = 0.4", "gamma1 = 0.0").replace("gamma2 = -0.4",
                                                                       "gamma2 = 0.0")
-        fragment = "cannot pose it"
+        fragment = "key 'start': model 'reduced' (key 'ocp.model') cannot pose the start"
     path.write_text(text)
     out = tmp_path / "res"
     assert main(["solve", str(path), "--quiet", "--out", str(out)]) == 2

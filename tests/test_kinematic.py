@@ -159,7 +159,9 @@ def test_driving_every_joint_of_four_skates_is_refused_with_the_reason():
     with pytest.raises(InputError, match="shape-velocity constraints .* fix d1"):
         simulate(SimulationProblem("k", gait, 1.0,
                                               route="kinematic", robot=problem.robot))
-    with pytest.raises(InputError, match="statically indeterminate"):
+    with pytest.raises(InputError, match=r"key 'gait': robot .* has 4 contacts \('skate1', "
+                                         r"'skate2', 'skate3', 'skate4'\): .* statically "
+                                         "indeterminate"):
         simulate(SimulationProblem("f", gait, 1.0, route="full", robot=problem.robot))
 
 

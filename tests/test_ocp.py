@@ -126,7 +126,8 @@ def test_reduced_model_refuses_the_singular_start():
 def test_inconsistent_boundary_velocity_is_refused():
     problem = OcpProblem("s", BoundaryState((0, 0, 0, 0, 0.1, 0, 0.1), (0, 0, 0, 0, 0.3, 0, 0)),
                          BoundaryState((0.1, 0, 0, 0, 0.1, 0, 0.1)))
-    with pytest.raises(ValueError, match="skate constraints"):
+    with pytest.raises(ValueError, match="key 'start': the start velocity violates the "
+                                         "rolling constraints"):
         solve(problem)
 
 
@@ -223,3 +224,55 @@ def test_native_failures_are_named():
                        "  std::bad_alloc")
     assert "out of memory" in native_reason(exc)
     assert native_reason(RuntimeError("a\n  last line  ")) == "last line"
+
+
+# Refusals of an OCP file that name the file and the key (issue 28 item 8): they named the
+# file only ("start state violates the shape bounds", "the reduced model needs ...", "the
+# saved result moves q = ...", without the key, the robot file or the guess)
+def _refusal(capsys, tmp_path, *args: str) -> str:
+    from rollerblader_ocp.cli import main
+
+    assert main(["solve", *args, "--quiet", "--no-animation",
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+    return err
+
+
+def test_a_reduced_model_the_robot_lacks_names_the_key_robot_file_and_contacts(
+        tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROLLERBLADER_COMPILE", "never")
+    err = _refusal(capsys, tmp_path, "trailer_forward", "--set", 'ocp.model="reduced"')
+    problem, robot = (rio.resolve("trailer_forward").path,
+                      rio.resolve("trailer_forward").path.parent.parent / "robots/trailer.toml")
+    assert err.startswith(f"rollerblader-ocp: error: {problem}: key 'ocp.model': {robot}: "
+                          "contacts 'skate1', 'skate2', 'cart_wheels': the reduced model needs "
+                          "a constrained fiber of dimension 1")
+    assert err.endswith("(from --set ocp.model)\n")
+
+
+def test_a_start_outside_the_bounds_names_its_key(tmp_path, capsys):
+    err = _refusal(capsys, tmp_path, "snakeboard_forward", "--set", "start.phi_f=1.0")
+    assert err == (f"rollerblader-ocp: error: {rio.resolve('snakeboard_forward').path}: key "
+                   "'start.phi_f': the start state violates the shape bounds ([bounds], else "
+                   "the joint's): phi_f = 1 outside [-0.8, 0.8] (from --set start.phi_f)\n")
+
+
+def test_a_start_the_reduced_model_cannot_pose_names_both_keys(tmp_path, capsys):
+    err = _refusal(capsys, tmp_path, "forward_gait", "--set", 'ocp.model="reduced"',
+                   "--set", "start.gamma1=0.0", "--set", "start.gamma2=0.0")
+    assert err.startswith(f"rollerblader-ocp: error: {rio.resolve('forward_gait').path}: key "
+                          "'start': model 'reduced' (key 'ocp.model') cannot pose the start "
+                          "state: shape (0.0, 0.1, 0.0, 0.1) is on the reduced model's "
+                          "singular set")
+
+
+def test_a_warm_start_from_another_robot_names_the_guess(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROLLERBLADER_COMPILE", "never")
+    saved = rio.resolve("trailer_forward").path.parent.parent / "results" / "trailer_forward"
+    err = _refusal(capsys, tmp_path, "snakeboard_forward", "--set", "ocp.intervals=10",
+                   "--guess", f"result:{saved}")
+    assert err.startswith(f"rollerblader-ocp: error: {rio.resolve('snakeboard_forward').path}:"
+                          f" key 'guess.candidates': guess 'result:{saved}': the saved result "
+                          "moves q = (x, y, theta, gamma1, d1, gamma2, d2, beta); this "
+                          "problem's robot has q = (x, y, theta, psi, phi_f, phi_b)")

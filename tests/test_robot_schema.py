@@ -83,6 +83,23 @@ def test_dependent_constraints_are_refused():
         MechanicalModel(build(twin))
 
 
+def test_no_regular_choice_of_slaved_velocities_names_the_contacts_and_bounds():
+    # one constraint (r, 1 - r^2, 0, 0) over r in [-1, 1]: rank 1 everywhere, but xi_x's
+    # column vanishes at the centre r = 0, xi_y's at the corners r = +-1 (both sampled) and
+    # the others everywhere, so no fixed choice is regular
+    import casadi as ca
+
+    from rollerblader_ocp.model.velocities import choose_velocities
+
+    r = ca.SX.sym("r", 1)
+    W = ca.Function("W", [r], [ca.horzcat(r, 1 - r**2, 0, 0)])
+    with pytest.raises(InputError) as info:
+        choose_velocities(W, ("alpha",), [(-1.0, 1.0)], contacts=("skate",))
+    assert str(info.value) == (
+        "contacts 'skate': no choice of 1 slaved velocities is regular over the joint bounds "
+        "(alpha in [-1, 1]) (best |det| = 0); narrow the joint bounds")
+
+
 def test_a_free_motion_without_inertia_is_refused():
     massless = SLEIGH + LEG.replace("inertia = 0.1", "inertia = 0.0")
     with pytest.raises(InputError, match="singular at shape"):
@@ -326,8 +343,27 @@ def test_a_model_refusal_of_a_robot_file_names_the_file(tmp_path, capsys):
                            'point = ["-a", 0.0]\ndirection = [1.0, 0.0]\n')
     assert main(["robots", str(path)]) == 2
     err = capsys.readouterr().err
+    # and the key and the contacts involved (issue 28: robot-wide refusals name the elements)
+    assert err == (f"rollerblader-ocp: error: {path.resolve()}: key 'contacts': the rolling "
+                   "constraints of contacts 'skate', 'skate2' are dependent (rank 1 of 2): "
+                   "one repeats the others' conditions; remove one of these contacts\n")
+
+
+def test_a_singular_slaved_choice_names_the_key_and_the_contacts(tmp_path, capsys):
+    # issue 28 item 8: the snakeboard's rotor psi enters neither wheel's constraint, so a
+    # choice slaving psi is singular everywhere; the refusal named neither file nor key
+    text = (ROOT / "robots" / "snakeboard.toml").read_text()
+    path = tmp_path / "slaved.toml"
+    path.write_text(text.replace('[[links]]\nname = "rotor"',
+                                 '[velocities]\nslaved = ["psi", "phi_f"]\n\n[[links]]\n'
+                                 'name = "rotor"', 1))
+    assert main(["robots", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rollerblader-ocp: error: {path.resolve()}: key "
+                          "'velocities.slaved': slaved velocities psi, phi_f: their block of "
+                          "the constraints of contacts 'front_wheels', 'back_wheels' is "
+                          "singular at shape (psi = 0, phi_f = 0, phi_b = 0) (|det| = 0")
     assert err.count("\n") == 1
-    assert f"{path}: the 2 rolling constraints are dependent" in err
 
 
 TWIN_SKATES = """

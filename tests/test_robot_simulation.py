@@ -75,9 +75,62 @@ def test_the_reduced_route_is_refused_for_the_sleigh():
 
 def test_an_initial_velocity_that_slips_is_refused():
     robot = load_robot("chaplygin_sleigh")
-    with pytest.raises(InputError, match="violates the rolling constraints"):
+    with pytest.raises(InputError, match="key 'initial': .* rolling constraint of contact "
+                                         "'skate'"):
         simulate(SimulationProblem("s", Gait((), ()), 1.0, route="full",
                                               xi0=(0.0, 1.0, 0.0), robot=robot))
+
+
+def test_an_initial_velocity_that_slips_names_the_file_key_and_contact(capsys):
+    # issue 28 item 8: xi_y = 0.5 with xi_theta = 3 breaks the skate's no-slip condition
+    # xi_y = a xi_theta (a = 0.3); the refusal named no key and no contact
+    assert main(["simulate", "sleigh_coast", "--set", "initial.xi_y=0.5",
+                 "--out", "/nonexistent/never"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"rollerblader-ocp: error: {ROOT / 'problems' / 'sleigh_coast.toml'}: key "
+                   "'initial': the initial velocity violates the rolling constraint of contact "
+                   "'skate' at the gait's start (residual 0.4): leave a component of [initial] "
+                   "unset to have it solved from the constraints (from --set initial.xi_y)\n")
+
+
+def _robot_problem(tmp_path: Path, robot: str, problem: str, edit) -> Path:
+    """A copy of ``problems/problem.toml`` on ``robots/robot.toml`` changed by ``edit``."""
+    robot_path = tmp_path / f"my_{robot}.toml"
+    robot_path.write_text(edit((ROOT / "robots" / f"{robot}.toml").read_text()))
+    text = (ROOT / "problems" / f"{problem}.toml").read_text()
+    path = tmp_path / "drive.toml"
+    path.write_text(text.replace(f'robot = "{robot}"', f'robot = "{robot_path.name}"', 1))
+    return path
+
+
+def test_a_simulation_on_a_robot_with_dependent_contacts_names_both_files(tmp_path, capsys):
+    # issue 28 item 8: the model's robot-wide refusal named the problem file only, not the
+    # robot file or the contacts; both axles on one pivot repeat each other at phi_f = phi_b
+    path = _robot_problem(tmp_path, "snakeboard", "snakeboard_drive",
+                          lambda t: t.replace('anchor = ["-l", 0.0]', 'anchor = ["l", 0.0]'))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    robot = (tmp_path / "my_snakeboard.toml").resolve()
+    assert err == (f"rollerblader-ocp: error: {path}: {robot}: key 'contacts': the rolling "
+                   "constraints of contacts 'front_wheels', 'back_wheels' are dependent at "
+                   "shape (psi = 0, phi_f = 0, phi_b = 0) (rank 1 of 2): one repeats the "
+                   "others' conditions; narrow the joint bounds to exclude that shape, or "
+                   "remove one of these contacts\n")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_massless_free_motion_names_the_robot_file_and_the_link(tmp_path, capsys):
+    # issue 28 item 8: a rotor without inertia; the refusal named the robot, not its file
+    # or the link
+    path = _robot_problem(tmp_path, "snakeboard", "snakeboard_drive",
+                          lambda t: t.replace('inertia = "Jr"', "inertia = 0.0"))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    robot = (tmp_path / "my_snakeboard.toml").resolve()
+    assert err.startswith(f"rollerblader-ocp: error: {path}: {robot}: key 'links[0]' (link "
+                          "'rotor'): the mass matrix on the free velocities (xi_x, psidot, "
+                          "phi_fdot, phi_bdot) is singular at shape")
+    assert err.count("\n") == 1
 
 
 def test_simulate_the_shipped_robot_gaits_from_the_cli(tmp_path, capsys):
@@ -192,7 +245,8 @@ def test_a_refusal_by_the_model_names_the_problem_file(capsys):
                  "--out", "/nonexistent/never"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert "problems/sleigh_coast.toml: robot 'chaplygin_sleigh': the mass matrix" in err
+    robot = ROOT / "robots" / "chaplygin_sleigh.toml"
+    assert f"problems/sleigh_coast.toml: {robot}: key 'body': the mass matrix" in err
     assert err.rstrip().endswith("(with --set parameters.m)")
 
 
@@ -230,7 +284,9 @@ def test_a_reduced_route_held_on_the_singular_set_is_refused_with_shape_and_time
         tmp_path, "offset = 1.5707963267948966\namplitude = 0.0"), "--out",
         str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "held.toml: the driven shape stays on the singular set" in err
+    assert err.count("\n") == 1
+    assert "held.toml: key 'gait': the driven shape stays on the singular set" in err
+    assert "the group block of contacts 'front_wheels', 'back_wheels' loses rank" in err
     t = float(re.search(r"at t = ([0-9.e+-]+) s", err).group(1))
     assert t == pytest.approx(0.0, abs=2e-3)
     assert "phi_f = 1.571, phi_b = -1.571" in err

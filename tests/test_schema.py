@@ -142,8 +142,9 @@ def test_resolved_gait_boundary_is_checked_against_the_bounds():
     with pytest.raises(InputError) as info:
         resolve_boundaries(problem)
     text = str(info.value)
-    assert "end state (gait paper_forward at t = 0.25 s) violates the shape bounds" in text
-    assert "gamma1 = -0.8" in text
+    assert text.startswith("key 'end.gamma1': the end state violates the shape bounds")
+    assert "gamma1 = -0.8" in text and text.endswith(
+        "(the end state is gait paper_forward at t = 0.25 s)")
 
 
 @pytest.mark.parametrize("build", [

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import check_shape, flag_robot, naming_robot
+from rollerblader_ocp.app.run import check_shape, flag_robot
 from rollerblader_ocp.controllability.hall import check_brackets
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
@@ -15,6 +15,7 @@ from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.ocp.size import control_sizes
 from rollerblader_ocp.results import directory as results
 from rollerblader_ocp.robot import registry
+from rollerblader_ocp.robot.description import naming_robot
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerblader_ocp.app import console
-from rollerblader_ocp.app.run import flag_robot, naming_robot, output_dir
+from rollerblader_ocp.app.run import flag_robot, output_dir
 from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError, shown
 from rollerblader_ocp.core.limits import Limits, check_grid
@@ -31,7 +31,7 @@ from rollerblader_ocp.model.mechanics import MechanicalModel
 from rollerblader_ocp.model.reduced import check_fiber, fiber_dimensions
 from rollerblader_ocp.motion.holonomy import LoopCheck, ShapeLoop, check_loop
 from rollerblader_ocp.results import directory as results
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import RobotDescription, naming_robot
 from rollerblader_ocp.robot.registry import DEFAULT_ROBOT, load_robot, named_robots
 
 

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from rollerblader_ocp.app.run import naming_robot
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.files import locations
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.robot import registry
+from rollerblader_ocp.robot.description import naming_robot
 
 
 def list_problems() -> list[tuple[str, str]]:

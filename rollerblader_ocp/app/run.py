@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -34,22 +33,6 @@ def flag_robot(name_or_file: str, limits=None, flag: str = "--robot") -> RobotDe
         return load_robot(name_or_file, limits)
     except InputError as exc:
         raise InputError(f"{flag}: {exc}") from None
-
-
-@contextlib.contextmanager
-def naming_robot(robot: RobotDescription) -> Iterator[None]:
-    """Re-raise a refusal from the robot's model naming the robot file it comes from.
-
-    A refusal that already names the file is left as it is; one that names a flag
-    (``--model reduced: ...``) gets the file too.
-    """
-    try:
-        yield
-    except InputError as exc:
-        message = str(exc)
-        if not robot.source or robot.source in message:
-            raise
-        raise InputError(f"{robot.source}: {message}") from None
 
 
 def check_shape(robot: RobotDescription, shape: Sequence[float], flag: str) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import body_to_world
-from rollerblader_ocp.model.reduced import fiber_dimensions
+from rollerblader_ocp.model.reduced import fiber_dimensions, robot_wide
 from rollerblader_ocp.model.velocities import (
     REGULAR_DET,
     body_constraints,
@@ -69,7 +69,8 @@ class KinematicModel:
     def __init__(self, full: MechanicalModel, slaved: tuple[str, ...] = ()) -> None:
         dims = fiber_dimensions(full)
         if full.nk < 3 or dims != {0}:
-            raise InputError(f"the kinematic model needs contacts that fix the body's "
+            raise InputError(f"{robot_wide(full)}the kinematic model needs contacts that "
+                             f"fix the body's "
                              f"velocity everywhere in the joint bounds (fiber dimension 0); "
                              f"this robot has {full.nk} contact(s) and fiber dimension(s) "
                              f"{', '.join(str(d) for d in sorted(dims))}")
@@ -105,9 +106,9 @@ class KinematicModel:
         choice, det = first_good([(c, smallest_det(Wb, (0, 1, 2, *(3 + i for i in c))))
                                    for c in candidates])
         if not det > REGULAR_DET:
-            raise InputError(f"no choice of {extra} slaved shape rate(s) keeps the "
-                             f"shape-velocity constraints regular over the joint bounds "
-                             f"(|det| = {det:.3g}); narrow the joint bounds")
+            raise InputError(f"{robot_wide(self.full)}no choice of {extra} slaved shape "
+                             f"rate(s) keeps the shape-velocity constraints regular over the "
+                             f"joint bounds (|det| = {det:.3g}); narrow the joint bounds")
         return choice
 
     @property

@@ -27,7 +27,7 @@ from rollerblader_ocp.model.velocities import (
     choose_velocities,
     sample_shapes,
 )
-from rollerblader_ocp.robot.description import RobotDescription
+from rollerblader_ocp.robot.description import RobotDescription, naming_robot
 
 POSE = ("x", "y", "theta")
 
@@ -156,11 +156,13 @@ class MechanicalModel(ConstrainedLagrangian):
         for k, coord in enumerate(robot.actuated):
             self.S[k, 3 + robot.coordinates.index(coord)] = 1.0
         self._derive(points, directions, robot.c_roll, rates)
-        self.choice = choose_velocities(body_constraints(self.W, self.q, nr), robot.coordinates,
-                                        self.bounds, robot.slaved)
-        self.v = ca.SX.sym("v", len(self.choice.free))
-        self.B = self._basis(self.choice)
-        self._check_inertia()
+        with naming_robot(robot):  # a robot-wide refusal names the robot's file
+            self.choice = choose_velocities(body_constraints(self.W, self.q, nr),
+                                            robot.coordinates, self.bounds, robot.slaved,
+                                            tuple(c.name for c in robot.contacts))
+            self.v = ca.SX.sym("v", len(self.choice.free))
+            self.B = self._basis(self.choice)
+            self._check_inertia()
 
     # ------------------------------------------------------------------ kinematics
     def _frames(self) -> dict[str, Frame]:
@@ -246,13 +248,26 @@ class MechanicalModel(ConstrainedLagrangian):
         fn = ca.Function("Mr", [self.q], [ca.mtimes([self.B.T, self.M, self.B])])
         for r in sample_shapes(self.bounds, 16):
             Mr = np.asarray(fn(np.concatenate([[0.0, 0.0, 0.0], r])), dtype=float)
-            eig = np.linalg.eigvalsh(0.5 * (Mr + Mr.T)) if Mr.size else np.ones(1)
+            eig, vec = np.linalg.eigh(0.5 * (Mr + Mr.T)) if Mr.size else (np.ones(1), None)
             if not eig.min() > 1e-12 * max(1.0, eig.max()):
                 names = ", ".join(self.choice.free_names)
-                raise InputError(f"robot {self.robot.name!r}: the mass matrix on the free "
+                raise InputError(f"{self._massless_key(vec[:, 0])}the mass matrix on the free "
                                  f"velocities ({names}) is singular at shape "
                                  f"{tuple(round(float(v), 4) for v in r)}: some free motion "
                                  "moves no mass or inertia; give it a mass or an inertia")
+
+    def _massless_key(self, null: np.ndarray) -> str:
+        """``key '...': ``: the robot-file tables of what a massless free motion ``null``
+        (over the free velocities) moves: the links of its joint rates, else the body."""
+        big = np.abs(null) > 0.1 * np.max(np.abs(null))
+        moved = [n for n, b in zip(self.choice.free_names, big, strict=True) if b]
+        links = [i for i, lk in enumerate(self.robot.links)
+                 if f"{lk.joint.coordinate}dot" in moved]
+        if not links:
+            return "key 'body': "
+        named = ", ".join(repr(self.robot.links[i].name) for i in links)
+        keys = ", ".join(f"links[{i}]" for i in links)
+        return f"key '{keys}' (link{'s' if len(links) > 1 else ''} {named}): "
 
     # ------------------------------------------------------------------ names
     @cached_property

@@ -423,10 +423,18 @@ def check_fiber(full: ConstrainedLagrangian) -> None:
     """
     dimension = min(fiber_dimensions(full))
     if full.nk != 2 or dimension != 1:
-        raise InputError(f"the reduced model needs a constrained fiber of dimension 1 (two "
+        raise InputError(f"{robot_wide(full)}the reduced model needs a constrained fiber of "
+                         f"dimension 1 (two "
                          f"contacts whose constraints on the body are independent); this "
                          f"robot has {full.nk} contact(s) and fiber dimension {dimension} "
                          "over its joint bounds; use the full model")
+
+
+def robot_wide(full: ConstrainedLagrangian) -> str:
+    """``FILE: contacts 'a', 'b': ``: what leads a refusal about all of a described robot's
+    contacts (nothing for a model built without a description)."""
+    robot = getattr(full, "robot", None)
+    return "" if robot is None else f"{robot.where}: {robot.contacts_text()}: "
 
 
 def fiber_dimensions(full: ConstrainedLagrangian) -> set[int]:

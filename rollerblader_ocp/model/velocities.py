@@ -110,8 +110,8 @@ def smallest_det(Wb: np.ndarray, columns: tuple[int, ...]) -> float:
 
 
 def choose_velocities(W_body: ca.Function, coordinates: tuple[str, ...],
-                      bounds: list[tuple[float, float]], named: tuple[str, ...] = ()
-                      ) -> VelocityChoice:
+                      bounds: list[tuple[float, float]], named: tuple[str, ...] = (),
+                      contacts: tuple[str, ...] = ()) -> VelocityChoice:
     """Pick the slaved velocities (or check the ones ``named``) over the shape bounds.
 
     Parameters
@@ -124,6 +124,8 @@ def choose_velocities(W_body: ca.Function, coordinates: tuple[str, ...],
         Their bounds: the region of interest.
     named : tuple of str
         Slaved velocities named in the description (coordinates or ``xi_*``), or empty.
+    contacts : tuple of str
+        The contacts' names, one per row of ``W_body`` (for messages; default ``#1``, ...).
 
     Returns
     -------
@@ -133,18 +135,22 @@ def choose_velocities(W_body: ca.Function, coordinates: tuple[str, ...],
     ------
     InputError
         The constraints are dependent at a sampled shape, or the named choice is singular
-        there (the message names the shape).
+        there (the message names the robot-file key, the contacts and the shape).
     """
     shapes = sample_shapes(bounds)
     k = W_body.size1_out(0)
+    contacts = tuple(contacts) or tuple(f"#{i + 1}" for i in range(k))
     Wb = np.array([np.asarray(W_body(r), dtype=float).reshape(k, -1) for r in shapes])
     for r, Wr in zip(shapes, Wb, strict=True):
         rank = int(np.linalg.matrix_rank(Wr, tol=1e-9))
         if rank < k:
-            raise InputError(f"the {k} rolling constraints are dependent at shape "
-                             f"{_shape_text(coordinates, r)} (rank {rank}): there some contact "
-                             "repeats the others' conditions; narrow the joint bounds to "
-                             "exclude that shape, or remove the contact")
+            involved = _dependent_rows(Wr, rank)
+            raise InputError(f"key 'contacts': the rolling constraints of contacts "
+                             f"{_listed(contacts[i] for i in involved)} are dependent"
+                             f"{_at_shape(coordinates, r)} (rank {rank} of {k}): one repeats "
+                             "the others' conditions; "
+                             + ("narrow the joint bounds to exclude that shape, or "
+                                if coordinates else "") + "remove one of these contacts")
     shape_cols = tuple(range(3, 3 + len(coordinates)))
     if named:
         frame = "body" if any(n in BODY_VELOCITIES for n in named) else "world"
@@ -153,8 +159,9 @@ def choose_velocities(W_body: ca.Function, coordinates: tuple[str, ...],
         det = smallest_det(Wb, cols)
         if not det > REGULAR_DET:
             worst = shapes[int(np.argmin(np.abs(np.linalg.det(Wb[:, :, list(cols)]))))]
-            raise InputError(f"slaved velocities {', '.join(named)}: their block of the "
-                             f"constraints is singular at shape {_shape_text(coordinates, worst)}"
+            raise InputError(f"key 'velocities.slaved': slaved velocities "
+                             f"{', '.join(named)}: their block of the constraints of contacts "
+                             f"{_listed(contacts)} is singular{_at_shape(coordinates, worst)}"
                              f" (|det| = {det:.3g}); name others, or leave the choice "
                              "automatic")
         return VelocityChoice(frame, names, tuple(sorted(cols)), det, len(shapes))
@@ -165,8 +172,9 @@ def choose_velocities(W_body: ca.Function, coordinates: tuple[str, ...],
     cols, det = first_good([(c, smallest_det(Wb, c))
                        for c in itertools.combinations(range(Wb.shape[2]), k)])
     if not det > REGULAR_DET:
-        raise InputError(f"no choice of {k} slaved velocities is regular over the shape "
-                         f"bounds (best |det| = {det:.3g}); narrow the joint bounds")
+        raise InputError(f"contacts {_listed(contacts)}: no choice of {k} slaved velocities "
+                         f"is regular over the joint bounds {_bounds_text(coordinates, bounds)}"
+                         f" (best |det| = {det:.3g}); narrow the joint bounds")
     return VelocityChoice("body", _names("body", coordinates), cols, det, len(shapes))
 
 
@@ -189,6 +197,28 @@ def _names(frame: str, coordinates: tuple[str, ...]) -> tuple[str, ...]:
 
 def _shape_text(coordinates: tuple[str, ...], r: np.ndarray) -> str:
     return "(" + ", ".join(f"{c} = {v:.4g}" for c, v in zip(coordinates, r, strict=True)) + ")"
+
+
+def _at_shape(coordinates: tuple[str, ...], r: np.ndarray) -> str:
+    """`` at shape (a = 1, ...)``, or nothing for a robot without joints."""
+    return f" at shape {_shape_text(coordinates, r)}" if coordinates else ""
+
+
+def _bounds_text(coordinates: tuple[str, ...], bounds) -> str:
+    return "(" + (", ".join(f"{c} in [{lo:g}, {hi:g}]" for c, (lo, hi)
+                            in zip(coordinates, bounds, strict=True)) or "no joints") + ")"
+
+
+def _listed(names) -> str:
+    return ", ".join(repr(n) for n in names)
+
+
+def _dependent_rows(W: np.ndarray, rank: int) -> list[int]:
+    """The rows of ``W`` (rank ``rank``) that lie in the span of the others: the contacts
+    whose conditions repeat one another (removing any one keeps the rank)."""
+    rows = [i for i in range(W.shape[0])
+            if int(np.linalg.matrix_rank(np.delete(W, i, axis=0), tol=1e-9)) == rank]
+    return rows or list(range(W.shape[0]))
 
 
 __all__ = ["VelocityChoice", "body_constraints", "choose_velocities", "first_good",

@@ -101,7 +101,8 @@ def singular_text(model: MechanicalModel, hit) -> str:
     t, r, ratio = hit
     shape = ", ".join(f"{c} = {v:.4g}" for c, v in zip(model.robot.coordinates, r, strict=True))
     return (f"at t = {t:.4g} s the shape ({shape}) is on the constraints' singular set (the "
-            f"contacts' group block loses rank: singular values' ratio {ratio:.2g} < "
+            f"group block of {model.robot.contacts_text()} loses rank: singular values' ratio "
+            f"{ratio:.2g} < "
             f"{SINGULAR_RATIO:g}, e.g. rolling directions that line up, or legs whose lines "
             "meet in one point)")
 
@@ -172,8 +173,10 @@ def full_route(model: MechanicalModel, problem, grid: np.ndarray):
     coords = model.robot.coordinates
     index = tuple(coords.index(c) for c in problem.undriven_names)
     if model.nk > 3 + len(index):
-        raise InputError(f"robot {model.robot.name!r} has {model.nk} contacts: with only "
-                         f"{len(index)} coordinate(s) left undriven its constraint forces are "
+        raise InputError(f"key 'gait': robot {model.robot.where} has {model.nk} contacts "
+                         f"({', '.join(repr(c.name) for c in model.robot.contacts)}): with "
+                         f"only {len(index)} coordinate(s) left undriven its constraint forces "
+                         "are "
                          "statically indeterminate and the gait over-determined; leave at "
                          f"least {model.nk - 3} coordinate(s) without a gait channel")
     q0, qdot0 = _initial_state(model, problem, index)
@@ -210,11 +213,14 @@ def _initial_state(model: MechanicalModel, problem,
     W = np.asarray(model.constraint_forms(q0), dtype=float).reshape(model.nk, -1)
     if unknown:
         qdot0 = _least_energy(model, q0, qdot0, W, unknown, R)
-    resid = float(np.max(np.abs(W @ qdot0), initial=0.0))
+    residuals = np.abs(W @ qdot0)
+    resid = float(np.max(residuals, initial=0.0))
     if resid > 1e-8:
-        raise InputError(f"the initial velocity violates the rolling constraints at the "
-                         f"gait's start (residual {resid:.3g}): leave a component of "
-                         "[initial] unset to have it solved from the constraints")
+        worst = model.robot.contacts[int(np.argmax(residuals))].name
+        raise InputError(f"key 'initial': the initial velocity violates the rolling "
+                         f"constraint of contact {worst!r} at the gait's start (residual "
+                         f"{resid:.3g}): leave a component of [initial] unset to have it "
+                         "solved from the constraints")
     return q0, qdot0
 
 

@@ -317,7 +317,7 @@ def _check_crossings(model, reduced, problem, crossings, grid, p) -> None:
             rs, rdots, _ = problem.gait.evaluate(ts)
             ratio = routes.singular_ratio(model, rs)
             if not ratio[0] > 3.0 * ratio[1]:  # a transversal crossing: 10-fold
-                raise InputError(f"the driven shape stays on the singular set: "
+                raise InputError(f"key 'gait': the driven shape stays on the singular set: "
                                  f"{routes.singular_text(model, hit)}, where the body's "
                                  "motion is not determined; shift the gait's offsets or "
                                  "phases to avoid it")
@@ -326,8 +326,8 @@ def _check_crossings(model, reduced, problem, crossings, grid, p) -> None:
                             dtype=float)
             near, nearer = np.linalg.norm(xi[:, 0]), np.linalg.norm(xi[:, 1])
             if not nearer <= POLE_GROWTH * near + 1e-9:
-                raise InputError(f"the driven shape crosses the singular set where the body "
-                                 f"velocity has no finite limit (p = {p0:.3g}): "
+                raise InputError(f"key 'gait': the driven shape crosses the singular set where "
+                                 f"the body velocity has no finite limit (p = {p0:.3g}): "
                                  f"{routes.singular_text(model, hit)}; shift the gait's "
                                  "offsets or phases to avoid it")
 

@@ -56,10 +56,9 @@ def resolve_boundaries(problem: OcpProblem) -> OcpProblem:
     states = {}
     for which in ("start", "end"):
         state = boundary_state(getattr(problem, which))
-        bad = problem.bounds.violations(state)
+        bad = problem.bounds.violation_message(state, which)
         if bad:
-            raise InputError(f"problem {problem.name!r}: {which} state ({state.origin}) "
-                             f"violates the shape bounds: {'; '.join(bad)}")
+            raise InputError(f"{bad} (the {which} state is {state.origin})")
         states[which] = state
     return replace(problem, **states)
 

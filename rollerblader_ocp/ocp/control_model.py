@@ -70,9 +70,8 @@ class ControlModel(ABC):
         W = np.asarray(self.full.constraint_forms(q), dtype=float)
         resid = float(np.max(np.abs(W @ qdot)))
         if resid > CONSTRAINT_TOL:
-            raise InputError(
-                f"{which} velocity violates the skate constraints (eq. 6-7 residual {resid:.3g})"
-            )
+            raise InputError(f"key '{which}': the {which} velocity violates the rolling "
+                             f"constraints (eq. 6-7 residual {resid:.3g})")
         self.check_representable(q, which)
         return self.encode_loose(q, qdot)
 
@@ -226,7 +225,8 @@ class ReducedControlModel(ControlModel):
         bad = np.flatnonzero(~(measure >= SINGULAR_TOL))
         if bad.size:
             k = int(bad[0])
-            raise InputError(f"guess {name!r}: its node at t = {t[k]:.4g} s (shape "
+            raise InputError(f"key 'guess.candidates': guess {name!r}: its node at t = "
+                             f"{t[k]:.4g} s (shape "
                              f"{tuple(round(float(v), 6) for v in shapes[k])}) is on the "
                              f"reduced model's singular set {self.full.singular_set}; use "
                              "model = \"full\" or another guess")
@@ -236,7 +236,8 @@ class ReducedControlModel(ControlModel):
         try:
             self.reduced.check_regular(self.full.layout.take(q, "shape"))
         except InputError as exc:
-            raise InputError(f"{which} state: model 'reduced' cannot pose it: {exc}") from None
+            raise InputError(f"key '{which}': model 'reduced' (key 'ocp.model') cannot pose "
+                             f"the {which} state: {exc}") from None
 
     def invariant(self, z: ca.SX) -> ca.SX:
         """``(r, rdot, p)``: the whole state but the pose (p is SE(2)-invariant)."""
@@ -287,7 +288,10 @@ def control_model(name: str, robot: RobotDescription) -> ControlModel:
         raise InputError(f"unknown model {name!r} (expected full or reduced)")
     model = MODELS[name](full_model(robot))
     if name == "reduced":
-        model.reduced  # noqa: B018 - refuse a robot without a reduced model now
+        try:
+            model.reduced  # noqa: B018 - refuse a robot without a reduced model now
+        except InputError as exc:  # the problem file's key chose the model
+            raise InputError(f"key 'ocp.model': {exc}") from None
     return model
 
 

@@ -257,12 +257,22 @@ class Bounds:
 
     def violations(self, state: RobotState) -> list[str]:
         """Shape channels of ``state`` outside the bounds, as readable strings."""
-        out = []
-        for name, value, (lo, hi) in zip(self.shape_names, state.q[3:], self.shape,
-                                         strict=True):
-            if not lo - 1e-12 <= value <= hi + 1e-12:
-                out.append(f"{name} = {value:g} outside [{lo:g}, {hi:g}]")
-        return out
+        return [f"{name} = {value:g} outside [{lo:g}, {hi:g}]"
+                for name, value, (lo, hi) in self._outside(state)]
+
+    def violation_message(self, state: RobotState, which: str) -> str | None:
+        """The refusal of a ``which`` (``start`` or ``end``) state outside the bounds, naming
+        the problem-file key of its first offending coordinate; None when it is inside."""
+        bad = self._outside(state)
+        if not bad:
+            return None
+        return (f"key '{which}.{bad[0][0]}': the {which} state violates the shape bounds "
+                f"([bounds], else the joint's): {'; '.join(self.violations(state))}")
+
+    def _outside(self, state: RobotState) -> list[tuple[str, float, tuple[float, float]]]:
+        return [(name, value, (lo, hi)) for name, value, (lo, hi)
+                in zip(self.shape_names, state.q[3:], self.shape, strict=True)
+                if not lo - 1e-12 <= value <= hi + 1e-12]
 
 
 def is_guess(spec: object) -> bool:
@@ -410,10 +420,9 @@ class OcpProblem:
                 raise InputError(f"{which} must be a BoundaryState or a GaitBoundary, "
                                  f"got {shown(state)}")
             if isinstance(state, RobotState):
-                bad = self.bounds.violations(state)
+                bad = self.bounds.violation_message(state, which)
                 if bad:
-                    raise InputError(f"{which} state violates the shape bounds: "
-                                     f"{'; '.join(bad)}")
+                    raise InputError(bad)
 
     def _check_robot(self) -> None:
         """The robot's names in the bounds, its sizes in the states, its own gaits."""

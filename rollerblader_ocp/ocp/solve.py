@@ -103,7 +103,10 @@ def _guess(problem, model, t, name: str, gaits: Mapping[str, SimulationProblem],
     if name.startswith("result:"):
         if name not in warm:
             raise InputError(f"{problem.name}: guess {name!r}: the result was not loaded")
-        return warm[name].nodes(model, t)
+        try:
+            return warm[name].nodes(model, t)
+        except InputError as exc:
+            raise InputError(f"key 'guess.candidates': guess {name!r}: {exc}") from None
     kind, gait = name.split(":", 1)
     if gait not in gaits:
         raise InputError(f"{problem.name}: guess {name!r}: gait {gait!r} was not loaded")

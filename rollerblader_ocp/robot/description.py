@@ -13,8 +13,10 @@ parameter (``[parameters] b = 0.08``) without copying the robot.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 
 from rollerblader_ocp.core.errors import InputError, shown
@@ -407,6 +409,16 @@ class RobotDescription:
         return self.value(a, what), self.value(b, what)
 
     @property
+    def where(self) -> str:
+        """The robot in a message: its file, or ``robot 'NAME'`` for one built in code."""
+        return self.source or f"robot {self.name!r}"
+
+    def contacts_text(self) -> str:
+        """``contacts 'a', 'b'``: every contact by name, for a robot-wide message."""
+        names = ", ".join(repr(c.name) for c in self.contacts)
+        return f"contact{'s' if len(self.contacts) != 1 else ''} {names}"
+
+    @property
     def coordinates(self) -> tuple[str, ...]:
         """The joint coordinates, in link order: the shape ``r``."""
         return tuple(lk.joint.coordinate for lk in self.links)
@@ -488,8 +500,27 @@ def check_coordinate(name: str, kind: str, lower: float, value: float, what: str
         raise InputError(f"{what} {name} = {value:g}: a prismatic coordinate must be in "
                          f"{where} m")
 
+@contextlib.contextmanager
+def naming_robot(robot: RobotDescription) -> Iterator[None]:
+    """Re-raise an :class:`InputError` of the block naming the robot it comes from: its file
+    (:attr:`RobotDescription.where`), unless the message names it already.
+
+    For the refusals of a robot's model (dependent constraints, a massless free motion, a
+    model the contacts do not allow): what ``simulate``, ``solve``, ``robots``,
+    ``controllability --robot`` and ``geometry --robot`` print names the robot file as well
+    as the problem file or the flag.  The exception keeps its class.
+    """
+    try:
+        yield
+    except InputError as exc:
+        message = str(exc)
+        if robot.where not in message:
+            exc.args = (f"{robot.where}: {message}",)
+        raise
+
+
 __all__ = ["BODY_VELOCITY_NAMES", "BOUNDARY_KEYS", "C_ROLL", "DISPLACEMENT_NAMES",
            "KEEP_OUT_GROUPS", "MAX_EXTENSION", "MOMENTUM_NAME", "POSE_NAMES", "RATE_SUFFIX",
            "RESERVED", "TIME_NAME", "Contact", "GeometryDefaults", "Inertial", "Joint", "Link",
            "RobotDescription", "check_coordinate", "check_name", "coordinate_domain",
-           "name_clash", "rate_name"]
+           "name_clash", "naming_robot", "rate_name"]

@@ -379,7 +379,7 @@ def engine_cases() -> list[hi.CliCase]:
         case = sweep_case("silent", SWEEP, hi.INVALID,
                           ("--scheduler", _silent_address(), "--force"), over_old=True)
         return case.prepare(work)
-    out.append(hi.CliCase("sweep: --force over a sweep, a scheduler that never answers",
+    out.append(hi.CliCase("sweep: --scheduler that never answers, --force over a sweep",
                           silent, inprocess=False))
     out.append(sweep_case("--resume --force over a sweep", SWEEP, hi.MAYBE,
                           ("--resume", "--force")))

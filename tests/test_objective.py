@@ -90,3 +90,16 @@ def test_terms_validate_their_weights():
         Time(-1.0)
     with pytest.raises(InputError, match="not all be zero"):
         Effort((0.0, 0.0))
+
+
+def test_a_time_term_without_a_free_final_time_names_the_key(capsys):
+    # issue 28 item 8: the refusal named the file only
+    from rollerblader_ocp.cli import main
+    from rollerblader_ocp.inputs.problem_file import resolve
+
+    assert main(["solve", "snakeboard_forward", "--set", "cost.time=1.0", "--quiet",
+                 "--out", "/nonexistent/never"]) == 2
+    assert capsys.readouterr().err == (
+        f"rollerblader-ocp: error: {resolve('snakeboard_forward').path}: key 'cost.time': a "
+        "'time' cost term needs a free final time: [ocp] horizon = [lo, hi] (from --set "
+        "cost.time)\n")

@@ -74,7 +74,12 @@ def test_latin_hypercube_has_one_point_per_stratum():
     assert sorted(np.floor(np.log10(pts[:, 1]) / 2 * 10).astype(int)) == list(range(10))
 
 
-@pytest.mark.parametrize("value", [0.1, 1e-300, 1 / 3, 7, True, "adaptive", [0.5, "x"]])
+@pytest.mark.parametrize("value", [0.1, 1e-300, 1 / 3, 7, True, "adaptive", [0.5, "x"],
+                                   # control characters (the hostile campaign's axis values)
+                                   # made an override that was no TOML, so the refusal
+                                   # blamed --set, not the value
+                                   "a\x1b[31mred\x1b[0m\rCR\nNL\x07bel\x7f\t\b\f\\\"q\x00",
+                                   ["\x1b", "\u2028 ok"]])
 def test_values_round_trip_through_set(value):
     key, parsed = parse_override(f"a.b={toml_value(value)}")
     assert key == "a.b" and parsed == value
@@ -495,4 +500,28 @@ def test_a_bad_base_is_refused_naming_the_sweep_file_and_key(tmp_path, capsys, b
     assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{bad}: key 'base': " in err, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("table", "key"), [
+    # a string with control characters for a number: the override made of it was no TOML,
+    # so the refusal blamed "--set end.dx=..." (which the user never gave) and no sweep key
+    ('set = { "ocp.intervals" = 8 }\n', "axis[1].values"),
+    ('set = { "ocp.steps_per_interval" = 0 }\n', "set"),
+])
+def test_a_refused_point_names_the_sweep_key_its_value_comes_from(tmp_path, capsys, table,
+                                                                  key):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'base = "snakeboard_forward"\n{table}[[axis]]\nkey = "ocp.horizon"\n'
+                   'values = [4.0]\n[[axis]]\nkey = "end.dx"\n'
+                   'values = [0.1, "a\\u001b[31mred"]\n')
+    assert main(["sweep", str(bad), "--serial", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rollerblader-ocp: error: {bad}: key '{key}': sweep point "), err
+    assert err.count("\n") == 1 and "\x1b" not in err
+    if key == "set":
+        assert "key 'ocp.steps_per_interval': expected an integer in [1, " in err
+    else:
+        assert "(ocp.horizon = 4.0, end.dx = 'a\\x1b[31mred')" in err
+        assert err.endswith("key 'end.dx': expected a number, got 'a\\x1b[31mred'\n")
     assert not (tmp_path / "o").exists()

@@ -56,15 +56,41 @@ def check_points(spec: SweepSpec, base: str, limits: Limits) -> dict[int, str]:
     hashes = {}
     for point in spec.points():
         try:
-            source = problem_file.resolve(base, limits, overrides=point.overrides)
-            if problem_file.problem_kind(source) != "ocp":
-                raise InputError("the base must be an optimal-control problem, not a gait")
-            problem_file.load_ocp_problem(source, limits)
+            hashes[point.index] = _point_problem(base, point.overrides, limits)
         except InputError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in point.values)
-            raise InputError(f"sweep point {point.label} ({where}): {exc}") from None
-        hashes[point.index] = source.sha256
+            raise InputError(f"{_culprit(spec, point, base, limits)}sweep point "
+                             f"{point.label} ({where}): {exc}") from None
     return hashes
+
+
+def _point_problem(base: str, overrides: Sequence[str], limits: Limits) -> str:
+    """Load the base problem with ``overrides`` (no numerics); its ``problem_sha256``."""
+    source = problem_file.resolve(base, limits, overrides=overrides)
+    if problem_file.problem_kind(source) != "ocp":
+        raise InputError("the base must be an optimal-control problem, not a gait")
+    problem_file.load_ocp_problem(source, limits)
+    return source.sha256
+
+
+def _culprit(spec: SweepSpec, point: SweepPoint, base: str, limits: Limits) -> str:
+    """``key 'set': `` or ``key 'axis[i].values': ``: the sweep-file key of what a refused
+    point's problem fails by alone (the ``set`` items, else one axis's value with them);
+    ``""`` when only their combination fails."""
+    def fails(items: Sequence[tuple[str, object]]) -> bool:
+        try:
+            _point_problem(base, SweepPoint(point.index, (), tuple(items)).overrides, limits)
+        except InputError:
+            return True
+        return False
+
+    if point.fixed and fails(point.fixed):
+        return "key 'set': "
+    index = {a.key: i for i, a in enumerate(spec.axes)}
+    for key, value in point.values:
+        if fails((*point.fixed, (key, value))):
+            return f"key 'axis[{index[key]}].values': "
+    return ""
 
 
 def _resumed(point: SweepPoint, target: Path, sha256: str, base: str, limits: Limits,

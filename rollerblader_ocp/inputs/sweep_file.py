@@ -139,7 +139,19 @@ def toml_value(value: object) -> str:
         return str(value)
     if isinstance(value, float):
         return repr(value)
-    return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return '"' + "".join(_escaped(c) for c in str(value)) + '"'
+
+
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+            "\f": "\\f", "\r": "\\r"}
+
+
+def _escaped(c: str) -> str:
+    """``c`` inside a TOML basic string: the short escapes, ``\\uXXXX`` for any other
+    control character (which TOML does not allow raw: ESC, BEL, DEL, ...)."""
+    if c in _ESCAPES:
+        return _ESCAPES[c]
+    return f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
 
 
 def _number(value, what: str) -> float:

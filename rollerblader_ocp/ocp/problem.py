@@ -388,7 +388,8 @@ class OcpProblem:
         if not terms or not all(isinstance(t, Term) for t in terms):
             raise InputError("the objective needs at least one term (effort, time, input_rate)")
         if any(isinstance(t, Time) for t in terms) and not self.free_time:
-            raise InputError("a 'time' cost term needs a free final time: horizon = [lo, hi]")
+            raise InputError("key 'cost.time': a 'time' cost term needs a free final time: "
+                             "[ocp] horizon = [lo, hi]")
         if not all(isinstance(k, KeepOut) for k in self.keep_out):
             raise InputError("keep_out entries must be KeepOut disks")
 

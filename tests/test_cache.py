@@ -51,7 +51,10 @@ def test_the_least_recently_used_libraries_go_first(store, monkeypatch):
     assert cache.entries()[0].compiler == "cc 9"
 
 
-@pytest.mark.parametrize("text", ["0", "-5", "1.5", "lots", "99999999"])
+@pytest.mark.parametrize("text", ["0", "-5", "1.5", "lots", "99999999",
+                                  # str.isdigit is true for these: '²' ended in an internal
+                                  # error (int() refuses it), Arabic-Indic digits were taken
+                                  "\u00b2", "\u0661\u0662", "\uff11"])
 def test_a_bad_bound_is_refused(monkeypatch, text):
     monkeypatch.setenv(cache.SIZE_ENV, text)
     with pytest.raises(InputError, match=r"\$ROLLERBLADER_CACHE_MB must be a whole number"):

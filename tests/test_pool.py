@@ -123,3 +123,12 @@ def _children(pid: int) -> list[int]:
     except OSError:
         return []
     return [int(c) for c in text.split()]
+
+
+@pytest.mark.parametrize("text", ["\u00b2", "\u0661\u0662", "0", "65", "x", ""])
+def test_a_bad_map_threads_value_falls_back_to_two(monkeypatch, text):
+    # '²' passed str.isdigit and ended every solve in an internal error (int() refuses it)
+    from rollerblader_ocp.ocp.method import MAP_THREADS_ENV, map_threads
+
+    monkeypatch.setenv(MAP_THREADS_ENV, text)
+    assert map_threads() == 2

@@ -326,6 +326,50 @@ def test_a_gait_file_of_another_robot_is_refused_naming_both(capsys, guess, owne
     assert "a gait file of robot 'snakeboard'" in err and f"drives robot '{owner}'" in err
 
 
+def _named_rollerblader(tmp_path: Path, candidates: str, ocp_extra: str = "") -> Path:
+    """snakeboard_forward on a snakeboard description saved as ``rollerblader.toml``: a robot
+    that has the paper robot's name and not its description."""
+    (tmp_path / "rollerblader.toml").write_text((ROOT / "robots" / "snakeboard.toml")
+                                                .read_text())
+    path = tmp_path / "impostor.toml"
+    path.write_text(SNAKE.replace('robot = "snakeboard"', 'robot = "rollerblader.toml"')
+                    .replace('candidates = ["wave", "straight"]', f"candidates = {candidates}")
+                    .replace("[ocp]\n", f"[ocp]\n{ocp_extra}"))
+    return path
+
+
+@pytest.mark.parametrize(("candidates", "extra", "key"), [
+    ('["shape:paper_forward"]', "", "guess.candidates"),   # exit 3: IndexError
+    ('["straight"]', 'baseline = "paper_forward"\n', "ocp.baseline"),  # exit 3: matmul
+    ('["gait:paper_forward"]', "", "guess.candidates"),    # the simulation's message, no key
+])
+def test_a_gait_of_a_robot_with_the_same_name_and_another_description_is_refused(
+        tmp_path, capsys, candidates, extra, key):
+    # a robot is recognised by its description, never by its name: the check compared names
+    path = _named_rollerblader(tmp_path, candidates, extra)
+    assert main(["solve", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"rollerblader-ocp: error: {path}: key '{key}': expected a gait file of "
+                   "robot 'rollerblader'; gait 'paper_forward' drives another robot "
+                   f"'rollerblader' ({ROOT / 'robots' / 'rollerblader.toml'}: coordinates "
+                   "gamma1, d1, gamma2, d2; contacts 'skate1', 'skate2'), got "
+                   "'paper_forward'\n")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_gait_of_the_same_description_under_another_name_is_accepted(tmp_path):
+    # the other side of the same rule: a copy of the snakeboard under another name takes
+    # the snakeboard's gaits (refused before, by name)
+    (tmp_path / "my_board.toml").write_text((ROOT / "robots" / "snakeboard.toml").read_text())
+    path = tmp_path / "copy.toml"
+    path.write_text(SNAKE.replace('robot = "snakeboard"', 'robot = "my_board.toml"')
+                    .replace('candidates = ["wave", "straight"]',
+                             'candidates = ["shape:snakeboard_drive"]'))
+    problem, gaits = io.load_ocp_problem(io.resolve(str(path)))
+    assert problem.robot.name == "my_board" and set(gaits) == {"snakeboard_drive"}
+    assert gaits["snakeboard_drive"].robot.name == "snakeboard"
+
+
 @pytest.mark.slow
 def test_the_snakeboard_from_its_drive_gait_reaches_the_waves_optimum(tmp_path):
     report = solve_problem("snakeboard_forward", out=tmp_path / "sb", animation=False,

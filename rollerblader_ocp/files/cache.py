@@ -89,7 +89,7 @@ def size_limit_mb() -> int:
     text = os.environ.get(SIZE_ENV, "").strip()
     if not text:
         return DEFAULT_SIZE_MB
-    if not text.isdigit() or not 1 <= int(text) <= 10**7:
+    if not (text.isascii() and text.isdigit()) or not 1 <= int(text) <= 10**7:
         raise InputError(f"${SIZE_ENV} must be a whole number of MiB from 1 to 10000000, "
                          f"got {shown(text)}")
     return int(text)

@@ -155,10 +155,19 @@ def robot_gait(table: Table, key: str, name: str, load_gait, robot: RobotDescrip
     except InputError as exc:
         raise table.fail(key, f"a gait (simulation) problem; gait {shown(name)}: {exc}") \
             from None
-    if gait.robot.name != robot.name:
+    if gait.robot.layout_key != robot.layout_key:  # by the descriptions, not their names
         raise table.fail(key, f"a gait file of robot {robot.name!r}; gait {shown(name)} drives "
-                         f"robot {gait.robot.name!r}", name)
+                         f"{_robot_text(gait.robot, robot)}", name)
     return gait
+
+
+def _robot_text(other: RobotDescription, robot: RobotDescription) -> str:
+    """``other`` for a message about a gait of ``other`` used for ``robot``: its name, and
+    its file, coordinates and contacts when it has ``robot``'s name."""
+    if other.name != robot.name:
+        return f"robot {other.name!r}"
+    return (f"another robot {other.name!r} ({other.where}: coordinates "
+            f"{', '.join(other.coordinates) or 'none'}; {other.contacts_text()})")
 
 
 def gait_boundary(table: Table, load_gait, robot: RobotDescription) -> GaitBoundary:

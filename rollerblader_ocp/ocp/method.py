@@ -72,7 +72,7 @@ def map_threads() -> int:
     A sweep's worker processes set it to 1, one single-threaded solve per core.
     """
     text = os.environ.get(MAP_THREADS_ENV, "")
-    return int(text) if text.isdigit() and 1 <= int(text) <= 64 else 2
+    return int(text) if text.isascii() and text.isdigit() and 1 <= int(text) <= 64 else 2
 
 
 __all__ = ["MAP_THREADS_ENV", "TRANSCRIPTIONS", "MethodSpec", "map_threads"]

@@ -439,9 +439,10 @@ class OcpProblem:
                              "optimise (simulate it instead)")
         for which in ("start", "end"):
             state = getattr(self, which)
-            if isinstance(state, GaitBoundary) and state.gait.robot.name != robot.name:
-                raise InputError(f"{which}: gait {state.gait.name!r} drives robot "
-                                 f"{state.gait.robot.name!r}, not {robot.name!r}")
+            if isinstance(state, GaitBoundary) and \
+                    state.gait.robot.layout_key != robot.layout_key:
+                raise InputError(f"{which}: gait {state.gait.name!r} drives another robot "
+                                 f"than {robot.name!r} ({state.gait.robot.where})")
             if isinstance(state, RobotState) and len(state.q) != 3 + len(robot.links):
                 raise InputError(f"{which}: robot {robot.name!r} needs a state of "
                                  f"{3 + len(robot.links)} coordinates "

@@ -413,6 +413,16 @@ class RobotDescription:
         """The robot in a message: its file, or ``robot 'NAME'`` for one built in code."""
         return self.source or f"robot {self.name!r}"
 
+    @property
+    def layout_key(self) -> tuple:
+        """What a gait, guess or boundary state of one description needs of another to apply
+        to it: the links (name, parent, joint kind, coordinate, input) and the contacts (name,
+        parent, kind), in order.  Not the robot's name or file (a robot is recognised by its
+        description), nor its numbers (parameters, points, bounds)."""
+        return (tuple((lk.name, lk.parent, lk.joint.kind, lk.joint.coordinate, lk.joint.input)
+                      for lk in self.links),
+                tuple((c.name, c.parent, c.kind) for c in self.contacts))
+
     def contacts_text(self) -> str:
         """``contacts 'a', 'b'``: every contact by name, for a robot-wide message."""
         names = ", ".join(repr(c.name) for c in self.contacts)

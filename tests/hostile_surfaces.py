@@ -597,7 +597,10 @@ def _plot_robot(name: str, kind: str) -> Callable[[Path], hi.Prepared]:
             lines[0] = lines[0].replace(lines[0].split(",")[1], "zz", 1)
             traj.write_text("".join(lines))
         summary_path.write_text(json.dumps(summary))
-        before = {p: p.read_bytes() for p in rd.iterdir() if p.is_file()}
+        # plot owns the figures it redraws (the committed ones may come from older code);
+        # everything else of the result must stay as it was
+        before = {p: p.read_bytes() for p in rd.iterdir()
+                  if p.is_file() and p.suffix not in (".png", ".gif")}
         return hi.Prepared(["plot", str(rd), "--no-animation"], names=[str(rd)],
                            survive=before, unchanged_dirs=[rd], env=dict(ENV),
                            expect=hi.MAYBE)
@@ -632,6 +635,8 @@ def key_named(label: str, stderr: str) -> bool:
     """Whether a refusal of a file-mutation case names the mutated key (any of its parts)."""
     if ": " not in label:
         return True
+    if label.startswith("plot "):  # a damaged result: its key or its CSV column
+        return "key '" in stderr or "column" in stderr
     where = label.split(": ", 1)[1].split(" ")[0]
     if where.startswith("--"):
         return where in stderr

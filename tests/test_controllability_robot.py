@@ -196,3 +196,14 @@ def test_a_model_the_robot_lacks_is_refused_naming_flag_and_file(capsys, argv, f
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and flag in err and f"robots/{argv[1]}.toml" in err, err
     assert err.count("|xi_Q|") <= 1
+
+
+def test_a_default_shape_on_the_singular_set_is_named_as_the_default(capsys):
+    # hostile campaign: `controllability --model reduced` (no --shape) was refused naming
+    # "--shape 0,0.1,0,0.1", a flag the user never gave
+    assert main(["controllability", "--model", "reduced", "--degree", "2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--shape 0" not in err
+    assert ("rollerblader.toml: --model reduced at the default shape 0,0.1,0,0.1 (each joint "
+            "coordinate nearest 0 within its bounds; give another with --shape): shape (0.0, "
+            "0.1, 0.0, 0.1) is on the reduced model's singular set") in err

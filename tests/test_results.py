@@ -131,6 +131,8 @@ def test_read_solution_round_trip(tmp_path):
     [
         ("truncate", "rows, but solution.json says 5 nodes"),
         ("columns", "expected the columns"),
+        # the hostile campaign: which column, not only the whole expected header
+        ("renamed", r"trajectory.csv: column 2 is 'zz', not 'x'; expected the columns t,x,y"),
         ("nan", "expected a finite number, got nan"),
         ("baseline", "key 'baseline'"),
         ("nested", "nest"),
@@ -147,6 +149,8 @@ def test_read_solution_refuses_damaged_results(tmp_path, damage, fragment):
         csv.write_text("\n".join(lines[:3]) + "\n")
     elif damage == "columns":
         csv.write_text("\n".join(["t,x"] + lines[1:]) + "\n")
+    elif damage == "renamed":
+        csv.write_text("\n".join([lines[0].replace(",x,", ",zz,", 1)] + lines[1:]) + "\n")
     elif damage == "nan":
         csv.write_text("\n".join(lines[:2] + [lines[2].replace("0.4", "nan", 1)] + lines[3:]))
     elif damage == "baseline":

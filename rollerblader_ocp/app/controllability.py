@@ -56,9 +56,13 @@ def controllability_report(
     limits = limits or Limits()
     described = flag_robot(registry.DEFAULT_ROBOT if robot is None else robot, limits)
     with interrupts.trapped():
+        flag = None
         if shapes is None:  # each joint coordinate nearest 0 within its bounds
             shapes = [[min(max(0.0, lk.joint.bounds[0]), lk.joint.bounds[1])
                        for lk in described.links]]
+            flag = (f"--model {model} at the default shape "
+                    f"{','.join(f'{v:g}' for v in shapes[0])} (each joint coordinate nearest 0 "
+                    "within its bounds; give another with --shape)")
         check_request(model, shapes, degree, ("full", "reduced", "kinematic"))
         for shape in shapes:
             check_shape(described, shape, "--shape")
@@ -72,7 +76,7 @@ def controllability_report(
             results.check_output(Path(out), force=force, directory=False)
         with naming_robot(described):
             return _reports(lambda shape: robot_report(described, shape, model, degree,
-                                                       velocity), shapes, out)
+                                                       velocity, flag), shapes, out)
 
 
 def check_request(model: str, shapes, degree: int,

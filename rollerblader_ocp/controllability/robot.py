@@ -87,7 +87,7 @@ def _check_velocity(robot: RobotDescription, full: MechanicalModel, velocity) ->
 
 
 def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree: int = 5,
-                 velocity=None) -> dict:
+                 velocity=None, shape_flag: str | None = None) -> dict:
     """Controllability of a described robot at rest at ``shape``, as a JSON-ready dictionary.
 
     Parameters
@@ -102,6 +102,8 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
         Largest bracket degree K.
     velocity : sequence of float, optional
         The velocity part of the full model's state (zero by default).
+    shape_flag : str, optional
+        What a refusal of the shape names (default ``--shape`` and the shape).
 
     Raises
     ------
@@ -138,7 +140,8 @@ def robot_report(robot: RobotDescription, shape, model: str = "full", max_degree
         try:
             ReducedModel(full).check_regular(shape)
         except InputError as exc:
-            raise InputError(f"--shape {','.join(f'{v:g}' for v in shape)}: {exc}") from None
+            flag = shape_flag or f"--shape {','.join(f'{v:g}' for v in shape)}"
+            raise InputError(f"{flag}: {exc}") from None
         system = reduced_robot_system(full)
         x0 = np.concatenate([np.zeros(3), shape, np.zeros(len(shape) + 1)])
     elif model == "full":

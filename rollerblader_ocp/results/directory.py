@@ -384,12 +384,24 @@ def _field(summary: dict, path: Path, key: str, kinds: tuple[type, ...], what: s
     return value
 
 
+def _header_difference(header: tuple[str, ...], columns: tuple[str, ...]) -> str:
+    """``column 2 is 'zz' (not 'x'); ``: the first header cell that differs, for a message."""
+    for k, (got, want) in enumerate(zip(header, columns, strict=False)):
+        if got != want:
+            return f"column {k + 1} is {shown(got, 40)}, not {want!r}; "
+    if not header:
+        return "no header row; "
+    return f"{len(header)} columns, not {len(columns)}; "
+
+
 def _read_rows(path: Path, nodes: int, why: str | None = None,
                columns: tuple[str, ...] = SOLUTION_COLUMNS) -> np.ndarray:
     """The numbers of a solution CSV of ``nodes`` rows (``why``: whence that count)."""
     lines = _read(path).splitlines()
-    if not lines or tuple(lines[0].split(",")) != columns:
-        raise InputError(f"{path}: expected the columns {','.join(columns)}")
+    header = tuple(lines[0].split(",")) if lines else ()
+    if header != columns:
+        raise InputError(f"{path}: {_header_difference(header, columns)}expected the columns "
+                         f"{','.join(columns)}")
     if len(lines) - 1 != nodes:
         why = why or f"solution.json says {nodes} nodes"
         raise InputError(f"{path}: {len(lines) - 1} rows, but {why}")

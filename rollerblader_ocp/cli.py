@@ -245,7 +245,8 @@ def _cmd_simulate(args, limits: Limits) -> int:
           f"theta = {s['theta']:.9g} rad{momentum}")
     if "closed_form_error" in s:
         print(f"  closed-form quadrature agrees to {s['closed_form_error']:.2e}")
-    print(f"  wrote {report.result_dir}/ ({', '.join(s['figures'])}, trajectory.csv)")
+    print(f"  wrote {printable(report.result_dir)}/ ({', '.join(s['figures'])}, "
+          "trajectory.csv)")
     return EXIT_OK
 
 
@@ -260,8 +261,8 @@ def _cmd_solve(args, limits: Limits) -> int:
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
     if not report.ok:
-        print(f"{PROG}: failed: {args.problem}: {report.reason} (result kept in "
-              f"{report.result_dir}/, marked FAILED)", file=sys.stderr)
+        print(f"{PROG}: failed: {printable(args.problem)}: {report.reason} (result kept in "
+              f"{printable(report.result_dir)}/, marked FAILED)", file=sys.stderr)
     if args.json:
         print(json.dumps(s))
         return code
@@ -285,7 +286,7 @@ def _cmd_solve(args, limits: Limits) -> int:
     if v.periodic is not None:
         print(f"  periodic to {v.periodic['periodicity_error']:.2e}; a second period with the "
               f"same controls strays by {v.periodic['second_period_deviation']:.2e}")
-    print(f"  wrote {report.result_dir}/")
+    print(f"  wrote {printable(report.result_dir)}/")
     return code
 
 
@@ -295,7 +296,8 @@ def _cmd_plot(args, limits: Limits) -> int:
     name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation,
                                    limits=limits)
     name = printable(name, 100)  # read from a file
-    print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
+    print(f"{name}: wrote {', '.join(p.name for p in paths)} in "
+          f"{printable(args.result_dir)}/")
     return EXIT_OK
 
 
@@ -320,11 +322,12 @@ def _cmd_sweep(args, limits: Limits) -> int:
               f"in {s['wall_time_s']:.1f} s on {s['engine']}")
         for f in s["failed"]:
             print(f"  {f['label']}: {f['status']}: {f['reason']}")
-        print(f"  wrote {report.target}/ (sweep.csv, sweep.json, "
+        print(f"  wrote {printable(report.target)}/ (sweep.csv, sweep.json, "
               f"{', '.join(s.get('figures', []))}, points/)")
     if report.failed:  # the one line on stderr every failed computation gives
-        print(f"{PROG}: failed: {args.sweep}: {report.failed} of {s['points']} points not "
-              f"solved and verified (table kept in {report.target}/sweep.csv)",
+        print(f"{PROG}: failed: {printable(args.sweep)}: {report.failed} of {s['points']} "
+              f"points not solved and verified (table kept in "
+              f"{printable(report.target)}/sweep.csv)",
               file=sys.stderr)
     return EXIT_OK if report.failed == 0 else EXIT_FAILED
 
@@ -432,7 +435,7 @@ def _print_geometry(s: dict, result_dir: Path) -> None:
     print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
           f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
           f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
-    print(f"  wrote {result_dir}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
+    print(f"  wrote {printable(result_dir)}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
           "geometry.json)")
 
 
@@ -443,14 +446,15 @@ def _cmd_cache(args, limits: Limits) -> int:
     if args.json:
         print(json.dumps(s))
     elif args.action == "clear":
-        print(f"removed {s['removed']} files ({s['freed_mb']:g} MiB) from {s['directory']}")
+        print(f"removed {s['removed']} files ({s['freed_mb']:g} MiB) from "
+              f"{printable(s['directory'])}")
     else:
         for lib in s["libraries"]:
             print(f"{lib['key'][:12]}  {lib['size_mb']:7.1f} MiB  {lib['last_used']}  "
                   f"{lib['compiler']}")
         count = len(s["libraries"])
         print(f"{count} {'library' if count == 1 else 'libraries'}, {s['total_mb']:g} of "
-              f"{s['limit_mb']} MiB ($ROLLERBLADER_CACHE_MB), in {s['directory']}")
+              f"{s['limit_mb']} MiB ($ROLLERBLADER_CACHE_MB), in {printable(s['directory'])}")
     return EXIT_OK
 
 
@@ -461,7 +465,9 @@ COMMANDS = {"list": _cmd_list, "robots": _cmd_robots, "simulate": _cmd_simulate,
 
 
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split()) or "(no message)"
+    """One line for the terminal: whitespace runs collapsed, any other control character
+    (ESC of a path's escape sequence, BEL) shown as ``?``."""
+    return printable(" ".join(str(text).split())) or "(no message)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

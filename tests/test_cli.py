@@ -326,3 +326,20 @@ def test_a_signal_while_the_program_loads_ends_it_with_one_line(tmp_path, module
     assert (proc.returncode, proc.stderr) == (code, "rollerblader-ocp: interrupted; nothing "
                                                     "written\n")
     assert proc.stdout == ""
+
+
+def test_paths_with_control_characters_never_reach_the_terminal_raw(tmp_path, capsys):
+    # issue 28 item 7, on the newest surfaces: a result directory or a problem file in a
+    # directory whose name holds an escape sequence was echoed raw on success and refusal
+    evil = tmp_path / "d\x1b]0;owned\x07"
+    evil.mkdir()
+    bad = evil / "bad.toml"
+    bad.write_text((ROOT / "problems" / "paper_forward.toml").read_text()
+                   .replace("amplitude = 0.025", 'amplitude = "big"', 1))
+    assert main(["simulate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\x07" not in err and err.count("\n") == 1
+    assert "d?]0;owned?/bad.toml: key 'gait.d1.amplitude'" in err
+    assert main(["simulate", "paper_rotary", "--duration", "0.1", "--out", str(evil / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\x07" not in out and "d?]0;owned?/o/" in out

@@ -525,3 +525,15 @@ def test_a_refused_point_names_the_sweep_key_its_value_comes_from(tmp_path, caps
         assert "(ocp.horizon = 4.0, end.dx = 'a\\x1b[31mred')" in err
         assert err.endswith("key 'end.dx': expected a number, got 'a\\x1b[31mred'\n")
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("stem", ["e\x1b[31mvil", "my sweep", "n" * 101])
+def test_a_sweep_name_follows_the_rules_of_problem_names(tmp_path, capsys, stem):
+    # its stem names results/sweeps/<name> and leads the summary line: an escape sequence
+    # in it reached the terminal raw, and a space passed where a problem's is refused
+    path = tmp_path / f"{stem}.toml"
+    path.write_text(tiny(tmp_path).read_text())
+    assert main(["sweep", str(path), "--serial", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "\x1b" not in err and "sweep name " in err
+    assert not (tmp_path / "o").exists()

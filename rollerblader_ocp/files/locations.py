@@ -25,8 +25,9 @@ def cut(text: str, limit: int = 80) -> str:
     return text if len(text) <= limit and text.isprintable() else shown(text, limit)
 
 
-def check_problem_name(name: str, source: str) -> None:
-    """Refuse a problem name (a file stem) that is too long or uses other characters.
+def check_problem_name(name: str, source: str, what: str = "problem") -> None:
+    """Refuse a problem, robot or sweep name (``what``: a file stem, which names its
+    results and is printed) that is too long or uses other characters.
 
     Raises
     ------
@@ -34,10 +35,10 @@ def check_problem_name(name: str, source: str) -> None:
         Longer than :data:`MAX_NAME_CHARS` or outside ``[A-Za-z0-9_.+-]``.
     """
     if len(name) > MAX_NAME_CHARS:
-        raise ProblemFileError(f"{cut(source)}: problem name is {len(name)} characters long; "
+        raise ProblemFileError(f"{cut(source)}: {what} name is {len(name)} characters long; "
                                f"at most {MAX_NAME_CHARS} are allowed")
     if not NAME_PATTERN.fullmatch(name):
-        raise ProblemFileError(f"{cut(source)}: problem name {shown(name)} may use only "
+        raise ProblemFileError(f"{cut(source)}: {what} name {shown(name)} may use only "
                                "letters, digits and _ . + -")
 
 

@@ -605,6 +605,8 @@ def load_sweep(name_or_file: str, limits: Limits | None = None):
     named = sweeps_dir() / f"{name_or_file}.toml"
     is_name = len(name_or_file) <= MAX_NAME_CHARS and NAME_PATTERN.fullmatch(name_or_file)
     path = named if is_name and named.is_file() else Path(name_or_file)
+    if path.exists():  # its stem names the sweep's results and is printed
+        check_problem_name(path.stem, name_or_file, "sweep")
     if not path.exists():
         raise ProblemFileError(f"{cut(name_or_file)}: no such sweep file (named sweeps: "
                                f"{', '.join(sorted(p.stem for p in sweeps_dir().glob('*.toml')))})")

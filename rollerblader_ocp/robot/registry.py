@@ -59,7 +59,7 @@ def load_robot(name_or_file: str = DEFAULT_ROBOT, limits: Limits | None = None,
     """
     limits = limits or Limits()
     path = robot_path(name_or_file, relative_to)
-    check_problem_name(path.stem, str(path))
+    check_problem_name(path.stem, str(path), "robot")
     _, data = read_toml(path, limits, "robot file")
     if data_depth(data) > limits.nesting + 1:
         raise ProblemFileError(f"{path}: tables nested deeper than {limits.nesting} levels")

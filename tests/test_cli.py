@@ -343,3 +343,18 @@ def test_paths_with_control_characters_never_reach_the_terminal_raw(tmp_path, ca
     assert main(["simulate", "paper_rotary", "--duration", "0.1", "--out", str(evil / "o")]) == 0
     out = capsys.readouterr().out
     assert "\x1b" not in out and "\x07" not in out and "d?]0;owned?/o/" in out
+
+
+def test_the_program_traps_the_signals_before_it_imports_anything_heavy():
+    # issue 28: the window of Python's own KeyboardInterrupt is what runs before
+    # rollerblader_ocp.__main__.main: the package's __init__ and the entry module import
+    # only os, signal (and what signal needs), nothing of the CLI (argparse, json, pathlib,
+    # importlib, the package's modules)
+    probe = ("import sys; before = set(sys.modules); import rollerblader_ocp.__main__; "
+             "print(' '.join(sorted(set(sys.modules) - before)))")
+    new = subprocess.run([sys.executable, "-S", "-c", probe], capture_output=True, text=True,
+                         env={"PYTHONPATH": str(ROOT)}, check=True).stdout.split()
+    ours = [m for m in new if m.startswith("rollerblader_ocp")]
+    assert ours == ["rollerblader_ocp", "rollerblader_ocp.__main__"]
+    for heavy in ("argparse", "json", "pathlib", "importlib", "re", "dataclasses", "warnings"):
+        assert heavy not in new, heavy

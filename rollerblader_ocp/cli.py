@@ -73,7 +73,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=float, help="override [simulation] duration [s]")
     _overrides(sim)
     _common(sim, "result directory (default results/<name>)")
-    sim.add_argument("--steps-per-second", type=int, default=1000, help=argparse.SUPPRESS)
+    sim.add_argument("--steps-per-second", type=int, default=None, help=argparse.SUPPRESS)
     sol = sub.add_parser("solve", help="solve an optimal-control problem with Ipopt")
     sol.add_argument("problem", metavar="NAME_OR_FILE")
     _overrides(sol)
@@ -99,7 +99,7 @@ def _build_parser() -> argparse.ArgumentParser:
     ctl.add_argument("--shape", action="append", metavar="R1,R2,...",
                      help="joint coordinates in link order (repeat for several): gamma1,d1,"
                           "gamma2,d2 for the paper's robot (default 0,0.1,0,0.1, its start), "
-                          "or those of --robot (default the middle of its joint bounds)")
+                          "or those of --robot (default each coordinate nearest 0 in its bounds)")
     ctl.add_argument("--model", default="full",
                      help="full (default), reduced, or kinematic (a described robot whose "
                      "contacts fix its body velocity)")
@@ -149,6 +149,23 @@ def _geometry_parser(sub) -> None:
                                           "same robot (its trajectory.csv; repeatable)")
     _common(geo, "output directory (default results/geometry, results/geometry_ROBOT for "
                  "another robot)")
+    lib = sub.add_parser("library", help="solve and verify a robot's motion primitives "
+                                         "(a library file, docs/plan.md)")
+    lib.add_argument("library", metavar="NAME_OR_FILE",
+                     help="a named library (problems/libraries/NAME.toml) or a library file")
+    lib.add_argument("--scheduler", metavar="ADDRESS",
+                     help="solve the primitives on an existing Dask cluster")
+    lib.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _compile_option(lib)
+    _common(lib, "library directory (default results/libraries/<name>)")
+    pln = sub.add_parser("plan", help="plan a route by composing a library's primitives, "
+                                      "then refine it by one OCP (docs/plan.md)")
+    pln.add_argument("plan", metavar="NAME_OR_FILE",
+                     help="a named plan (problems/plans/NAME.toml) or a plan file")
+    pln.add_argument("--no-animation", action="store_true", help="skip the refined GIF")
+    pln.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _compile_option(pln)
+    _common(pln, "plan directory (default results/plans/<name>)")
     cch = sub.add_parser("cache", help="list or clear the compiled NLP libraries "
                                        "(docs/compiled.md)")
     cch.add_argument("action", nargs="?", choices=("list", "clear"), default="list")
@@ -200,20 +217,20 @@ def _cmd_robots(args, limits: Limits) -> int:
             print(f"{item[0]:18s} (unusable: {printable(_one_line(item[1]))})")
             continue
         print(f"{item.name:18s} {item.dof:2d} dof {len(item.inputs):2d} inputs "
-              f"{len(item.contacts):2d} contacts  fiber {item.fiber[0]}  "
+              f"{len(item.contacts):2d} contacts  fiber {printable(item.fiber_text)}  "
               f"{', '.join(item.models):26s} {printable(item.summary)}")  # from a file
     return EXIT_OK
 
 
 def _print_robot(c) -> None:
     print(f"{c.name}: {printable(c.summary)}")  # read from a file
-    fiber = f"{c.fiber[0]} over the joint bounds"
-    if len(c.fiber) > 1:
-        fiber += f" ({', '.join(str(d) for d in c.fiber[1:])} on a singular set met by the samples)"
     rows = [("coordinates q", ", ".join(c.coordinates)),
             ("inputs u", ", ".join(c.inputs) or "(none)"), ("contacts", ", ".join(c.contacts)),
             ("velocities v", f"{', '.join(c.velocities)} (slaved: {', '.join(c.slaved)})"),
-            ("fiber dimension", fiber), ("models", ", ".join(c.models))]
+            ("fiber dimension", c.fiber_statement(" over the joint bounds"))]
+    if c.singular_text:
+        rows.append(("singular set", c.singular_text))
+    rows.append(("models", ", ".join(c.models)))
     if c.bounds:
         rows.insert(1, ("joint bounds", ", ".join(
             f"{n} [{lo:g}, {hi:g}]" for n, (lo, hi) in zip(c.coordinates[3:], c.bounds,
@@ -245,6 +262,10 @@ def _cmd_simulate(args, limits: Limits) -> int:
           f"theta = {s['theta']:.9g} rad{momentum}")
     if "closed_form_error" in s:
         print(f"  closed-form quadrature agrees to {s['closed_form_error']:.2e}")
+    if s["singular_crossings"]:
+        times = ", ".join(f"{c['t']:.6g}" for c in s["singular_crossings"])
+        print(f"  crossed the constraints' singular set at t = {times} s (removable: the body "
+              "velocity has a finite limit there; integrated through)")
     print(f"  wrote {printable(report.result_dir)}/ ({', '.join(s['figures'])}, "
           "trajectory.csv)")
     return EXIT_OK
@@ -272,6 +293,8 @@ def _cmd_solve(args, limits: Limits) -> int:
     print(f"  cost {solution.cost:.6g}, {solution.iterations} iterations, "
           f"{solution.wall_time_s:.2f} s (+ {solution.build_time_s:.2f} s set-up), "
           f"guess {solution.guess!r}; {printable(solution.evaluation)}")
+    if solution.refinement is not None and solution.refinement.line():
+        print(f"  {solution.refinement.line()}")
     x, y, theta = v.final_pose
     print(f"  re-simulated final pose x = {x:.6g} m, y = {y:.6g} m, theta = {theta:.6g} rad;"
           f" pose error {v.final_pose_error:.2e}, state error {v.final_state_error:.2e}")
@@ -424,17 +447,20 @@ def _print_geometry(s: dict, result_dir: Path) -> None:
     print(f"{s['robot']} geometry over {','.join(sl['axes'])} ({fixed}): {sl['grid']} x "
           f"{sl['grid']} grid, {sl['masked_points']} points masked within "
           f"{sl['mask_radius']:g} of the singular set ({found})")
-    print(f"  max |F| (xi_x, xi_y, xi_theta) = {_triple(s['max_abs_curvature'])}; sigma_rr "
-          f"block: {s['sigma_sign_counts']['indefinite']} indefinite, "
-          f"{s['sigma_sign_counts']['positive_definite']} positive, "
-          f"{s['sigma_sign_counts']['negative_definite']} negative definite")
+    kinematic = s.get("model") == "kinematic"
+    sigma = ("the kinematic model: no momentum, no sigma_rr" if kinematic else
+             f"sigma_rr block: {s['sigma_sign_counts']['indefinite']} indefinite, "
+             f"{s['sigma_sign_counts']['positive_definite']} positive, "
+             f"{s['sigma_sign_counts']['negative_definite']} negative definite")
+    print(f"  max |F| (xi_x, xi_y, xi_theta) = {_triple(s['max_abs_curvature'])}; {sigma}")
     centre = ", ".join(f"{n} = {v:g}" for n, v in c["centre"].items())
     print(f"  small loop at {centre}: kinematic (p = 0) {_triple(c['kinematic'])}, curvature "
           f"flux {_triple(c['curvature_flux'])}, relative difference "
           f"{c['flux_relative_error']:.2e}")
-    print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
-          f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
-          f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
+    if not kinematic:
+        print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
+              f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
+              f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
     print(f"  wrote {printable(result_dir)}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
           "geometry.json)")
 
@@ -458,8 +484,59 @@ def _cmd_cache(args, limits: Limits) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"list": _cmd_list, "robots": _cmd_robots, "simulate": _cmd_simulate,
-            "solve": _cmd_solve,
+def _cmd_library(args, limits: Limits) -> int:
+    from rollerblader_ocp.app.library import build_library
+
+    report = build_library(args.library, out=args.out, scheduler=args.scheduler,
+                           force=args.force, progress=_progress(args.quiet), limits=limits,
+                           compile_policy=args.compile_policy)
+    summary = report.library.as_dict()
+    if args.json:
+        print(json.dumps(summary))
+        return EXIT_OK
+    print(f"{printable(report.spec.name)}: {len(report.library.primitives)} primitives verified "
+          f"({len(report.rows)} solved now), {len(report.library.rejected)} left out")
+    for p in report.library.primitives:
+        d = p.as_dict()
+        print(f"  {printable(p.name, 60)}: dx {d['dx']:.4g} m, dy {d['dy']:.4g} m, dtheta "
+              f"{d['dtheta']:.4g} rad in {d['duration_s']:.3g} s, effort {d['effort']:.5g}")
+    for r in report.library.rejected:
+        print(f"  left out {printable(r['name'], 60)}: {printable(r['reason'], 200)}")
+    print(f"  wrote {printable(report.target)}/")
+    return EXIT_OK
+
+
+def _cmd_plan(args, limits: Limits) -> int:
+    from rollerblader_ocp.app.plan import run_plan
+
+    report = run_plan(args.plan, out=args.out, force=args.force,
+                      progress=_progress(args.quiet), limits=limits,
+                      animation=not args.no_animation, compile_policy=args.compile_policy)
+    s = report.summary
+    if args.json:
+        print(json.dumps(s))
+        return EXIT_OK if report.ok else EXIT_FAILED
+    c, r = s["composed"], s["refined"]
+    seq = printable(" -> ".join(p["name"] for p in s["primitives"]))  # names from files
+    print(f"{printable(s['name'])}: {len(s['primitives'])} primitives ({seq}); "
+          f"{s['search']['expanded']} nodes expanded in {s['search']['seconds']:.2f} s")
+    ex, ey, eth = c["displacement_error"]
+    print(f"  composed: effort {c['effort']:.6g} over {c['duration_s']:.3g} s, ends "
+          f"{math.hypot(ex, ey):.3g} m and {abs(eth):.3g} rad from the goal; re-simulated as a "
+          "whole, " + ("verified" if c["verified"]
+                       else f"NOT verified (pose error {c['final_pose_error']:.3g})"))
+    if r is not None:
+        print(f"  refined: effort {r['effort']:.6g}, "
+              + ("solved and verified" if r["verified"] else f"FAILED: {r['reason']}"))
+    print(f"  wrote {printable(report.target)}/")
+    if not report.ok:
+        print(f"{PROG}: failed: {printable(args.plan)}: the refinement is not solved and "
+              f"verified (plan kept in {printable(report.target)}/)", file=sys.stderr)
+    return EXIT_OK if report.ok else EXIT_FAILED
+
+
+COMMANDS = {"list": _cmd_list, "library": _cmd_library, "plan": _cmd_plan,
+            "robots": _cmd_robots, "simulate": _cmd_simulate, "solve": _cmd_solve,
             "plot": _cmd_plot, "controllability": _cmd_controllability,
             "geometry": _cmd_geometry, "sweep": _cmd_sweep, "cache": _cmd_cache}
 

@@ -15,6 +15,7 @@ from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import ComputationError, InputError
 from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.inputs import problem_file
+from rollerblader_ocp.ocp.refinement import grid_text
 from rollerblader_ocp.ocp.size import check_ocp
 from rollerblader_ocp.ocp.solution import OcpSolution
 from rollerblader_ocp.ocp.verify import INPUT_TOL, KEEP_OUT_TOL
@@ -103,8 +104,12 @@ def failure_reason(solution: OcpSolution, problem=None) -> str:
                 "between the nodes")
     if v.max_input_violation > INPUT_TOL:
         return f"the inputs leave their bounds by {v.max_input_violation:.3g} (relative)"
+    rounds = len(solution.refinement.rounds) - 1 if solution.refinement is not None else 0
+    refined = (f" after {rounds} refinement round(s), on {grid_text(solution.refinement.final)}"
+               if rounds else "")
     return (f"re-simulation misses the target (final pose error {v.final_pose_error:.3g}, "
-            f"state error {v.final_state_error:.3g})")
+            f"state error {v.final_state_error:.3g}){refined}")
+
 
 
 def solve_problem(
@@ -173,24 +178,39 @@ def solve_problem(
         evaluator, jobs = evaluation(compile_policy, jobs)
         from rollerblader_ocp.ocp.solve import solve
 
-        warm = _warm_starts(ocp_problem.guesses)
+        warm = _warm_starts(ocp_problem.guesses, source.path.parent)
         with problem_file.attributed(source):
             solution, messages = _solved(solve, ocp_problem, gaits, progress, source.path, warm,
-                                         jobs=jobs, evaluation=evaluator)
+                                         jobs=jobs, evaluation=evaluator, limits=limits)
+        if solution.refinement is not None:  # the grid of the optimum kept
+            ocp_problem = replace(ocp_problem, method=solution.refinement.final)
         with console.captured():  # a failed optimum's re-simulation makes CasADi talk
             motion = (_periodic(ocp_problem, gaits, solution, periods, limits)
                       if ocp_problem.periodic else None)
-        summary = _solve_summary(solution, ocp_problem, source, target, messages, motion)
-        with console.captured():
-            r = solution.winner.result
-            results.write_solution(target, solution.trajectory, summary,
-                                   solution_figures(solution, animation, motion,
-                                                     periods is not None),
-                                   None if solution.ok else summary["reason"],
-                                   fine=solution.fine,
-                                   point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
-                                   periods=motion.optimum if periods and motion else None)
+        summary = write_solved(solution, ocp_problem, source, target, messages, animation,
+                               motion, periods)
         return SolveReport(solution, summary, target)
+
+
+def write_solved(solution: OcpSolution, problem, source: problem_file.ProblemSource,
+                 target: Path, messages=(), animation: bool = True, motion=None,
+                 periods: int | None = None) -> dict:
+    """Write a solution's result directory (``solution.json``, the CSVs, the figures, and
+    ``FAILED`` unless it is solved and verified); returns the summary written.
+
+    ``source`` is the problem file the solution was posed by (its provenance); ``motion``
+    and ``periods`` the several-period re-simulation of a periodic problem."""
+    summary = _solve_summary(solution, problem, source, target, messages, motion)
+    with console.captured():
+        r = solution.winner.result
+        results.write_solution(target, solution.trajectory, summary,
+                               solution_figures(solution, animation, motion,
+                                                 periods is not None),
+                               None if solution.ok else summary["reason"],
+                               fine=solution.fine,
+                               point={"w": r.w, "lam_x": r.lam_x, "lam_g": r.lam_g},
+                               periods=motion.optimum if periods and motion else None)
+    return summary
 
 
 def _solve_summary(solution: OcpSolution, problem, source: problem_file.ProblemSource, target: Path,
@@ -204,6 +224,7 @@ def _solve_summary(solution: OcpSolution, problem, source: problem_file.ProblemS
         "versions": results.software_versions(),
         "result_dir": str(target),
         "reason": "solved and verified" if solution.ok else failure_reason(solution, problem),
+        "tolerances": problem.tolerances.as_dict(),
         "solver_messages": list(messages),
     }
     if motion is not None:
@@ -276,14 +297,18 @@ def periodic_motion_of(problem, gaits: dict, z0: np.ndarray, U: np.ndarray,
         return None
 
 
-def _warm_starts(guesses: Sequence[str]) -> dict:
-    """The saved results of the ``result:<dir>`` guesses (read and validated now)."""
+def _warm_starts(guesses: Sequence[str], base: Path) -> dict:
+    """The saved results of the ``result:<dir>`` guesses (read and validated now): a relative
+    ``<dir>`` beside the problem file (``base``) when one is there, else from the working
+    directory."""
     from rollerblader_ocp.ocp.warm_start import WarmStart
 
     warm = {}
     for spec in guesses:
         if spec.startswith("result:"):
             where = Path(spec.removeprefix("result:"))
+            if not where.is_absolute() and (base / where).is_dir():
+                where = base / where
             try:
                 warm[spec] = WarmStart(results.read_solution(where, warm_start=True),
                                        results.read_warm_start(where))
@@ -322,5 +347,5 @@ def _solved(
 
 __all__ = [
     "COMPARISON_PERIODS", "SolveReport", "evaluation", "failure_reason", "periodic_motion_of",
-    "solution_figures", "solve_problem", "stiffness_hint",
+    "solution_figures", "solve_problem", "stiffness_hint", "write_solved",
 ]

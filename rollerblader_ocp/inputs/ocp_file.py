@@ -22,7 +22,7 @@ from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.ocp.baseline import check_shape_period
 from rollerblader_ocp.ocp.constraint import KeepOut, body_names
 from rollerblader_ocp.ocp.ipopt_options import check_ipopt_options
-from rollerblader_ocp.ocp.method import TRANSCRIPTIONS, MethodSpec
+from rollerblader_ocp.ocp.method import MAX_REFINEMENTS, TRANSCRIPTIONS, MethodSpec
 from rollerblader_ocp.ocp.objective import Effort, InputRate, Term, Time
 from rollerblader_ocp.ocp.problem import (
     MODELS,
@@ -32,6 +32,7 @@ from rollerblader_ocp.ocp.problem import (
     PeriodicStart,
     is_guess,
 )
+from rollerblader_ocp.ocp.tolerance import RANGES, Tolerances
 from rollerblader_ocp.robot import registry
 from rollerblader_ocp.robot.description import (
     RobotDescription,
@@ -64,10 +65,20 @@ def _ocp_settings(root: Table) -> dict:
         transcription=ocp.string("transcription", "multiple_shooting", choices=TRANSCRIPTIONS),
         intervals=intervals, steps_per_interval=steps,
         collocation_degree=ocp.integer("collocation_degree", 3),
+        refinements=_refinements(ocp),
     )
     ocp.finish()
     return {"model": model, "horizon": horizon, "horizon_bounds": bounds, "baseline": baseline,
             "method": method}
+
+
+def _refinements(ocp: Table) -> int:
+    """``refinements``: the most mesh-refinement rounds, 0 (off) to ``MAX_REFINEMENTS``."""
+    value = ocp.integer("refinements", 3, minimum=0)
+    if value > MAX_REFINEMENTS:
+        raise ocp.fail("refinements", f"an integer in [0, {MAX_REFINEMENTS}] (each round "
+                       "doubles the grid)", value)
+    return value
 
 
 def _horizon(ocp: Table) -> tuple[float, tuple[float, float] | None]:
@@ -132,6 +143,19 @@ def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
                              table.string("body", bodies[0], choices=bodies)))
         table.finish()
     return tuple(disks)
+
+
+def _tolerances(root: Table) -> Tolerances:
+    """``[verification]``: ``pose``, ``state`` and ``integrator`` tolerances (each optional,
+    in its range of :data:`~rollerblader_ocp.ocp.tolerance.RANGES`)."""
+    table = root.table("verification", required=False)
+    if table is None:
+        return Tolerances()
+    defaults = Tolerances()
+    values = {key: table.number(key, getattr(defaults, key), lo=lo, hi=hi)
+              for key, (lo, hi) in RANGES.items()}
+    table.finish()
+    return Tolerances(**values)
 
 
 def _guesses(root: Table) -> tuple[str, ...]:
@@ -226,6 +250,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     weights, terms = _cost(root, len(bounds.input_names))
     keep_out = _keep_out(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
     guesses = _guesses(root)
+    tolerances = _tolerances(root)
     ipopt_table = root.table("ipopt", required=False)
     ipopt = ipopt_table.scalars() if ipopt_table is not None else ()
     try:
@@ -238,7 +263,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     try:
         return OcpProblem(
             name=name, start=start, end=end, bounds=bounds, weights=weights, guesses=guesses,
-            terms=terms, keep_out=keep_out, robot=robot,
+            terms=terms, keep_out=keep_out, robot=robot, tolerances=tolerances,
             ipopt=ipopt, description=description, **settings,
         )
     except InputError as exc:  # from the dataclasses' own checks

@@ -280,3 +280,31 @@ def test_ctrl_c_stops_a_solve_and_its_background_compiler_leaving_nothing(tmp_pa
                                                           "compiler-child.pid", "res"]
     assert not [p for p in cache_dir.iterdir() if p.name.startswith(".")]  # no scratch
     assert not list(cache_dir.glob("*.so")) and not list(cache_dir.glob("*.failed"))
+
+
+@pytest.mark.parametrize("what", ["file", "directory"])
+def test_a_signal_while_the_temporary_is_made_leaves_none(tmp_path, monkeypatch, what):
+    # the interrupt campaign (issue 28): controllability left a .tmp-report.md-* file once;
+    # a signal inside mkstemp / mkdtemp (the file made, its name not yet returned) landed
+    # before the cleanup's try block
+    import tempfile
+
+    from rollerblader_ocp.files.writer import write_text_atomic
+
+    name = "mkstemp" if what == "file" else "mkdtemp"
+    real = getattr(tempfile, name)
+
+    def made_then_signalled(*args, **kwargs):
+        made = real(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.5)  # the handler runs here, at the next bytecode
+        return made
+
+    monkeypatch.setattr(tempfile, name, made_then_signalled)
+    with pytest.raises(Interrupted), interrupts.trapped():
+        if what == "file":
+            write_text_atomic(tmp_path / "report.md", "text", final=True)
+        else:
+            with atomic_directory(tmp_path / "result") as d:
+                (d / "a.txt").write_text("a")
+    assert list(tmp_path.iterdir()) == []

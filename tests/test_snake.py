@@ -187,8 +187,8 @@ def test_a_crossing_where_the_velocity_has_no_limit_is_refused_with_shape_time_a
                       "offset = 0.0\namplitude = 0.0", route)
     assert main(["simulate", path, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "bad.toml: key 'gait': the driven shape crosses the singular set " \
-        "where the body velocity has no finite limit" in err, err
+    assert err.count("\n") == 1 and "bad.toml: key 'gait': the driven shape crosses the " \
+        "singular set where the body velocity has no finite limit" in err, err
     t = float(re.search(r"at t = ([0-9.e+-]+) s", err).group(1))
     assert t == pytest.approx((math.pi - 1.0) / (2 * math.pi), abs=1e-4)
     assert "b2 = 0)" in err and "a pole" in err and "shift the gait's offsets or phases" in err
@@ -199,7 +199,8 @@ def test_a_path_held_on_the_singular_set_is_refused(tmp_path, capsys):
     path = _gait_file(tmp_path, "offset = 0.0\namplitude = 0.3", "offset = 0.0\namplitude = -0.3")
     assert main(["simulate", path]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "bad.toml: key 'gait': the driven shape stays on the singular set" in err
+    assert err.count("\n") == 1
+    assert "bad.toml: key 'gait': the driven shape stays on the singular set" in err
 
 
 def test_robots_states_the_fiber_and_names_the_singular_set_once(capsys):

@@ -80,8 +80,11 @@ def atomic_directory(target: Path, *, final: bool = False, marker: bool = True
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(target.parent, target.name)
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-{os.getpid()}-", dir=target.parent))
+    tmp = None
     try:
+        with interrupts.deferred():  # a signal inside mkdtemp would leave its directory
+            tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}-{os.getpid()}-",
+                                        dir=target.parent))
         os.chmod(tmp, 0o777 & ~_umask())
         yield tmp
         if marker:
@@ -89,7 +92,8 @@ def atomic_directory(target: Path, *, final: bool = False, marker: bool = True
         with interrupts.deferred(final=final):
             _commit(tmp, target)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
@@ -124,16 +128,21 @@ def write_text_atomic(path: Path, text: str, *, final: bool = False) -> None:
     the file is the run's result, as for :func:`atomic_directory`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-{os.getpid()}-", dir=path.parent)
+    tmp = None
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        with interrupts.deferred():  # a signal inside mkstemp would leave its file behind
+            fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}-{os.getpid()}-",
+                                       dir=path.parent)
+            fh = os.fdopen(fd, "w", encoding="utf-8")
+        with fh:
             fh.write(text)
         os.chmod(tmp, 0o666 & ~_umask())
         with interrupts.deferred(final=final):
             os.replace(tmp, path)
     except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
         raise
 
 

@@ -302,3 +302,18 @@ def test_the_roller_racer_by_newton_euler_matches_the_builders_lagrangian():
             ref = _newton_euler(P, q, qd, tau)
             worst = max(worst, float(np.max(np.abs(ours - ref))) / max(1.0, np.max(np.abs(ref))))
         assert worst < 1e-10
+
+
+def test_a_generated_problem_names_a_robot_by_its_file_unless_it_is_the_named_one(tmp_path):
+    # the plan's refine.toml kept the base's relative "rollerblader.toml" (resolved from
+    # another directory) when a robot file had a named robot's name; a robot is recognised
+    # by its description and file, never by its name
+    assert registry.robot_reference(registry.load_robot("snakeboard")) == "snakeboard"
+    impostor = tmp_path / "rollerblader.toml"
+    impostor.write_text((Path(__file__).resolve().parent.parent / "robots" /
+                         "snakeboard.toml").read_text())
+    robot = registry.load_robot(str(impostor))
+    assert robot.name == "rollerblader"
+    assert registry.robot_reference(robot) == str(impostor.resolve())
+    assert registry.load_robot(registry.robot_reference(robot)).coordinates == \
+        ("psi", "phi_f", "phi_b")

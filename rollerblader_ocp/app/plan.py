@@ -40,7 +40,7 @@ from rollerblader_ocp.planning.composition import Composition
 from rollerblader_ocp.planning.primitive import wrap
 from rollerblader_ocp.planning.search import Disk, SearchResult, search
 from rollerblader_ocp.results import directory as results
-from rollerblader_ocp.robot.registry import named_robots
+from rollerblader_ocp.robot.registry import robot_reference
 
 
 def plan_spec(name_or_file: str, limits: Limits | None = None) -> PlanSpec:
@@ -121,8 +121,9 @@ def refine_problem(spec: PlanSpec, library: Library, plan: Composition, limits: 
     data = {k: v for k, v in base.data.items() if k not in ("start", "end", "keep_out",
                                                             "guess", "description")}
     robot = library.primitives[0].trajectory.model.robot
-    if robot.name not in named_robots() and robot.source:
-        data["robot"] = str(Path(robot.source).resolve())
+    reference = robot_reference(robot)  # the base's own (relative) key would not resolve here
+    if reference != robot.name or "robot" in data:
+        data["robot"] = reference
     coordinates = dict(zip(robot.coordinates, (float(v) for v in library.home), strict=True))
     ocp = {k: v for k, v in data.get("ocp", {}).items() if k != "baseline"}
     ocp.update(horizon=plan.duration, intervals=sum(p.trajectory.n - 1 for p in

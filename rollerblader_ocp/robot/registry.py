@@ -43,6 +43,17 @@ def robot_path(name_or_file: str, relative_to: Path | None = None) -> Path:
     return known[name_or_file]
 
 
+def robot_reference(robot: RobotDescription) -> str:
+    """How a generated problem file names ``robot``: by name when it is the named robot's own
+    file, else by its file's absolute path (a robot is recognised by its description: a
+    file ``rollerblader.toml`` elsewhere is not the named ``rollerblader``)."""
+    named = named_robots().get(robot.name)
+    if not robot.source or (named is not None
+                            and Path(named).resolve() == Path(robot.source).resolve()):
+        return robot.name
+    return str(Path(robot.source).resolve())
+
+
 def load_robot(name_or_file: str = DEFAULT_ROBOT, limits: Limits | None = None,
                relative_to: Path | None = None) -> RobotDescription:
     """Read and validate a robot description given by name or by path.
@@ -83,4 +94,5 @@ def default_robot() -> RobotDescription:
     return _DEFAULT[0]
 
 
-__all__ = ["DEFAULT_ROBOT", "default_robot", "load_robot", "named_robots", "robot_path"]
+__all__ = ["DEFAULT_ROBOT", "default_robot", "load_robot", "named_robots", "robot_path",
+           "robot_reference"]

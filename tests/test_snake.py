@@ -292,8 +292,10 @@ def test_the_kinematic_snake_is_stlc_off_its_singular_set_and_refused_on_it(caps
     assert main(["controllability", "--robot", "kinematic_snake", "--model", "kinematic",
                  "--degree", "2"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --shape 0,0: the shape is on " \
-        "the constraints' singular set" in err and "use the full model" in err, err
+    assert err.count("\n") == 1 and "robots/kinematic_snake.toml: --model kinematic at the " \
+        "default shape 0,0 (each joint coordinate nearest 0 within its bounds; give another " \
+        "with --shape): the shape is on the constraints' singular set" in err, err
+    assert "use the full model" in err
 
 
 @pytest.mark.parametrize("route", ["kinematic", "full"])

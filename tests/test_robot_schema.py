@@ -523,3 +523,13 @@ def test_joint_bounds_in_a_problem_file_replace_the_descriptions_bounds():
         root = Table(Path("p.toml"), {"robot": "probe", "joint_bounds": bad})
         with pytest.raises(ProblemFileError, match=r"p.toml.*" + match):
             problem_robot(root, lambda name: robot)
+
+
+def test_a_bad_parameter_name_names_the_parameters_table():
+    # hostile campaign (kinematic_snake): "a parameter name must be an identifier ..., got
+    # 'a\x1b[2Jb'" named the file but no key
+    text = SLEIGH.replace("[parameters]\n", '[parameters]\n"a\\u001b[2Jb" = 1.0\n', 1)
+    with pytest.raises(ProblemFileError) as info:
+        build(text)
+    assert str(info.value).startswith("probe.toml: key 'parameters': a parameter name must be "
+                                      "an identifier")

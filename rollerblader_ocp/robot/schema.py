@@ -146,6 +146,7 @@ _ELEMENT_KEY = re.compile(r"^(link|contact) '([^']*)':? (mass|inertia|com\[\d\]|
                           r"point\[\d\]|direction|bounds|joint|kind|unknown parent)")
 _ROBOT_KEY = {"body mass": "body.mass", "body inertia": "body.inertia", "box": "body.box",
               "the body mass": "body.mass", "parameter names": "parameters",
+              "a parameter name": "parameters",
               "slaved velocit": "velocities.slaved", "name one slaved": "velocities.slaved",
               "[geometry] axes": "geometry.axes", "[geometry]": "geometry",
               "needs at least one contact": "contacts", "at most": "links"}

@@ -266,7 +266,8 @@ def _cmd_simulate(args, limits: Limits) -> int:
         times = ", ".join(f"{c['t']:.6g}" for c in s["singular_crossings"])
         print(f"  crossed the constraints' singular set at t = {times} s (removable: the body "
               "velocity has a finite limit there; integrated through)")
-    print(f"  wrote {report.result_dir}/ ({', '.join(s['figures'])}, trajectory.csv)")
+    print(f"  wrote {printable(report.result_dir)}/ ({', '.join(s['figures'])}, "
+          "trajectory.csv)")
     return EXIT_OK
 
 
@@ -281,8 +282,8 @@ def _cmd_solve(args, limits: Limits) -> int:
     solution, s = report.solution, report.summary
     code = EXIT_OK if report.ok else EXIT_FAILED
     if not report.ok:
-        print(f"{PROG}: failed: {args.problem}: {report.reason} (result kept in "
-              f"{report.result_dir}/, marked FAILED)", file=sys.stderr)
+        print(f"{PROG}: failed: {printable(args.problem)}: {report.reason} (result kept in "
+              f"{printable(report.result_dir)}/, marked FAILED)", file=sys.stderr)
     if args.json:
         print(json.dumps(s))
         return code
@@ -309,7 +310,7 @@ def _cmd_solve(args, limits: Limits) -> int:
     if v.periodic is not None:
         print(f"  periodic to {v.periodic['periodicity_error']:.2e}; a second period with the "
               f"same controls strays by {v.periodic['second_period_deviation']:.2e}")
-    print(f"  wrote {report.result_dir}/")
+    print(f"  wrote {printable(report.result_dir)}/")
     return code
 
 
@@ -319,7 +320,8 @@ def _cmd_plot(args, limits: Limits) -> int:
     name, paths = plot.plot_result(args.result_dir, animation=not args.no_animation,
                                    limits=limits)
     name = printable(name, 100)  # read from a file
-    print(f"{name}: wrote {', '.join(p.name for p in paths)} in {args.result_dir}/")
+    print(f"{name}: wrote {', '.join(p.name for p in paths)} in "
+          f"{printable(args.result_dir)}/")
     return EXIT_OK
 
 
@@ -344,11 +346,12 @@ def _cmd_sweep(args, limits: Limits) -> int:
               f"in {s['wall_time_s']:.1f} s on {s['engine']}")
         for f in s["failed"]:
             print(f"  {f['label']}: {f['status']}: {f['reason']}")
-        print(f"  wrote {report.target}/ (sweep.csv, sweep.json, "
+        print(f"  wrote {printable(report.target)}/ (sweep.csv, sweep.json, "
               f"{', '.join(s.get('figures', []))}, points/)")
     if report.failed:  # the one line on stderr every failed computation gives
-        print(f"{PROG}: failed: {args.sweep}: {report.failed} of {s['points']} points not "
-              f"solved and verified (table kept in {report.target}/sweep.csv)",
+        print(f"{PROG}: failed: {printable(args.sweep)}: {report.failed} of {s['points']} "
+              f"points not solved and verified (table kept in "
+              f"{printable(report.target)}/sweep.csv)",
               file=sys.stderr)
     return EXIT_OK if report.failed == 0 else EXIT_FAILED
 
@@ -459,7 +462,7 @@ def _print_geometry(s: dict, result_dir: Path) -> None:
         print(f"  with momentum from rest: {_triple(c['driven'])}, p(T) = {c['p_end']:.3g}; "
               f"(driven - kinematic) / kinematic = {_triple(c['momentum_effect_ratio'])}; "
               f"twice as slow: same to {c['twice_the_period']['max_difference']:.1e}")
-    print(f"  wrote {result_dir}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
+    print(f"  wrote {printable(result_dir)}/ ({', '.join(s['figures'])}, {s['fields_file']}, "
           "geometry.json)")
 
 
@@ -470,14 +473,15 @@ def _cmd_cache(args, limits: Limits) -> int:
     if args.json:
         print(json.dumps(s))
     elif args.action == "clear":
-        print(f"removed {s['removed']} files ({s['freed_mb']:g} MiB) from {s['directory']}")
+        print(f"removed {s['removed']} files ({s['freed_mb']:g} MiB) from "
+              f"{printable(s['directory'])}")
     else:
         for lib in s["libraries"]:
             print(f"{lib['key'][:12]}  {lib['size_mb']:7.1f} MiB  {lib['last_used']}  "
                   f"{lib['compiler']}")
         count = len(s["libraries"])
         print(f"{count} {'library' if count == 1 else 'libraries'}, {s['total_mb']:g} of "
-              f"{s['limit_mb']} MiB ($ROLLERBLADER_CACHE_MB), in {s['directory']}")
+              f"{s['limit_mb']} MiB ($ROLLERBLADER_CACHE_MB), in {printable(s['directory'])}")
     return EXIT_OK
 
 
@@ -491,7 +495,7 @@ def _cmd_library(args, limits: Limits) -> int:
     if args.json:
         print(json.dumps(summary))
         return EXIT_OK
-    print(f"{report.spec.name}: {len(report.library.primitives)} primitives verified "
+    print(f"{printable(report.spec.name)}: {len(report.library.primitives)} primitives verified "
           f"({len(report.rows)} solved now), {len(report.library.rejected)} left out")
     for p in report.library.primitives:
         d = p.as_dict()
@@ -499,7 +503,7 @@ def _cmd_library(args, limits: Limits) -> int:
               f"{d['dtheta']:.4g} rad in {d['duration_s']:.3g} s, effort {d['effort']:.5g}")
     for r in report.library.rejected:
         print(f"  left out {printable(r['name'], 60)}: {printable(r['reason'], 200)}")
-    print(f"  wrote {report.target}/")
+    print(f"  wrote {printable(report.target)}/")
     return EXIT_OK
 
 
@@ -514,8 +518,8 @@ def _cmd_plan(args, limits: Limits) -> int:
         print(json.dumps(s))
         return EXIT_OK if report.ok else EXIT_FAILED
     c, r = s["composed"], s["refined"]
-    seq = " -> ".join(p["name"] for p in s["primitives"])
-    print(f"{s['name']}: {len(s['primitives'])} primitives ({seq}); "
+    seq = printable(" -> ".join(p["name"] for p in s["primitives"]))  # names from files
+    print(f"{printable(s['name'])}: {len(s['primitives'])} primitives ({seq}); "
           f"{s['search']['expanded']} nodes expanded in {s['search']['seconds']:.2f} s")
     ex, ey, eth = c["displacement_error"]
     print(f"  composed: effort {c['effort']:.6g} over {c['duration_s']:.3g} s, ends "
@@ -525,10 +529,10 @@ def _cmd_plan(args, limits: Limits) -> int:
     if r is not None:
         print(f"  refined: effort {r['effort']:.6g}, "
               + ("solved and verified" if r["verified"] else f"FAILED: {r['reason']}"))
-    print(f"  wrote {report.target}/")
+    print(f"  wrote {printable(report.target)}/")
     if not report.ok:
-        print(f"{PROG}: failed: {args.plan}: the refinement is not solved and verified "
-              f"(plan kept in {report.target}/)", file=sys.stderr)
+        print(f"{PROG}: failed: {printable(args.plan)}: the refinement is not solved and "
+              f"verified (plan kept in {printable(report.target)}/)", file=sys.stderr)
     return EXIT_OK if report.ok else EXIT_FAILED
 
 
@@ -539,7 +543,9 @@ COMMANDS = {"list": _cmd_list, "library": _cmd_library, "plan": _cmd_plan,
 
 
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split()) or "(no message)"
+    """One line for the terminal: whitespace runs collapsed, any other control character
+    (ESC of a path's escape sequence, BEL) shown as ``?``."""
+    return printable(" ".join(str(text).split())) or "(no message)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -379,7 +379,7 @@ def engine_cases() -> list[hi.CliCase]:
         case = sweep_case("silent", SWEEP, hi.INVALID,
                           ("--scheduler", _silent_address(), "--force"), over_old=True)
         return case.prepare(work)
-    out.append(hi.CliCase("sweep: --force over a sweep, a scheduler that never answers",
+    out.append(hi.CliCase("sweep: --scheduler that never answers, --force over a sweep",
                           silent, inprocess=False))
     out.append(sweep_case("--resume --force over a sweep", SWEEP, hi.MAYBE,
                           ("--resume", "--force")))
@@ -597,7 +597,10 @@ def _plot_robot(name: str, kind: str) -> Callable[[Path], hi.Prepared]:
             lines[0] = lines[0].replace(lines[0].split(",")[1], "zz", 1)
             traj.write_text("".join(lines))
         summary_path.write_text(json.dumps(summary))
-        before = {p: p.read_bytes() for p in rd.iterdir() if p.is_file()}
+        # plot owns the figures it redraws (the committed ones may come from older code);
+        # everything else of the result must stay as it was
+        before = {p: p.read_bytes() for p in rd.iterdir()
+                  if p.is_file() and p.suffix not in (".png", ".gif")}
         return hi.Prepared(["plot", str(rd), "--no-animation"], names=[str(rd)],
                            survive=before, unchanged_dirs=[rd], env=dict(ENV),
                            expect=hi.MAYBE)
@@ -632,12 +635,45 @@ def key_named(label: str, stderr: str) -> bool:
     """Whether a refusal of a file-mutation case names the mutated key (any of its parts)."""
     if ": " not in label:
         return True
+    if label.startswith("plot "):  # a damaged result: its key or its CSV column
+        return "key '" in stderr or "column" in stderr
     where = label.split(": ", 1)[1].split(" ")[0]
     if where.startswith("--"):
         return where in stderr
     parts = [p for p in where.replace("[", ".").replace("]", "").split(".")
              if p and not p.isdigit() and p != "<root>"]
     return not parts or "key '" in stderr or any(p in stderr for p in parts)
+
+
+_SHIPPED: dict[tuple[str, str], str] = {}
+
+
+def shipped_refusal(label: str, stderr: str, scratch: Path) -> bool:
+    """Whether a robot case's refusal is the one the shipped robot file gets from the same
+    command (``geometry`` of a robot with no reduced model, ...): it does not come from the
+    mutation, so it need not name the mutated key.  The shipped file runs once per robot
+    and command, in the same fixture layout (paths replaced by ``WORK``)."""
+    head, _, rest = label.partition(": ")
+    if not head.startswith("robot ") or not rest.endswith("]"):
+        return False
+    robot, command = head.removeprefix("robot "), rest.rsplit("[", 1)[1][:-1]
+    if (robot, command) not in _SHIPPED:
+        work = scratch / f"shipped-{robot}-{command}"
+        shutil.rmtree(work, ignore_errors=True)
+        work.mkdir(parents=True)
+        case = robot_case(robot, "shipped", load(ROBOTS / f"{robot}.toml"), hi.MAYBE, command)
+        p = case.prepare(work)
+        got = hi.run_subprocess(p.argv, work, p.env, timeout=p.timeout)
+        _SHIPPED[robot, command] = got.stderr.replace(str(work), "WORK") if got.code == 2 else ""
+        shutil.rmtree(work, ignore_errors=True)
+    shipped = _SHIPPED[robot, command]
+    return bool(shipped) and _normalised(stderr) == _normalised(shipped)
+
+
+def _normalised(stderr: str) -> str:
+    """A refusal with its fixture directory (``.../runNNNN`` or ``WORK``) as ``WORK``."""
+    return " ".join(part if "/run" not in part and not part.startswith("WORK") else
+                    "WORK" + part.rsplit("/", 1)[-1] for part in stderr.split())
 
 
 def extra_violations(outcome: hi.Outcome) -> list[str]:
@@ -670,7 +706,8 @@ def run_one(case: hi.CliCase, work: Path) -> tuple[hi.Outcome, list[str], bool]:
     changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
     if changed:
         problems.append(f"changed a file it does not own ({changed[0]})")
-    named = outcome.code != 2 or key_named(case.label, outcome.stderr)
+    named = (outcome.code != 2 or key_named(case.label, outcome.stderr)
+             or shipped_refusal(case.label, outcome.stderr, work.parent))
     return outcome, problems, named
 
 

@@ -173,7 +173,8 @@ def test_failed_solve_is_kept_and_marked(tmp_path, capsys):
     ("edit", "fragment"),
     [
         (("[ocp]\n", "[ocp]\nmodel = \"reduced\"\n"), None),
-        (("gamma1 = 0.4", "gamma1 = 0.9"), "start state violates the shape bounds"),
+        (("gamma1 = 0.4", "gamma1 = 0.9"),
+         "key 'start.gamma1': the start state violates the shape bounds"),
         (("dx = 0.02", "dx = 0.02\nx = 1.0"), "gives both a pose"),
         (("[ipopt]\n", "[ipopt]\nno_such_option = 3\n"), "key 'ipopt.no_such_option': refused"),
         (('candidates = ["straight"]', 'candidates = ["gait:nope"]'),
@@ -192,7 +193,7 @@ def test_solve_bad_input_exit_2(tmp_path, capsys, edit, fragment):
     if fragment is None:  # reduced model at a singular start shape
         text = text.replace("gamma1 = 0.4", "gamma1 = 0.0").replace("gamma2 = -0.4",
                                                                       "gamma2 = 0.0")
-        fragment = "cannot pose it"
+        fragment = "key 'start': model 'reduced' (key 'ocp.model') cannot pose the start"
     path.write_text(text)
     out = tmp_path / "res"
     assert main(["solve", str(path), "--quiet", "--out", str(out)]) == 2
@@ -290,3 +291,70 @@ def test_a_refused_cache_is_said_before_anything_is_built(tmp_path, capsys, monk
         assert err == ("rollerblader-ocp: error: $ROLLERBLADER_CACHE '//etc/rollerblader': "
                        "refusing to write in a system directory, even with --force\n")
     assert not (tmp_path / "x").exists()
+
+
+# The console script's own start-up (issue 28): what the installed ``rollerblader-ocp``
+# runs, its entry point from pyproject.toml, with a signal sent while the CLI's modules
+# load (an import hook signals the process when ``module`` is first imported).
+STARTUP = """\
+import importlib, os, signal, sys, tomllib
+entry = tomllib.load(open(sys.argv[1], "rb"))["project"]["scripts"]["rollerblader-ocp"]
+module_name, attr = entry.split(":")
+signum, target = int(sys.argv[2]), sys.argv[3]
+class Hook:
+    def find_spec(self, name, path=None, target_module=None):
+        if name == target:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signum)
+        return None
+sys.meta_path.insert(0, Hook())
+sys.argv = ["rollerblader-ocp", "list"]
+main = getattr(importlib.import_module(module_name), attr)  # as the console script does
+sys.exit(main())
+"""
+
+
+@pytest.mark.parametrize("module", ["argparse", "rollerblader_ocp.core.limits",
+                                    "rollerblader_ocp.app.listing"])
+@pytest.mark.parametrize(("signum", "code"), [(2, 130), (15, 143)])
+def test_a_signal_while_the_program_loads_ends_it_with_one_line(tmp_path, module, signum,
+                                                               code):
+    proc = subprocess.run([sys.executable, "-c", STARTUP, str(ROOT / "pyproject.toml"),
+                           str(signum), module], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120)
+    assert "Traceback" not in proc.stderr
+    assert (proc.returncode, proc.stderr) == (code, "rollerblader-ocp: interrupted; nothing "
+                                                    "written\n")
+    assert proc.stdout == ""
+
+
+def test_paths_with_control_characters_never_reach_the_terminal_raw(tmp_path, capsys):
+    # issue 28 item 7, on the newest surfaces: a result directory or a problem file in a
+    # directory whose name holds an escape sequence was echoed raw on success and refusal
+    evil = tmp_path / "d\x1b]0;owned\x07"
+    evil.mkdir()
+    bad = evil / "bad.toml"
+    bad.write_text((ROOT / "problems" / "paper_forward.toml").read_text()
+                   .replace("amplitude = 0.025", 'amplitude = "big"', 1))
+    assert main(["simulate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\x07" not in err and err.count("\n") == 1
+    assert "d?]0;owned?/bad.toml: key 'gait.d1.amplitude'" in err
+    assert main(["simulate", "paper_rotary", "--duration", "0.1", "--out", str(evil / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\x07" not in out and "d?]0;owned?/o/" in out
+
+
+def test_the_program_traps_the_signals_before_it_imports_anything_heavy():
+    # issue 28: the window of Python's own KeyboardInterrupt is what runs before
+    # rollerblader_ocp.__main__.main: the package's __init__ and the entry module import
+    # only os, signal (and what signal needs), nothing of the CLI (argparse, json, pathlib,
+    # importlib, the package's modules)
+    probe = ("import sys; before = set(sys.modules); import rollerblader_ocp.__main__; "
+             "print(' '.join(sorted(set(sys.modules) - before)))")
+    new = subprocess.run([sys.executable, "-S", "-c", probe], capture_output=True, text=True,
+                         env={"PYTHONPATH": str(ROOT)}, check=True).stdout.split()
+    ours = [m for m in new if m.startswith("rollerblader_ocp")]
+    assert ours == ["rollerblader_ocp", "rollerblader_ocp.__main__"]
+    for heavy in ("argparse", "json", "pathlib", "importlib", "re", "dataclasses", "warnings"):
+        assert heavy not in new, heavy

@@ -165,21 +165,25 @@ def _system(robot: RobotDescription, full: MechanicalModel, model: str, velocity
             "kinematic": kinematic_robot_system}[model](full)
 
 
-def _point(full: MechanicalModel, model: str, shape, velocity) -> np.ndarray:
+def _point(full: MechanicalModel, model: str, shape, velocity,
+           default: bool = False) -> np.ndarray:
     """The state at rest (or at ``velocity``) at ``shape``, refused where ``model`` is
-    singular: the reduced model's singular set, the constraints' for the kinematic one."""
+    singular: the reduced model's singular set, the constraints' for the kinematic one (the
+    refusal names ``--shape``, or the default shape when the user gave none)."""
     text = ",".join(f"{v:g}" for v in shape)
+    flag = (f"--model {model} at the default shape {text} (each joint coordinate nearest 0 "
+            "within its bounds; give another with --shape)" if default else f"--shape {text}")
     if model == "reduced":
         try:
             ReducedModel(full).check_regular(shape)
         except InputError as exc:
-            raise InputError(f"--shape {text}: {exc}") from None
+            raise InputError(f"{flag}: {exc}") from None
         return np.concatenate([np.zeros(3), shape, np.zeros(len(shape) + 1)])
     if model == "kinematic":
         hit = singular_reading(full, shape)
         if hit is not None:
             raise InputError(
-                f"--shape {text}: the shape is on the constraints' singular set (the "
+                f"{flag}: the shape is on the constraints' singular set (the "
                 f"contacts' group block loses rank: singular values' ratio {hit['ratio']:.2g} "
                 f"< {hit['tolerance']:g}), where the kinematic model is undefined; use the "
                 "full model")
@@ -216,7 +220,7 @@ def posing(robot: RobotDescription, shapes, model: str = "full", velocity=None,
     system = _system(robot, full, model, velocity)
     points, bases = [], []
     for shape in shapes:
-        x0 = None if system is None else _point(full, model, shape, velocity)
+        x0 = None if system is None else _point(full, model, shape, velocity, default)
         if x0 is not None:
             equilibrium_scale(system, x0)  # before any shape's brackets are computed
         points.append(x0)

@@ -21,8 +21,21 @@ def toml_value(value: object) -> str:
         return repr(value) if value == value and abs(value) != float("inf") else \
             ("nan" if value != value else ("inf" if value > 0 else "-inf"))
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_escaped(c) for c in value) + '"'
     raise InputError(f"cannot write {type(value).__name__} as TOML")
+
+
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+            "\f": "\\f", "\r": "\\r"}
+
+
+def _escaped(c: str) -> str:
+    """``c`` inside a TOML basic string: the short escapes, ``\\uXXXX`` for any other
+    control character (which TOML does not allow raw: ESC, BEL, DEL, ...; a sweep's string
+    value with one made a ``--set`` item that was no TOML)."""
+    if c in _ESCAPES:
+        return _ESCAPES[c]
+    return f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
 
 
 def toml_key(key: str) -> str:

@@ -602,6 +602,7 @@ def read_named(name_or_file: str, directory: Path, what: str, limits: Limits
         known = ", ".join(sorted(p.stem for p in directory.glob("*.toml"))) or "none"
         raise ProblemFileError(f"{cut(name_or_file)}: no such {what} file (named {what}s: "
                                f"{known})")
+    check_problem_name(path.stem, name_or_file, what)  # it names the results, and is printed
     text = read_bounded_text(path, limits.file_bytes, f"{what} file")
     check_nesting(text, limits.nesting, path)
     try:

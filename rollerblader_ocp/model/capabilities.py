@@ -21,6 +21,7 @@ from rollerblader_ocp.model.reduced import (
     ReducedModel,
     fiber_samples,
     fiber_statement,
+    robot_wide,
     singular_relations,
 )
 from rollerblader_ocp.robot.description import RobotDescription
@@ -135,8 +136,8 @@ def capabilities(robot: RobotDescription) -> Capabilities:
     for name, build in (("reduced", ReducedModel), ("kinematic", KinematicModel)):
         try:
             built = build(full)
-        except InputError as exc:
-            refusals.append(f"{name}: {exc}")
+        except InputError as exc:  # the description names the robot and its contacts
+            refusals.append(f"{name}: {str(exc).removeprefix(robot_wide(full))}")
         else:
             models.append(name)
             if name == "kinematic":

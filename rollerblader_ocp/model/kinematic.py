@@ -34,7 +34,7 @@ import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import body_to_world
-from rollerblader_ocp.model.reduced import fiber_dimensions, fiber_phrase
+from rollerblader_ocp.model.reduced import fiber_dimensions, fiber_phrase, robot_wide
 from rollerblader_ocp.model.velocities import (
     REGULAR_DET,
     body_constraints,
@@ -79,7 +79,8 @@ class KinematicModel:
         if full.nk < 3 or min(dims) != 0:
             other = ("the reduced model (or the full one)" if full.nk == 2 and min(dims) == 1
                      else "the full model")
-            raise InputError(f"the kinematic model needs three or more contacts that fix the "
+            raise InputError(f"{robot_wide(full)}the kinematic model needs three or more "
+                             f"contacts that fix the "
                              f"body's velocity (fiber dimension 0 over the joint bounds, "
                              f"higher only on a singular set); this robot has {full.nk} "
                              f"contact(s) and {fiber_phrase(full, dims)}: its contacts leave "
@@ -117,9 +118,9 @@ class KinematicModel:
         choice, det = first_good([(c, smallest_det(Wb, (0, 1, 2, *(3 + i for i in c))))
                                    for c in candidates])
         if not det > REGULAR_DET:
-            raise InputError(f"no choice of {extra} slaved shape rate(s) keeps the "
-                             f"shape-velocity constraints regular over the joint bounds "
-                             f"(|det| = {det:.3g}); narrow the joint bounds")
+            raise InputError(f"{robot_wide(self.full)}no choice of {extra} slaved shape "
+                             f"rate(s) keeps the shape-velocity constraints regular over the "
+                             f"joint bounds (|det| = {det:.3g}); narrow the joint bounds")
         return choice
 
     @property

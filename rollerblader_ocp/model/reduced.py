@@ -431,7 +431,8 @@ def check_fiber(full: ConstrainedLagrangian) -> None:
     if full.nk != 2 or min(dims) != 1:
         other = ("the kinematic model (or the full one)" if full.nk >= 3 and min(dims) == 0
                  else "the full model")
-        raise InputError(f"the reduced model needs a constrained fiber of dimension 1 (two "
+        raise InputError(f"{robot_wide(full)}the reduced model needs a constrained fiber of "
+                         f"dimension 1 (two "
                          f"contacts whose constraints on the body are independent); this "
                          f"robot has {full.nk} contact(s) and {fiber_phrase(full, dims)}; "
                          f"use {other}")
@@ -451,6 +452,13 @@ def fiber_samples(full: ConstrainedLagrangian, shapes: np.ndarray | None = None
         Wg = np.asarray(fn(np.concatenate([np.zeros(3), r])), dtype=float)
         out.append((np.asarray(r, dtype=float), 3 - int(np.linalg.matrix_rank(Wg, tol=RANK_TOL))))
     return out
+
+
+def robot_wide(full: ConstrainedLagrangian) -> str:
+    """``FILE: contacts 'a', 'b': ``: what leads a refusal about all of a described robot's
+    contacts (nothing for a model built without a description)."""
+    robot = getattr(full, "robot", None)
+    return "" if robot is None else f"{robot.where}: {robot.contacts_text()}: "
 
 
 def fiber_dimensions(full: ConstrainedLagrangian) -> set[int]:

@@ -375,7 +375,7 @@ def _check_crossings(model, problem, crossings, grid, velocity, p=None) -> None:
             rs, rdots, _ = problem.gait.evaluate(ts)
             ratio = routes.singular_ratio(model, rs)
             if not ratio[0] > 3.0 * ratio[1]:  # a transversal crossing: 10-fold
-                raise InputError(f"the driven shape stays on the singular set: "
+                raise InputError(f"key 'gait': the driven shape stays on the singular set: "
                                  f"{routes.singular_text(model, hit)}, where the body's "
                                  "motion is not determined; shift the gait's offsets or "
                                  "phases so that the path leaves it (a path that crosses "
@@ -383,8 +383,8 @@ def _check_crossings(model, problem, crossings, grid, velocity, p=None) -> None:
             xi = velocity(ts, rs, rdots)
             near, nearer = np.linalg.norm(xi[:, 0]), np.linalg.norm(xi[:, 1])
             if not nearer <= POLE_GROWTH * near + 1e-9:
-                raise InputError(f"the driven shape crosses the singular set where the body "
-                                 f"velocity has no finite limit{state}: "
+                raise InputError(f"key 'gait': the driven shape crosses the singular set "
+                                 f"where the body velocity has no finite limit{state}: "
                                  f"{routes.singular_text(model, hit)}; |xi| grows "
                                  f"{nearer / near:.3g}-fold from {h / 10:.3g} s to "
                                  f"{h / 100:.3g} s of it (a pole: the shape velocity there "

@@ -154,3 +154,18 @@ def test_an_image_formed_from_its_recorded_verification_is_the_one_re_simulated(
                                simulated.primitive.displacement, atol=1e-12)
     for name, path in simulated.primitive.swept.items():
         assert np.max(np.abs(formed.primitive.swept[name] - path)) < 1e-4, name
+
+
+def test_a_signal_stops_a_long_search():
+    """SIGTERM during a search raises Interrupted within 256 expansions (the command then
+    exits 143 and writes nothing), instead of running out its budget."""
+    import os
+    import signal
+
+    from rollerblader_ocp.core import interrupts
+    from rollerblader_ocp.core.errors import Interrupted
+
+    query = Query((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), tolerance=(0.01, 0.1), budget=10**6)
+    with pytest.raises(Interrupted), interrupts.trapped():
+        os.kill(os.getpid(), signal.SIGTERM)
+        search(LIBRARY, query)

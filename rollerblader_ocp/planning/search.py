@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rollerblader_ocp.core import interrupts
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.core.se2 import rotate
 from rollerblader_ocp.planning.primitive import Primitive, wrap
@@ -196,6 +197,8 @@ def search(primitives: tuple[Primitive, ...], query: Query) -> SearchResult:
         if dp <= tol_p and dth <= tol_th:
             return _result(True, key, parents, g_cost, expanded, generated, started, pose)
         expanded += 1
+        if expanded % 256 == 0:
+            interrupts.check()  # SIGINT or SIGTERM stops a long search within milliseconds
         c, s = math.cos(pose[2]), math.sin(pose[2])  # g d_i for every i at once
         news = np.column_stack([pose[0] + c * D[:, 0] - s * D[:, 1],
                                 pose[1] + s * D[:, 0] + c * D[:, 1], pose[2] + D[:, 2]])

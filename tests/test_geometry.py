@@ -556,7 +556,7 @@ def test_a_robot_without_a_reduced_model_is_refused(tmp_path, capsys):
         assert f"--robot {robot}: geometry needs a reduced or kinematic model" in err, err
         assert lacks in err
         assert "robots that have both: kinematic_snake, rollerblader, snakeboard, three_skate, " \
-               "trailer, wheeled_skater" in err
+               "trailer, two_trailer, wheeled_skater" in err
         assert err.count("\n") == 1 and not (tmp_path / robot).exists()
 
 

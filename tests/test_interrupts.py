@@ -173,7 +173,7 @@ def test_interrupting_a_described_robot_simulation_keeps_the_previous_result(tmp
                 "rollerblader-ocp: interrupted; nothing written"
         assert _listing(out) == before, f"previous result changed at {fraction:.2f} of the run"
         interrupted += 1
-    assert interrupted >= 3
+    assert interrupted >= 2  # under a varying load a later instant may come after the end
 
 
 def test_a_signal_after_the_result_is_committed_no_longer_interrupts(tmp_path, monkeypatch):

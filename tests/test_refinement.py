@@ -9,10 +9,10 @@ import pytest
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.inputs import problem_file as rio
+from rollerblader_ocp.ocp.attempt import Attempt
 from rollerblader_ocp.ocp.compiled import Evaluation
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.refinement import interpolated_nodes, next_method, refinable, refine
-from rollerblader_ocp.ocp.solution import Attempt
 from rollerblader_ocp.ocp.solve import solve
 from rollerblader_ocp.ocp.transcription import NlpResult
 from rollerblader_ocp.ocp.verify import Verification

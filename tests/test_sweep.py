@@ -264,10 +264,13 @@ def test_killed_sweep_resumes_to_the_same_table(tmp_path):
 
 
 def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
-    # a stride of 5 m in 1 s is far outside the envelope: Ipopt fails, the other point solves
+    # a stride of 5 m in 1 s on 12 intervals: RK4 gets it wrong, and with mesh refinement off
+    # (with refinement the sweep verifies it) the re-simulation misses; the other point solves
     out = tmp_path / "f"
-    code = main(["sweep", str(tiny(tmp_path, "[0.2, 5.0]")), "--serial", "--out", str(out),
-                 "--quiet"])
+    path = tiny(tmp_path, "[0.2, 5.0]")
+    path.write_text(path.read_text().replace('"ocp.baseline" = ""',
+                                             '"ocp.baseline" = "", "ocp.refinements" = 0'))
+    code = main(["sweep", str(path), "--serial", "--out", str(out), "--quiet"])
     assert code == 1
     rows = _table(out)
     assert [r["status"] for r in rows] == ["ok", "failed"] and rows[1]["reason"]

@@ -144,9 +144,10 @@ def _composed_solution(plan: Composition, problem, name: str, home):
     """The composed plan as a solution of the refinement's problem: its controls
     re-simulated as a whole from the start (:func:`.ocp.verify.verify`) against where the
     primitives say it ends (at rest at the home shape, within the goal's tolerance)."""
+    from rollerblader_ocp.ocp.attempt import Attempt
     from rollerblader_ocp.ocp.control_model import control_model
     from rollerblader_ocp.ocp.problem import RobotState
-    from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
+    from rollerblader_ocp.ocp.solution import OcpSolution
     from rollerblader_ocp.ocp.transcription import NlpResult
     from rollerblader_ocp.ocp.verify import verify
 

@@ -30,9 +30,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rollerblader_ocp.core.errors import InputError
+from rollerblader_ocp.ocp.attempt import Attempt
 from rollerblader_ocp.ocp.method import MethodSpec
 from rollerblader_ocp.ocp.problem import OcpProblem
-from rollerblader_ocp.ocp.solution import Attempt
 from rollerblader_ocp.ocp.verify import INPUT_TOL, KEEP_OUT_TOL, Verification
 
 

@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rollerblader_ocp.motion.trajectory import Trajectory
+from rollerblader_ocp.ocp.attempt import Attempt
 from rollerblader_ocp.ocp.history import IterationHistory
-from rollerblader_ocp.ocp.transcription import NlpResult
+from rollerblader_ocp.ocp.refinement import Refinement
 from rollerblader_ocp.ocp.verify import Verification
-
-if TYPE_CHECKING:
-    from rollerblader_ocp.ocp.refinement import Refinement
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,27 +44,6 @@ class MotionRecord:
     obstacles: tuple[tuple[tuple[float, float], float], ...] = ()
     fine: Trajectory | None = None
     history: IterationHistory | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class Attempt:
-    """One initial guess tried: what Ipopt returned from it and how its re-simulation fared."""
-
-    guess: str
-    result: NlpResult
-    verification: Verification | None
-
-    @property
-    def verified(self) -> bool:
-        """The re-simulation of this attempt reaches the target."""
-        return self.verification is not None and self.verification.verified
-
-    def as_dict(self) -> dict:
-        """Plain dictionary for JSON."""
-        r = self.result
-        return {"guess": self.guess, "status": r.status, "success": r.success, "cost": r.cost,
-                "iterations": r.iterations, "wall_time_s": r.wall_time_s,
-                "verified": self.verified}
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,4 +199,4 @@ class OcpSolution:
         }
 
 
-__all__ = ["Attempt", "MotionRecord", "OcpSolution"]
+__all__ = ["MotionRecord", "OcpSolution"]

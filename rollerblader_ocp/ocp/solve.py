@@ -14,6 +14,7 @@ from rollerblader_ocp.core.limits import Limits
 from rollerblader_ocp.model.reduced import SINGULAR_TOL, ReducedModel
 from rollerblader_ocp.motion.simulation import SimulationProblem
 from rollerblader_ocp.motion.trajectory import Trajectory
+from rollerblader_ocp.ocp.attempt import Attempt
 from rollerblader_ocp.ocp.baseline import gait_effort, steady_cycle
 from rollerblader_ocp.ocp.boundary import resolve_boundaries
 from rollerblader_ocp.ocp.compiled import Evaluation
@@ -25,7 +26,7 @@ from rollerblader_ocp.ocp.pool import resolve_jobs, run_attempts
 from rollerblader_ocp.ocp.problem import OcpProblem
 from rollerblader_ocp.ocp.refinement import Refinement, Round, refine
 from rollerblader_ocp.ocp.size import check_ocp
-from rollerblader_ocp.ocp.solution import Attempt, OcpSolution
+from rollerblader_ocp.ocp.solution import OcpSolution
 from rollerblader_ocp.ocp.transcription import Ocp, PathConstraint
 from rollerblader_ocp.ocp.verify import verify
 from rollerblader_ocp.ocp.warm_start import WarmStart

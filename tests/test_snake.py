@@ -135,6 +135,7 @@ def test_the_circle_stroke_crosses_the_singular_set_and_agrees_with_gsp(circle, 
     assert np.max(np.abs(result.xi[k] - stroke_velocity(CROSSINGS[0] + 1e-7))) < 1e-5
 
 
+@pytest.mark.slow
 def test_a_crossing_in_the_middle_of_a_step_takes_four_stages(circle, reference):
     # at 500 steps/s the crossing t = 0.375 falls on the 3-stage method's middle node,
     # where eq. (15)'s 0/0 would be evaluated: the sweep takes 4 stages, whose nodes miss it
@@ -151,6 +152,7 @@ def test_the_full_route_crosses_within_one_or_two_output_steps():
     assert routes.crossing_windows(grid, [0.0, 1.0]) == [(0, 1), (999, 1000)]
 
 
+@pytest.mark.slow
 def test_simulate_names_the_crossings_in_its_summary_and_output(tmp_path, capsys):
     out = tmp_path / "circle"
     assert main(["simulate", "kinematic_snake_circle", "--out", str(out)]) == 0

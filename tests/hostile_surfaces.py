@@ -438,7 +438,10 @@ def geometry_cases() -> list[hi.CliCase]:
             "--loop": ["nan,0", "0,0,0,0", "0,0,1e308,1e308", "0,0,-0.1,0.1", "1,2,3",
                        "0,0,inf,0.1", "x,y"],
             "--result": ["$W/nowhere", "$W", "/dev/null", "/proc/self"],
-            "--robot": ["zz_nope", "/dev/zero", "$W", "chaplygin_sleigh", "three_skate",
+            # robots without a geometry: no reduced or kinematic connection (the sleigh),
+            # one shape coordinate (the roller racer; three_skate has one since the kinematic
+            # geometry of three contacts)
+            "--robot": ["zz_nope", "/dev/zero", "$W", "chaplygin_sleigh", "roller_racer",
                         HOSTILE_TEXT],
         }
         for flag, vals in values.items():

@@ -156,14 +156,16 @@ def name_clashes(data: dict) -> list[tuple[tuple, str]]:
     return [(p, n) for p in named for n in names if at(data, p) != n]
 
 
-def file_mutations(data: dict) -> list[tuple[str, dict, str]]:
-    """``(label, mutated data, expectation)`` for every key and table of ``data``."""
+def file_mutations(data: dict, free: tuple[tuple, ...] = ()) -> list[tuple[str, dict, str]]:
+    """``(label, mutated data, expectation)`` for every key and table of ``data``; a table in
+    ``free`` takes any identifier as a key (a robot file's ``[parameters]``)."""
     out = []
     for path in leaf_paths(data):
         for tag, value, expect in mutations(at(data, path), str(path[-1])):
             out.append((f"{dotted(path)} {tag}", mutate(data, path, value), expect))
     for path in table_paths(data):
-        for key, expect in (("zz_unknown", hi.INVALID), ("a\x1b[2Jb", hi.INVALID)):
+        unknown = hi.MAYBE if path in free else hi.INVALID  # a new, unused parameter
+        for key, expect in (("zz_unknown", unknown), ("a\x1b[2Jb", hi.INVALID)):
             new = copy.deepcopy(data)
             at(new, path)[key] = 1
             out.append((f"{dotted(path) or '<root>'} unknown key {key!r}", new, expect))
@@ -233,7 +235,7 @@ def robot_cases(per_robot: int) -> list[hi.CliCase]:
     commands = ("robots", "simulate", "controllability", "geometry")
     out = []
     for path in sorted(ROBOTS.glob("*.toml")):
-        muts = spread(file_mutations(load(path)), per_robot)
+        muts = spread(file_mutations(load(path), free=(("parameters",),)), per_robot)
         for k, (label, data, expect) in enumerate(muts):
             out.append(robot_case(path.stem, label, data, expect, commands[k % 4]))
     return out

@@ -10,7 +10,6 @@ loaded; ``library.json`` indexes all of them.
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,7 +187,6 @@ def load_library(spec: LibrarySpec, target: Path, limits: Limits | None = None) 
     from rollerblader_ocp.planning.symmetry import derive
 
     limits = limits or Limits()
-    started = time.perf_counter()
     solved, rejected, derived, problems, hashes = [], [], [], {}, {}
     home = None
     for prim in spec.primitives:
@@ -230,9 +228,8 @@ def load_library(spec: LibrarySpec, target: Path, limits: Limits | None = None) 
         raise InputError(f"library {spec.name!r}: no primitive is solved and verified")
     library = Library(spec, tuple(solved + images), tuple(rejected), tuple(home),
                       tuple(derived))
-    out = library.as_dict()
-    out["load_seconds"] = time.perf_counter() - started
-    results.write_json(target / "library.json", out)
+    results.write_json(target / "library.json", library.as_dict())  # no timings: the
+    # same library writes the same index
     return library
 
 

@@ -35,7 +35,7 @@ from rollerblader_ocp.files.toml_text import toml_document
 from rollerblader_ocp.files.writer import atomic_directory, write_text_atomic
 from rollerblader_ocp.inputs import problem_file
 from rollerblader_ocp.inputs.plan_file import PlanSpec, parse_plan
-from rollerblader_ocp.ocp.constraint import KIND_GROUPS, SYNONYMS, body_names
+from rollerblader_ocp.ocp.constraint import body_names, kept_names
 from rollerblader_ocp.planning.composition import Composition
 from rollerblader_ocp.planning.primitive import wrap
 from rollerblader_ocp.planning.search import Disk, SearchResult, search
@@ -49,20 +49,6 @@ def plan_spec(name_or_file: str, limits: Limits | None = None) -> PlanSpec:
     return parse_plan(data, path)
 
 
-def swept_elements(body: str, contacts: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
-    """The swept paths a keep-out ``body`` names (:func:`.ocp.constraint.body_names`)."""
-    body = SYNONYMS.get(body, body)
-    names = tuple(name for name, _ in contacts)
-    if body == "all":
-        return ("body", *names)
-    if body == "contacts":
-        return names
-    kind = next((k for k, group in KIND_GROUPS.items() if group == body), None)
-    if kind is not None:
-        return tuple(name for name, k in contacts if k == kind)
-    return (body,)
-
-
 def _disks(spec: PlanSpec, library: Library) -> tuple[Disk, ...]:
     """The plan's keep-out disks with their swept elements, the start and goal checked clear."""
     robot = library.primitives[0].trajectory.model.robot
@@ -73,7 +59,7 @@ def _disks(spec: PlanSpec, library: Library) -> tuple[Disk, ...]:
         if disk.body not in allowed:
             raise InputError(f"{spec.path}: key 'keep_out[{k}].body': expected one of "
                              f"{', '.join(allowed)}, got {disk.body!r}")
-        disks.append(Disk(disk.center, disk.radius, swept_elements(disk.body, contacts)))
+        disks.append(Disk(disk.center, disk.radius, kept_names(disk.body, contacts)))
     home = library.primitives[0].swept  # row 0: the home configuration in its own frame
     for which, pose in (("start", spec.query.start), ("goal", spec.query.goal)):
         x, y, theta = pose
@@ -94,11 +80,8 @@ def _library(spec: PlanSpec, limits: Limits, progress) -> Library:
     """The plan's library, loaded; built first when a primitive has no result yet."""
     lib = library_spec(spec.library, limits)
     target = library_target(lib)
-    try:
+    if all((target / p.name / "solution.json").is_file() for p in lib.primitives):
         return load_library(lib, target, limits)
-    except InputError as exc:
-        if "has no result" not in str(exc):
-            raise
     return build_library(spec.library, progress=progress, limits=limits).library
 
 
@@ -305,5 +288,5 @@ def plan_summary(spec: PlanSpec, library: Library, plan: Composition, found: Sea
     return out
 
 
-__all__ = ["PlanReport", "plan_figures", "plan_spec", "plan_summary", "refine_problem", "run_plan",
-           "swept_elements"]
+__all__ = ["PlanReport", "plan_figures", "plan_spec", "plan_summary", "refine_problem",
+           "run_plan"]

@@ -126,9 +126,10 @@ def _keep_out_bodies(robot: RobotDescription) -> tuple[str, ...]:
     return body_names(tuple((c.name, c.kind) for c in robot.contacts))
 
 
-def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
+def keep_out_disks(root: Table, bodies: tuple[str, ...] | None) -> tuple[KeepOut, ...]:
     """``[[keep_out]]`` disks: ``center = [x, y]``, ``radius = R``, ``body`` (one of
-    ``bodies``, by default the first)."""
+    ``bodies``, by default the first; any name, by default ``"body"``, when ``bodies`` is
+    None and the robot is not known yet)."""
     root.used.add("keep_out")
     items = root.data.get("keep_out", [])
     if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
@@ -140,7 +141,8 @@ def _keep_out(root: Table, bodies: tuple[str, ...]) -> tuple[KeepOut, ...]:
         if not table.has("center"):
             raise table.fail("center", "a pair [x, y] (missing)")
         disks.append(KeepOut(center, table.number("radius", positive=True),
-                             table.string("body", bodies[0], choices=bodies)))
+                             table.string("body", bodies[0] if bodies else "body",
+                                          choices=bodies)))
         table.finish()
     return tuple(disks)
 
@@ -248,7 +250,7 @@ def ocp_problem(name: str, path: Path, data: dict, load_gait: GaitLoader,
     tables = _robot_tables(root, robot, load_gait)
     start, end, bounds = (tables[k] for k in ("start", "end", "bounds"))
     weights, terms = _cost(root, len(bounds.input_names))
-    keep_out = _keep_out(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
+    keep_out = keep_out_disks(root, _keep_out_bodies(robot)) if "keep_out" in data else ()
     guesses = _guesses(root)
     tolerances = _tolerances(root)
     ipopt_table = root.table("ipopt", required=False)

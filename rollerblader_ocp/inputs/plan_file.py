@@ -8,6 +8,7 @@ from pathlib import Path
 
 from rollerblader_ocp.core.errors import InputError
 from rollerblader_ocp.files.table import Table
+from rollerblader_ocp.inputs.ocp_file import keep_out_disks
 from rollerblader_ocp.ocp.constraint import KeepOut
 from rollerblader_ocp.planning.search import Query
 
@@ -61,22 +62,6 @@ def _search(root: Table) -> dict:
     return {"lattice": lattice, "budget": budget, "cost": cost}
 
 
-def _keep_out(root: Table) -> tuple[KeepOut, ...]:
-    root.used.add("keep_out")
-    items = root.data.get("keep_out", [])
-    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
-        raise root.fail("keep_out", "an array of tables [[keep_out]]", items)
-    disks = []
-    for k, item in enumerate(items):
-        table = Table(root.source, item, f"keep_out[{k}].")
-        if not table.has("center"):
-            raise table.fail("center", "a pair [x, y] (missing)")
-        disks.append(KeepOut(table.numbers("center", 2, (0.0, 0.0)),
-                             table.number("radius", positive=True), table.string("body", "body")))
-        table.finish()
-    return tuple(disks)
-
-
 def parse_plan(data: dict, path: Path) -> PlanSpec:
     """The :class:`PlanSpec` of a parsed plan file.
 
@@ -93,7 +78,7 @@ def parse_plan(data: dict, path: Path) -> PlanSpec:
     tolerance = (tol.number("position", 0.05, lo=1e-6), tol.number("heading", 0.1, lo=1e-6))
     tol.finish()
     search = _search(root)
-    keep_out = _keep_out(root)
+    keep_out = keep_out_disks(root, None)  # bodies checked against the library's robot
     refine = root.table("refine", required=False)
     enabled = True
     if refine is not None:

@@ -33,6 +33,16 @@ def body_names(contacts: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
     return ("body", *SYNONYMS, *(name for name, _ in contacts), "contacts", *groups, "all")
 
 
+def kept_names(body: str, contacts: tuple[tuple[str, str], ...]) -> tuple[str, ...]:
+    """The elements a keep-out ``body`` keeps out on a robot with these ``(name, kind)``
+    contacts: ``"body"`` (the body frame's origin) and contact names, in that order."""
+    body = SYNONYMS.get(body, body)
+    kind = next((k for k, group in KIND_GROUPS.items() if group == body), None)
+    origin = ("body",) if body in ("body", "all") else ()
+    return origin + tuple(name for name, contact_kind in contacts
+                          if body in ("contacts", "all", name) or contact_kind == kind)
+
+
 @dataclass(frozen=True)
 class KeepOut:
     """A disk the robot must stay out of: ``|p - center| >= radius`` for each kept point.
@@ -73,15 +83,10 @@ class KeepOut:
         if self.body not in names:
             raise InputError(f"keep_out: body must be one of {', '.join(names)}, got "
                              f"{self.body!r}")
-        body = SYNONYMS.get(self.body, self.body)
-        out = []
-        if body in ("body", "all"):
-            out.append(q[full.layout.index("position")])
+        kept = kept_names(self.body, contacts)
+        out = [q[full.layout.index("position")]] if "body" in kept else []
         positions = full.contact_positions.call([q])
-        kind = next((k for k, group in KIND_GROUPS.items() if group == body), None)
-        for (name, contact_kind), s in zip(contacts, positions, strict=True):
-            if body in ("contacts", "all", name) or contact_kind == kind:
-                out.append(s)
+        out += [s for (name, _), s in zip(contacts, positions, strict=True) if name in kept]
         return out
 
     def node_function(self, full: MechanicalModel) -> tuple[ca.Function, np.ndarray, np.ndarray]:
@@ -105,4 +110,4 @@ class KeepOut:
         return {"center": list(self.center), "radius": self.radius, "body": self.body}
 
 
-__all__ = ["KIND_GROUPS", "SYNONYMS", "KeepOut", "body_names"]
+__all__ = ["KIND_GROUPS", "SYNONYMS", "KeepOut", "body_names", "kept_names"]
